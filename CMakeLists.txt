@@ -1,0 +1,45 @@
+cmake_minimum_required(VERSION 3.22)
+project(dlvins VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(DLVINS_BUILD_TESTS "Build the test suite" ON)
+option(DLVINS_BUILD_BENCHMARKS "Build the benchmarks" ON)
+option(DLVINS_WERROR "Treat warnings in dlvins's own code as errors" ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Warnings for our own targets only (third-party headers are included as SYSTEM).
+add_library(dlvins_warnings INTERFACE)
+target_compile_options(dlvins_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                                 $<$<BOOL:${DLVINS_WERROR}>:-Werror>)
+
+include(cmake/dlvins_helpers.cmake)
+
+add_subdirectory(src/dlvins)
+add_subdirectory(apps/dlvins)
+
+if(DLVINS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

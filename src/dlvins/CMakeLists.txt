@@ -1,0 +1,22 @@
+dlvins_module(core
+  SOURCES core/error.cpp core/timestamp.cpp core/so3.cpp core/se3.cpp core/timing.cpp core/image.cpp
+  DEPS Eigen3::Eigen fmt::fmt)
+
+dlvins_module(config
+  SOURCES config/yaml_file.cpp
+  DEPS dlvins::core yaml-cpp)
+
+dlvins_module(camera
+  SOURCES camera/camera_model.cpp camera/pinhole_radtan.cpp camera/equidistant.cpp camera/mei.cpp
+          camera/camera_yaml.cpp
+  DEPS dlvins::core dlvins::config)
+
+dlvins_module(io
+  SOURCES io/text_table.cpp io/atomic_write.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
+          io/euroc/euroc_reader.cpp
+  DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+dlvins_module(eval
+  SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
+  DEPS dlvins::core dlvins::io)

@@ -1,0 +1,193 @@
+#include "dlvins/io/euroc/euroc_reader.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "dlvins/camera/camera_yaml.h"
+#include "dlvins/config/yaml_file.h"
+#include "dlvins/core/error.h"
+#include "dlvins/io/image_io.h"
+#include "dlvins/io/text_table.h"
+#include "dlvins/io/trajectory_io.h"
+
+namespace dlvins::io {
+namespace fs = std::filesystem;
+
+namespace {
+
+struct CameraList {
+  std::vector<Timestamp> stamps;
+  std::vector<fs::path> files;
+};
+
+CameraList readCameraCsv(const fs::path& cam_dir) {
+  const fs::path csv = cam_dir / "data.csv";
+  const TextTable table = readTextTable(csv, Delimiter::Comma);
+  if (table.rows.empty()) throw InputError("no images listed", {csv.string(), 0, ""});
+  CameraList list;
+  for (const auto& row : table.rows) {
+    table.requireColumns(row, 2, "timestamp [ns],filename");
+    list.stamps.push_back(table.nanoseconds(row, 0, "timestamp"));
+    const fs::path file = cam_dir / "data" / row.fields[1];
+    if (!fs::exists(file))
+      throw InputError(fmt::format("image file {} does not exist", file.string()), table.at(row, "filename"));
+    list.files.push_back(file);
+  }
+  requireIncreasing(table, list.stamps, "timestamp");
+  return list;
+}
+
+}  // namespace
+
+void EurocReaderOptions::validate() const {
+  if (!(start_s >= 0.0) || !std::isfinite(start_s)) throw InputError("must be >= 0", {"", 0, "start_s"});
+  if (!(end_s >= 0.0) || !std::isfinite(end_s)) throw InputError("must be >= 0 (0 = to the end)", {"", 0, "end_s"});
+  if (end_s > 0.0 && end_s <= start_s) throw InputError("must be greater than start_s", {"", 0, "end_s"});
+  if (stride < 1) throw InputError("must be >= 1", {"", 0, "stride"});
+  if (max_cameras < 0) throw InputError("must be >= 0", {"", 0, "max_cameras"});
+  if (sync_tolerance_ns < 0) throw InputError("must be >= 0", {"", 0, "sync_tolerance_ns"});
+}
+
+EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
+  options.validate();
+  if (!fs::is_directory(dataset)) throw InputError("dataset folder not found", {dataset.string(), 0, ""});
+  mav0_ = fs::is_directory(dataset / "mav0") ? dataset / "mav0" : dataset;
+  if (!fs::is_directory(mav0_ / "cam0"))
+    throw InputError("not an EuRoC/ASL dataset: no mav0/cam0 folder", {dataset.string(), 0, ""});
+  readCameras(options);
+  readImu();
+  selectWindow(options);
+}
+
+void EurocReader::readCameras(const EurocReaderOptions& options) {
+  std::vector<CameraList> lists;
+  for (int c = 0; options.max_cameras == 0 || c < options.max_cameras; ++c) {
+    const fs::path dir = mav0_ / fmt::format("cam{}", c);
+    if (!fs::is_directory(dir)) {
+      if (c < options.max_cameras)
+        throw InputError(fmt::format("camera folder cam{} not found ({} cameras requested)", c, options.max_cameras),
+                         {mav0_.string(), 0, ""});
+      break;
+    }
+    camera::CameraCalibration calib = camera::loadCameraYaml(dir / "sensor.yaml");
+    calib.name = fmt::format("cam{}", c);
+    cameras_.push_back(std::move(calib));
+    lists.push_back(readCameraCsv(dir));
+  }
+  // Pair every cam0 stamp with the nearest stamp of each other camera.
+  const CameraList& base = lists.front();
+  for (std::size_t i = 0; i < base.stamps.size(); ++i) {
+    FrameFiles frame{base.stamps[i], {base.files[i]}};
+    bool complete = true;
+    for (std::size_t c = 1; c < lists.size() && complete; ++c) {
+      const auto& s = lists[c].stamps;
+      auto it = std::lower_bound(s.begin(), s.end(), frame.t_ns);
+      std::size_t best = s.size();
+      if (it != s.end()) best = static_cast<std::size_t>(it - s.begin());
+      if (it != s.begin()) {
+        const auto prev = static_cast<std::size_t>(it - s.begin()) - 1;
+        if (best == s.size() || frame.t_ns - s[prev] < s[best] - frame.t_ns) best = prev;
+      }
+      if (best == s.size() || std::llabs(s[best] - frame.t_ns) > options.sync_tolerance_ns) {
+        complete = false;
+      } else {
+        frame.paths.push_back(lists[c].files[best]);
+      }
+    }
+    if (complete) {
+      frames_.push_back(std::move(frame));
+    } else {
+      ++unsynced_;
+    }
+  }
+  if (frames_.empty())
+    throw InputError("no image stamps of cam0 have partners in all cameras within the sync tolerance",
+                     {mav0_.string(), 0, ""});
+}
+
+void EurocReader::readImu() {
+  const fs::path dir = mav0_ / "imu0";
+  const fs::path yaml = dir / "sensor.yaml";
+  if (fs::exists(yaml)) {
+    const config::YamlFile file(yaml);
+    const auto& root = file.root();
+    if (file.has(root, "T_BS")) imu_calibration_.T_B_I = SE3::fromMatrix(file.rigidTransform(root, "T_BS"));
+    imu_calibration_.rate_hz = file.number(root, "rate_hz", imu_calibration_.rate_hz);
+    auto& n = imu_calibration_.noise;
+    n.gyro_noise_density = file.number(root, "gyroscope_noise_density", n.gyro_noise_density);
+    n.gyro_random_walk = file.number(root, "gyroscope_random_walk", n.gyro_random_walk);
+    n.accel_noise_density = file.number(root, "accelerometer_noise_density", n.accel_noise_density);
+    n.accel_random_walk = file.number(root, "accelerometer_random_walk", n.accel_random_walk);
+  }
+  const TextTable table = readTextTable(dir / "data.csv", Delimiter::Comma);
+  if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
+  std::vector<Timestamp> stamps;
+  imu_.reserve(table.rows.size());
+  for (const auto& row : table.rows) {
+    table.requireColumns(row, 7, "timestamp [ns], w_x, w_y, w_z, a_x, a_y, a_z");
+    ImuSample s;
+    s.t_ns = table.nanoseconds(row, 0, "timestamp");
+    s.gyr = {table.number(row, 1, "w_RS_S_x"), table.number(row, 2, "w_RS_S_y"), table.number(row, 3, "w_RS_S_z")};
+    s.acc = {table.number(row, 4, "a_RS_S_x"), table.number(row, 5, "a_RS_S_y"), table.number(row, 6, "a_RS_S_z")};
+    stamps.push_back(s.t_ns);
+    imu_.push_back(s);
+  }
+  requireIncreasing(table, stamps, "timestamp");
+}
+
+void EurocReader::selectWindow(const EurocReaderOptions& options) {
+  const Timestamp t0 = frames_.front().t_ns;
+  const Timestamp begin = t0 + fromSeconds(options.start_s);
+  const Timestamp end = options.end_s > 0.0 ? t0 + fromSeconds(options.end_s) : frames_.back().t_ns;
+  std::vector<FrameFiles> kept;
+  std::size_t index = 0;
+  for (auto& f : frames_) {
+    if (f.t_ns < begin || f.t_ns > end) continue;
+    if (index++ % static_cast<std::size_t>(options.stride) == 0) kept.push_back(std::move(f));
+  }
+  if (kept.empty())
+    throw InputError(fmt::format("no image frames between start_s {} and end_s {}", options.start_s, options.end_s),
+                     {mav0_.string(), 0, "start_s"});
+  frames_ = std::move(kept);
+  const auto cmp = [](const ImuSample& s, Timestamp t) { return s.t_ns < t; };
+  auto first = std::lower_bound(imu_.begin(), imu_.end(), frames_.front().t_ns, cmp);
+  auto last = std::lower_bound(imu_.begin(), imu_.end(), frames_.back().t_ns, cmp);
+  if (first != imu_.begin()) --first;
+  if (last != imu_.end()) ++last;
+  imu_begin_ = static_cast<std::size_t>(first - imu_.begin());
+  imu_end_ = static_cast<std::size_t>(last - imu_.begin());
+  rewind();
+}
+
+Timestamp EurocReader::firstFrameStamp() const { return frames_.front().t_ns; }
+Timestamp EurocReader::lastFrameStamp() const { return frames_.back().t_ns; }
+
+std::optional<Trajectory> EurocReader::groundTruth() const {
+  for (const char* folder : {"state_groundtruth_estimate0", "mocap0"}) {
+    const fs::path csv = mav0_ / folder / "data.csv";
+    if (fs::exists(csv)) return readTrajectory(csv, TrajectoryFormat::Asl);
+  }
+  return std::nullopt;
+}
+
+void EurocReader::rewind() {
+  next_imu_ = imu_begin_;
+  next_frame_ = 0;
+}
+
+std::optional<Measurement> EurocReader::next() {
+  const bool imu_left = next_imu_ < imu_end_;
+  const bool frame_left = next_frame_ < frames_.size();
+  if (!imu_left && !frame_left) return std::nullopt;
+  if (imu_left && (!frame_left || imu_[next_imu_].t_ns <= frames_[next_frame_].t_ns)) return imu_[next_imu_++];
+  const FrameFiles& f = frames_[next_frame_];
+  ImageFrame frame;
+  frame.t_ns = f.t_ns;
+  frame.seq = next_frame_++;
+  for (const auto& p : f.paths) frame.images.emplace_back(p, &readGrayImage);
+  return frame;
+}
+
+}  // namespace dlvins::io

@@ -1,0 +1,47 @@
+#include "dlvins/io/image_io.h"
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "dlvins/core/error.h"
+
+namespace dlvins::io {
+
+Image8U readGrayImage(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw InputError("image file not found", {path.string(), 0, ""});
+  cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (raw.empty()) throw InputError("not a decodable image", {path.string(), 0, ""});
+  cv::Mat gray;
+  if (raw.channels() == 3) {
+    cv::cvtColor(raw, gray, cv::COLOR_BGR2GRAY);
+  } else if (raw.channels() == 4) {
+    cv::cvtColor(raw, gray, cv::COLOR_BGRA2GRAY);
+  } else {
+    gray = raw;
+  }
+  if (gray.depth() == CV_16U) gray.convertTo(gray, CV_8U, 1.0 / 256.0);
+  if (gray.type() != CV_8UC1) throw InputError("unsupported pixel type (expected 8- or 16-bit)", {path.string(), 0, ""});
+  Image8U out;
+  out.width = gray.cols;
+  out.height = gray.rows;
+  out.channels = 1;
+  out.pixels.resize(static_cast<std::size_t>(gray.cols) * gray.rows);
+  for (int y = 0; y < gray.rows; ++y)
+    std::copy_n(gray.ptr<std::uint8_t>(y), gray.cols, out.pixels.data() + static_cast<std::size_t>(y) * gray.cols);
+  return out;
+}
+
+void writePng(const Image8U& image, const std::filesystem::path& path) {
+  const int type = image.channels == 3 ? CV_8UC3 : CV_8UC1;
+  const cv::Mat view(image.height, image.width, type, const_cast<std::uint8_t*>(image.pixels.data()));
+  bool ok = false;
+  try {
+    ok = cv::imwrite(path.string(), view);
+  } catch (const cv::Exception& e) {
+    throw InputError(std::string("cannot write image: ") + e.what(), {path.string(), 0, ""});
+  }
+  if (!ok) throw InputError("cannot write image", {path.string(), 0, ""});
+}
+
+}  // namespace dlvins::io

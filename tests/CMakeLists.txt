@@ -1,0 +1,27 @@
+add_library(dlvins_test_support STATIC support/test_paths.cpp)
+target_include_directories(dlvins_test_support PUBLIC ${PROJECT_SOURCE_DIR}/tests ${PROJECT_SOURCE_DIR}/src)
+target_compile_definitions(dlvins_test_support PUBLIC DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(dlvins_test_support PUBLIC GTest::gtest)
+
+dlvins_test(core_test
+  SOURCES unit/core/timestamp_test.cpp unit/core/lie_test.cpp unit/core/timing_test.cpp
+  DEPS dlvins::core)
+
+dlvins_test(camera_test
+  SOURCES unit/camera/camera_model_test.cpp unit/camera/camera_yaml_test.cpp
+  DEPS dlvins::camera opencv_core opencv_calib3d)
+target_include_directories(camera_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+dlvins_test(io_test
+  SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
+  DEPS dlvins::io)
+
+dlvins_test(eval_test
+  SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp
+          unit/eval/rpe_test.cpp
+  DEPS dlvins::eval nlohmann_json::nlohmann_json)
+
+dlvins_test(cli_test
+  SOURCES integration/cli_test.cpp
+  DEPS dlvins::io nlohmann_json::nlohmann_json)
+add_dependencies(cli_test dlvins)
