@@ -12,6 +12,5 @@ function(dlvins_test name)
   cmake_parse_arguments(T "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE ${T_DEPS} dlvins_test_support GTest::gtest GTest::gmock GTest::gtest_main dlvins_warnings)
-  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60
-                       PROPERTIES ENVIRONMENT "DLVINS_SOURCE_DIR=${PROJECT_SOURCE_DIR};DLVINS_BINARY=$<TARGET_FILE:dlvins>")
+  gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 endfunction()

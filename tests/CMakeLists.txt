@@ -9,7 +9,7 @@ dlvins_test(core_test
 
 dlvins_test(camera_test
   SOURCES unit/camera/camera_model_test.cpp unit/camera/camera_yaml_test.cpp
-  DEPS dlvins::camera opencv_core opencv_calib3d)
+  DEPS dlvins::camera opencv_core opencv_calib3d opencv_ccalib)
 target_include_directories(camera_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 dlvins_test(io_test
@@ -25,3 +25,4 @@ dlvins_test(cli_test
   SOURCES integration/cli_test.cpp
   DEPS dlvins::io nlohmann_json::nlohmann_json)
 add_dependencies(cli_test dlvins)
+target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include <Eigen/LU>
+
 #include <fmt/format.h>
 
 namespace dlvins::config {
@@ -60,18 +62,22 @@ std::string YamlFile::text(const YAML::Node& parent, std::string_view key) const
 }
 
 std::vector<double> YamlFile::numbers(const YAML::Node& parent, std::string_view key, std::size_t expected_size) const {
-  const YAML::Node node = require(parent, key);
-  if (!node.IsSequence()) throw InputError("expected a list of numbers", at(node, key));
+  return numberList(require(parent, key), key, expected_size);
+}
+
+std::vector<double> YamlFile::numberList(const YAML::Node& node, std::string_view field,
+                                         std::size_t expected_size) const {
+  if (!node.IsSequence()) throw InputError("expected a list of numbers", at(node, field));
   std::vector<double> out;
   for (std::size_t i = 0; i < node.size(); ++i) {
     double v = 0.0;
     if (!node[i].IsScalar() || !YAML::convert<double>::decode(node[i], v))
-      throw InputError(fmt::format("element {} is not a number", i), at(node[i], key));
-    if (!std::isfinite(v)) throw InputError(fmt::format("element {} is not finite", i), at(node[i], key));
+      throw InputError(fmt::format("element {} is not a number", i), at(node[i], field));
+    if (!std::isfinite(v)) throw InputError(fmt::format("element {} is not finite", i), at(node[i], field));
     out.push_back(v);
   }
   if (expected_size != 0 && out.size() != expected_size)
-    throw InputError(fmt::format("expected {} numbers, found {}", expected_size, out.size()), at(node, key));
+    throw InputError(fmt::format("expected {} numbers, found {}", expected_size, out.size()), at(node, field));
   return out;
 }
 
@@ -83,7 +89,8 @@ Eigen::Matrix4d YamlFile::rigidTransform(const YAML::Node& parent, std::string_v
     if (has(node, "rows") && integer(node, "rows") != 4) throw InputError("expected rows: 4", at(node, field + ".rows"));
     if (has(node, "cols") && integer(node, "cols") != 4) throw InputError("expected cols: 4", at(node, field + ".cols"));
     field += ".data";
-    v = numbers(node, "data", 16);
+    if (!has(node, "data")) throw InputError("missing key", at(node, field));
+    v = numberList(node["data"], field, 16);
   } else {
     v = numbers(parent, key, 16);
   }

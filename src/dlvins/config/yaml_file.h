@@ -41,6 +41,8 @@ class YamlFile {
   Eigen::Matrix4d rigidTransform(const YAML::Node& parent, std::string_view key) const;
 
  private:
+  std::vector<double> numberList(const YAML::Node& node, std::string_view field, std::size_t expected_size) const;
+
   std::string file_;
   YAML::Node root_;
 };

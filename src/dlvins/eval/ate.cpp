@@ -10,6 +10,7 @@ namespace dlvins::eval {
 io::Trajectory applyAlignment(const io::Trajectory& est, const Similarity& alignment) {
   io::Trajectory out = est;
   for (auto& T : out.poses) T = alignment.apply(T);
+  for (auto& R : out.raw_rotations) R = alignment.R * R;
   return out;
 }
 

@@ -146,12 +146,18 @@ RpeResult computeRpe(const io::Trajectory& gt, const io::Trajectory& est, const 
     throw InputError(fmt::format("delta {} {} gives no pose pairs among {} poses; try a smaller delta", options.delta,
                                  deltaUnitName(options.unit), r.poses),
                      {"", 0, "--delta"});
+  // On 4x4 matrices like evo (inverse by transpose), so raw KITTI rotations give evo's numbers.
+  const auto relative = [](const Eigen::Matrix4d& from, const Eigen::Matrix4d& to) {
+    Eigen::Matrix4d inv = Eigen::Matrix4d::Identity();
+    inv.topLeftCorner<3, 3>() = from.topLeftCorner<3, 3>().transpose();
+    inv.topRightCorner<3, 1>() = -(from.topLeftCorner<3, 3>().transpose() * from.topRightCorner<3, 1>());
+    return Eigen::Matrix4d(inv * to);
+  };
   for (const auto& [i, j] : r.id_pairs) {
-    const SE3 q_rel = g.poses[i].inverse() * g.poses[j];
-    const SE3 p_rel = e.poses[i].inverse() * e.poses[j];
-    const SE3 err = q_rel.inverse() * p_rel;
-    r.translation_errors.push_back(err.translation().norm());
-    r.rotation_errors.push_back(so3::angle(err.quaternion()) * 180.0 / std::numbers::pi);
+    const Eigen::Matrix4d err = relative(relative(g.matrix(i), g.matrix(j)), relative(e.matrix(i), e.matrix(j)));
+    r.translation_errors.push_back(err.topRightCorner<3, 1>().norm());
+    r.rotation_errors.push_back(so3::log(so3::orthonormalize(err.topLeftCorner<3, 3>())).norm() * 180.0 /
+                                std::numbers::pi);
   }
   r.translation = computeStats(r.translation_errors);
   r.rotation = computeStats(r.rotation_errors);

@@ -16,6 +16,7 @@ Trajectory Trajectory::subset(const std::vector<std::size_t>& ids) const {
     out.stamps.push_back(stamps[i]);
     out.poses.push_back(poses[i]);
     if (!stamps_s.empty()) out.stamps_s.push_back(stamps_s[i]);
+    if (!raw_rotations.empty()) out.raw_rotations.push_back(raw_rotations[i]);
     if (states) {
       out.states->velocity.push_back(states->velocity[i]);
       out.states->gyro_bias.push_back(states->gyro_bias[i]);
@@ -23,6 +24,12 @@ Trajectory Trajectory::subset(const std::vector<std::size_t>& ids) const {
     }
   }
   return out;
+}
+
+Eigen::Matrix4d Trajectory::matrix(std::size_t i) const {
+  Eigen::Matrix4d T = poses[i].matrix();
+  if (!raw_rotations.empty()) T.topLeftCorner<3, 3>() = raw_rotations[i];
+  return T;
 }
 
 Eigen::Matrix3Xd Trajectory::positions() const {

@@ -32,6 +32,10 @@ struct Trajectory {
   /// True for files without time (KITTI): stamps are pose indices and association is by index.
   bool index_stamps = false;
   std::optional<StateColumns> states;
+  /// Rotation blocks exactly as read, when the file stores matrices (KITTI writes them with
+  /// ~1e-7 non-orthonormality; `poses` holds the nearest rotation). evo computes relative poses
+  /// from the raw matrices, so RPE uses these to match it. Empty otherwise.
+  std::vector<Eigen::Matrix3d> raw_rotations;
   std::string source;  ///< file it came from, for messages
 
   /// Stamp i in seconds as evo sees it (see stamps_s).
@@ -42,6 +46,8 @@ struct Trajectory {
   bool empty() const { return poses.empty(); }
   /// Poses whose index is in `ids` (in that order), keeping states and flags.
   Trajectory subset(const std::vector<std::size_t>& ids) const;
+  /// Pose i as the 4x4 matrix evo works with (raw rotation block when there is one).
+  Eigen::Matrix4d matrix(std::size_t i) const;
   /// Positions as a 3xN matrix.
   Eigen::Matrix3Xd positions() const;
   /// Sum of distances between consecutive positions [m].

@@ -2,6 +2,8 @@
 
 #include <array>
 
+#include <Eigen/LU>
+
 #include <fmt/format.h>
 
 #include "dlvins/core/error.h"
@@ -91,6 +93,7 @@ Trajectory readKitti(const TextTable& t) {
       throw InputError(fmt::format("rotation block is not a rotation (determinant {:.6g})", det), t.at(row, "r11"));
     traj.stamps.push_back(index++);
     traj.poses.push_back(SE3::fromMatrix(T));
+    traj.raw_rotations.emplace_back(T.topLeftCorner<3, 3>());
   }
   return traj;
 }

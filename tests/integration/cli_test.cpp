@@ -1,0 +1,166 @@
+// Runs the dlvins binary like a user: help texts, JSON output, plots, and bad input.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "support/test_paths.h"
+
+namespace {
+
+using ::testing::HasSubstr;
+namespace t = dlvins::testing;
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int rc = -1;
+  std::string out;  // stdout and stderr together
+};
+
+CliRun dlvins(const std::string& args) {
+  // DLVINS_BINARY overrides the binary built beside this test (e.g. to test an installed one).
+  const char* env = std::getenv("DLVINS_BINARY");
+  CliRun r;
+  const std::string cmd = std::string(env ? env : DLVINS_BINARY_PATH) + " " + args + " 2>&1";
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, pipe)) r.out += buf;
+  const int status = ::pclose(pipe);
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string peers() { return (t::sharedDir() / "data/peer_trajectories").string(); }
+
+TEST(Cli, HelpExplainsEveryCommand) {
+  const CliRun top = dlvins("--help");
+  EXPECT_EQ(top.rc, 0);
+  for (const char* cmd : {"eval", "plot", "demo"}) EXPECT_THAT(top.out, HasSubstr(cmd));
+  const CliRun ate = dlvins("eval ate --help");
+  EXPECT_EQ(ate.rc, 0);
+  for (const char* opt : {"--gt", "--est", "--align", "--max-diff", "--offset", "--n-align", "--json", "--format"})
+    EXPECT_THAT(ate.out, HasSubstr(opt));
+  const CliRun rpe = dlvins("eval rpe --help");
+  EXPECT_EQ(rpe.rc, 0);
+  for (const char* opt : {"--delta", "--delta-unit", "--all-pairs"}) EXPECT_THAT(rpe.out, HasSubstr(opt));
+  const CliRun plot = dlvins("plot --help");
+  EXPECT_EQ(plot.rc, 0);
+  EXPECT_THAT(plot.out, HasSubstr("--label"));
+  EXPECT_EQ(dlvins("demo --help").rc, 0);
+  EXPECT_NE(dlvins("").rc, 0) << "a subcommand is required";
+  EXPECT_NE(dlvins("eval ate --gt x").rc, 0) << "--est is required";
+}
+
+TEST(Cli, EvalAteReproducesEvoAndWritesJson) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli");
+  const std::string vins = peers() + "/vinsmono_MH_01_kavehsgh";
+  const CliRun r = dlvins("eval ate --gt " + vins + "/ground_truth_leica_position.tum --est " + vins +
+                       "/vins_tum.txt --max-diff 0.1 --json " + (dir / "ate.json").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("rmse 0.140305 m"));
+  EXPECT_THAT(r.out, HasSubstr("pairs 771"));
+  std::ifstream in(dir / "ate.json");
+  const auto j = nlohmann::json::parse(in);
+  for (const char* key : {"pairs", "rmse", "mean", "median", "std", "min", "max", "scale", "gt_length_m", "failed"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["pairs"], 771);
+  EXPECT_NEAR(j["rmse"].get<double>(), 0.1403045640930528, 1e-9);
+  EXPECT_FALSE(j["failed"].get<bool>());
+}
+
+TEST(Cli, EvalRpeAndSim3) {
+  DLVINS_REQUIRE_SHARED();
+  const std::string kitti = peers() + "/evo_testdata";
+  const CliRun rpe = dlvins("eval rpe --gt " + kitti + "/KITTI_00_gt.txt --est " + kitti +
+                         "/KITTI_00_ORB.txt --delta 10 --delta-unit m");
+  ASSERT_EQ(rpe.rc, 0) << rpe.out;
+  EXPECT_THAT(rpe.out, HasSubstr("trans rmse 0.226261 m"));
+  const CliRun sim3 = dlvins("eval ate --align sim3 --gt " + kitti + "/KITTI_00_gt.txt --est " + kitti + "/KITTI_00_ORB.txt");
+  ASSERT_EQ(sim3.rc, 0) << sim3.out;
+  EXPECT_THAT(sim3.out, HasSubstr("rmse 0.937709 m"));
+}
+
+TEST(Cli, PlotWritesAPng) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli");
+  const std::string gt = (t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt").string();
+  const std::string rpg = peers() + "/rpg_euroc_vio";
+  const auto png = dir / "cmp.png";
+  const CliRun r = dlvins("plot --gt " + gt + " --est " + rpg + "/vio_mono_MH_01.txt --est " + rpg +
+                       "/vio_stereo_MH_01.txt --label mono --label stereo --align posyaw --out " + png.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::ifstream in(png, std::ios::binary);
+  char sig[8] = {};
+  in.read(sig, 8);
+  EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+  EXPECT_GT(fs::file_size(png), 20000u);
+  EXPECT_NE(dlvins("plot --gt " + gt + " --est " + rpg + "/vio_mono_MH_01.txt --label a --label b --out x.png").rc, 0);
+}
+
+TEST(Cli, DemoRunsEndToEnd) {
+  const auto dir = t::makeTempDir("cli");
+  const CliRun r = dlvins("demo --no-plot --out " + dir.string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("ATE (se3"));
+  EXPECT_TRUE(fs::exists(dir / "ate.json"));
+  // The demo's files are ordinary inputs for eval.
+  const CliRun ate = dlvins("eval ate --gt " + (dir / "ground_truth.csv").string() + " --est " +
+                         (dir / "estimate.tum").string() + " --align sim3");
+  EXPECT_EQ(ate.rc, 0) << ate.out;
+}
+
+/// Expects a non-zero exit and one error line naming `location` (file:line: field 'x').
+void expectError(const std::string& args, const std::string& location, const std::string& message) {
+  const CliRun r = dlvins(args);
+  EXPECT_NE(r.rc, 0) << args;
+  EXPECT_THAT(r.out, HasSubstr("error: " + location)) << r.out;
+  EXPECT_THAT(r.out, HasSubstr(message)) << r.out;
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("terminate called"))) << r.out;
+}
+
+TEST(CliBadInput, EachCaseNamesFileLineAndField) {
+  const auto dir = t::makeTempDir("cli");
+  const auto good = t::writeFile(dir / "good.tum", "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n3.0 2 0 0 0 0 0 1\n");
+  const std::string g = good.string();
+  expectError("eval ate --gt " + (dir / "missing.tum").string() + " --est " + g, (dir / "missing.tum").string(),
+              "file not found");
+  const auto malformed = t::writeFile(dir / "bad.tum", "1.0 0 0 0 0 0 0 1\n2.0 0 0 zz 0 0 0 1\n");
+  expectError("eval ate --gt " + g + " --est " + malformed.string(), malformed.string() + ":2: field 'tz'",
+              "not a number");
+  expectError("eval ate --format bag --gt " + g + " --est " + g, "field '--format'", "unknown trajectory format");
+  const auto odd = t::writeFile(dir / "odd.txt", "1 2 3 4 5\n");
+  expectError("eval ate --gt " + g + " --est " + odd.string(), odd.string() + ":1:", "cannot detect");
+  const auto back = t::writeFile(dir / "back.tum", "1.0 0 0 0 0 0 0 1\n3.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 0 1\n");
+  expectError("eval ate --gt " + g + " --est " + back.string(), back.string() + ":3: field 'timestamp'",
+              "non-monotonic");
+  const auto dup = t::writeFile(dir / "dup.tum", "1.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n");
+  expectError("eval ate --gt " + g + " --est " + dup.string(), dup.string() + ":2: field 'timestamp'", "duplicate");
+  const auto nan = t::writeFile(dir / "nan.tum", "1.0 0 0 0 0 0 0 1\n2.0 0 0 0 nan 0 0 1\n");
+  expectError("eval ate --gt " + g + " --est " + nan.string(), nan.string() + ":2: field 'qx'", "not finite");
+  const auto later = t::writeFile(dir / "later.tum", "100.0 0 0 0 0 0 0 1\n101.0 1 0 0 0 0 0 1\n");
+  expectError("eval ate --gt " + g + " --est " + later.string(), later.string() + ": field 'timestamp'",
+              "do not overlap");
+  expectError("eval ate --align se2 --gt " + g + " --est " + g, "field '--align'", "unknown alignment");
+  expectError("eval rpe --delta-unit parsec --gt " + g + " --est " + g, "field '--delta-unit'", "unknown delta unit");
+}
+
+TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {
+  const auto dir = t::makeTempDir("cli");
+  const auto a = t::writeFile(dir / "a.tum", "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n");
+  const auto b = t::writeFile(dir / "b.tum", "50.0 0 0 0 0 0 0 1\n51.0 1 0 0 0 0 0 1\n");
+  const CliRun r = dlvins("eval ate --gt " + a.string() + " --est " + b.string() + " --json " + (dir / "r.json").string());
+  EXPECT_NE(r.rc, 0);
+  std::ifstream in(dir / "r.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_TRUE(j["failed"].get<bool>());
+  EXPECT_EQ(j["pairs"], 0);
+}
+
+}  // namespace
