@@ -26,3 +26,7 @@ dlvins_test(cli_test
   DEPS dlvins::io nlohmann_json::nlohmann_json)
 add_dependencies(cli_test dlvins)
 target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+
+dlvins_test(sim_motion_test
+  SOURCES unit/sim/motion_test.cpp
+  DEPS dlvins::sim)

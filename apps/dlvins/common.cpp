@@ -7,7 +7,7 @@
 #include <unistd.h>
 
 #include "dlvins/core/error.h"
-#include "dlvins/io/atomic_write.h"
+#include "dlvins/core/atomic_write.h"
 #include "plot_script.h"
 
 namespace dlvins::app {
@@ -91,7 +91,7 @@ nlohmann::json ateJson(const eval::AteResult& r, const eval::AteOptions& o, bool
 }
 
 void writeJson(const nlohmann::json& json, const std::filesystem::path& path) {
-  io::writeFileAtomically(path, json.dump(2) + "\n");
+  writeFileAtomically(path, json.dump(2) + "\n");
 }
 
 namespace {
@@ -116,8 +116,8 @@ void runPlotScript(const nlohmann::json& description, const std::filesystem::pat
   std::filesystem::create_directories(dir);
   const auto script = dir / "plot_trajectories.py";
   const auto data = dir / "plot.json";
-  io::writeFileAtomically(script, plotScript());
-  io::writeFileAtomically(data, description.dump());
+  writeFileAtomically(script, plotScript());
+  writeFileAtomically(data, description.dump());
   if (png.has_parent_path()) std::filesystem::create_directories(png.parent_path());
   const std::string cmd = fmt::format("{} {} {} {} 2>&1", shellQuote(pythonInterpreter()), shellQuote(script.string()),
                                       shellQuote(data.string()), shellQuote(png.string()));

@@ -47,6 +47,7 @@ void writeJson(const nlohmann::json& json, const std::filesystem::path& path);
 void registerEval(CLI::App& app);
 void registerPlot(CLI::App& app);
 void registerDemo(CLI::App& app);
+void registerSimulate(CLI::App& app);
 
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   dlvins::app::registerEval(app);
   dlvins::app::registerPlot(app);
+  dlvins::app::registerSimulate(app);
   dlvins::app::registerDemo(app);
   try {
     app.parse(argc, argv);

@@ -1,5 +1,5 @@
 dlvins_module(core
-  SOURCES core/error.cpp core/timestamp.cpp core/so3.cpp core/se3.cpp core/timing.cpp core/image.cpp
+  SOURCES core/error.cpp core/timestamp.cpp core/so3.cpp core/se3.cpp core/timing.cpp core/image.cpp core/atomic_write.cpp
   DEPS Eigen3::Eigen fmt::fmt)
 
 dlvins_module(config
@@ -12,7 +12,7 @@ dlvins_module(camera
   DEPS dlvins::core dlvins::config)
 
 dlvins_module(io
-  SOURCES io/text_table.cpp io/atomic_write.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
+  SOURCES io/text_table.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
           io/euroc/euroc_reader.cpp
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
@@ -20,3 +20,8 @@ target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
   DEPS dlvins::core dlvins::io)
+
+dlvins_module(sim
+  SOURCES sim/texture.cpp sim/world.cpp sim/renderer.cpp
+          sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp
+  DEPS dlvins::core dlvins::camera dlvins::io Threads::Threads)

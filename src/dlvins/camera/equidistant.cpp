@@ -34,8 +34,7 @@ std::vector<double> Equidistant::parameters() const { return {fx_, fy_, cx_, cy_
 double Equidistant::distortTheta(double theta, double* derivative) const {
   const double t2 = theta * theta;
   const double poly = 1.0 + t2 * (k_[0] + t2 * (k_[1] + t2 * (k_[2] + t2 * k_[3])));
-  if (derivative)
-    *derivative = 1.0 + t2 * (3.0 * k_[0] + t2 * (5.0 * k_[1] + t2 * (7.0 * k_[2] + t2 * 9.0 * k_[3])));
+  if (derivative) *derivative = 1.0 + t2 * (3.0 * k_[0] + t2 * (5.0 * k_[1] + t2 * (7.0 * k_[2] + t2 * 9.0 * k_[3])));
   return theta * poly;
 }
 

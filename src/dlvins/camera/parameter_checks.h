@@ -2,8 +2,8 @@
 /// \file
 /// Parameter validation shared by the camera models (internal to the camera module).
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <initializer_list>
 #include <limits>
@@ -19,10 +19,9 @@ namespace dlvins::camera::detail {
 
 /// Throws InputError (field "parameters") unless `parameters` has `min_count`..`max_count` values,
 /// all finite, and the ones at `focal_indices` are > 0. Also checks the image size.
-inline void checkParameters(std::string_view model, int width, int height,
-                            const std::vector<double>& parameters, std::size_t min_count,
-                            std::size_t max_count, std::initializer_list<std::size_t> focal_indices,
-                            std::string_view order) {
+inline void checkParameters(std::string_view model, int width, int height, const std::vector<double>& parameters,
+                            std::size_t min_count, std::size_t max_count,
+                            std::initializer_list<std::size_t> focal_indices, std::string_view order) {
   if (width <= 0) throw InputError(fmt::format("{}: image width must be > 0, got {}", model, width), {"", 0, "width"});
   if (height <= 0)
     throw InputError(fmt::format("{}: image height must be > 0, got {}", model, height), {"", 0, "height"});
@@ -37,9 +36,9 @@ inline void checkParameters(std::string_view model, int width, int height,
       throw InputError(fmt::format("{}: parameter {} ({}) is not finite", model, i, order), {"", 0, "parameters"});
   for (const std::size_t i : focal_indices)
     if (!(parameters[i] > 0.0))
-      throw InputError(fmt::format("{}: focal length (parameter {} of {}) must be > 0, got {}", model, i, order,
-                                   parameters[i]),
-                       {"", 0, "parameters"});
+      throw InputError(
+          fmt::format("{}: focal length (parameter {} of {}) must be > 0, got {}", model, i, order, parameters[i]),
+          {"", 0, "parameters"});
 }
 
 /// Smallest s in (0, s_limit] where the polynomial c[0] + c[1] s + c[2] s^2 + ... stops being

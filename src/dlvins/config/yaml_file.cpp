@@ -10,6 +10,7 @@ namespace dlvins::config {
 
 YamlFile::YamlFile(const std::filesystem::path& path) : file_(path.string()) {
   if (!std::filesystem::exists(path)) throw InputError("file not found", {file_, 0, ""});
+  if (std::filesystem::is_directory(path)) throw InputError("is a directory, expected a YAML file", {file_, 0, ""});
   try {
     root_ = YAML::LoadFile(file_);
   } catch (const YAML::ParserException& e) {
@@ -62,10 +63,10 @@ std::string YamlFile::text(const YAML::Node& parent, std::string_view key) const
 }
 
 std::vector<double> YamlFile::numbers(const YAML::Node& parent, std::string_view key, std::size_t expected_size) const {
-  return numberList(require(parent, key), key, expected_size);
+  return numbersAt(require(parent, key), key, expected_size);
 }
 
-std::vector<double> YamlFile::numberList(const YAML::Node& node, std::string_view field,
+std::vector<double> YamlFile::numbersAt(const YAML::Node& node, std::string_view field,
                                          std::size_t expected_size) const {
   if (!node.IsSequence()) throw InputError("expected a list of numbers", at(node, field));
   std::vector<double> out;
@@ -82,29 +83,30 @@ std::vector<double> YamlFile::numberList(const YAML::Node& node, std::string_vie
 }
 
 Eigen::Matrix4d YamlFile::rigidTransform(const YAML::Node& parent, std::string_view key) const {
-  const YAML::Node node = require(parent, key);
-  std::vector<double> v;
+  YAML::Node data = require(parent, key);
   std::string field(key);
-  if (node.IsMap()) {
-    if (has(node, "rows") && integer(node, "rows") != 4) throw InputError("expected rows: 4", at(node, field + ".rows"));
-    if (has(node, "cols") && integer(node, "cols") != 4) throw InputError("expected cols: 4", at(node, field + ".cols"));
+  if (data.IsMap()) {
+    for (const char* size_key : {"cols", "rows"}) {
+      const std::string size_field = fmt::format("{}.{}", key, size_key);
+      if (!has(data, size_key)) throw InputError(fmt::format("missing key '{}'", size_key), at(data, size_field));
+      const int value = integer(data, size_key);
+      if (value != 4) throw InputError(fmt::format("expected 4, got {}", value), at(data[size_key], size_field));
+    }
     field += ".data";
-    if (!has(node, "data")) throw InputError("missing key", at(node, field));
-    v = numberList(node["data"], field, 16);
-  } else {
-    v = numbers(parent, key, 16);
+    if (!has(data, "data")) throw InputError("missing key 'data'", at(data, field));
+    data = data["data"];
   }
-  Eigen::Matrix4d T;
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c) T(r, c) = v[static_cast<std::size_t>(4 * r + c)];
+  const std::vector<double> v = numbersAt(data, field, 16);
+  const Eigen::Matrix4d T = Eigen::Map<const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>>(v.data());
   const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
-  const double orth = (R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
-  if (orth > 1e-3 || R.determinant() < 0.0)
-    throw InputError(fmt::format("rotation block is not a rotation (|R R^T - I| = {:.3g}, det = {:.4f})", orth,
-                                 R.determinant()),
-                     at(node, field));
+  const double orth = (R.transpose() * R - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orth > 1e-3 || R.determinant() <= 0.0)
+    throw InputError(fmt::format("rotation block is not a rotation (|R^T R - I| = {:.3g}, det = {:.4f}; tolerance "
+                                 "1e-3)",
+                                 orth, R.determinant()),
+                     at(data, field));
   if ((T.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).cwiseAbs().maxCoeff() > 1e-9)
-    throw InputError("last row must be [0, 0, 0, 1]", at(node, field));
+    throw InputError("last row must be [0, 0, 0, 1]", at(data, field));
   return T;
 }
 

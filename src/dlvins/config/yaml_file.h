@@ -36,12 +36,14 @@ class YamlFile {
   std::string text(const YAML::Node& parent, std::string_view key) const;
   /// A sequence of finite numbers; `expected_size` 0 accepts any length.
   std::vector<double> numbers(const YAML::Node& parent, std::string_view key, std::size_t expected_size = 0) const;
+  /// `node` itself as a list of finite numbers, errors reported as `field` (e.g. "T_BS.data").
+  std::vector<double> numbersAt(const YAML::Node& node, std::string_view field, std::size_t expected_size = 0) const;
   /// A 4x4 rigid transform, given as a 16-element row-major list or as {rows: 4, cols: 4, data: [...]}
-  /// (EuRoC's T_BS). The rotation must be orthonormal within 1e-3.
+  /// (EuRoC's T_BS). The rotation must be orthonormal within 1e-3, the last row (0, 0, 0, 1).
+  /// Errors name the offending value's line and the full key ("T_BS.data", "T_BS.rows").
   Eigen::Matrix4d rigidTransform(const YAML::Node& parent, std::string_view key) const;
 
  private:
-  std::vector<double> numberList(const YAML::Node& node, std::string_view field, std::size_t expected_size) const;
 
   std::string file_;
   YAML::Node root_;

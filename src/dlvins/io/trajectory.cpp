@@ -17,6 +17,7 @@ Trajectory Trajectory::subset(const std::vector<std::size_t>& ids) const {
     out.poses.push_back(poses[i]);
     if (!stamps_s.empty()) out.stamps_s.push_back(stamps_s[i]);
     if (!raw_rotations.empty()) out.raw_rotations.push_back(raw_rotations[i]);
+    if (!lines.empty()) out.lines.push_back(lines[i]);
     if (states) {
       out.states->velocity.push_back(states->velocity[i]);
       out.states->gyro_bias.push_back(states->gyro_bias[i]);

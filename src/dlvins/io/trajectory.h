@@ -36,7 +36,8 @@ struct Trajectory {
   /// ~1e-7 non-orthonormality; `poses` holds the nearest rotation). evo computes relative poses
   /// from the raw matrices, so RPE uses these to match it. Empty otherwise.
   std::vector<Eigen::Matrix3d> raw_rotations;
-  std::string source;  ///< file it came from, for messages
+  std::string source;      ///< file it came from, for messages
+  std::vector<int> lines;  ///< 1-based line of each pose in `source` (empty when made in memory)
 
   /// Stamp i in seconds as evo sees it (see stamps_s).
   double seconds(std::size_t i) const {

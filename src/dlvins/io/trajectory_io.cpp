@@ -7,7 +7,7 @@
 #include <fmt/format.h>
 
 #include "dlvins/core/error.h"
-#include "dlvins/io/atomic_write.h"
+#include "dlvins/core/atomic_write.h"
 #include "dlvins/io/text_table.h"
 
 namespace dlvins::io {
@@ -41,7 +41,9 @@ void requireExactly(const TextTable& t, const TextRow& row, std::size_t n, std::
 Trajectory readTum(const TextTable& t, bool with_orientation) {
   Trajectory traj;
   traj.has_orientation = with_orientation;
-  const std::size_t n = with_orientation ? 8 : 4;
+  // TUM files may carry extra columns after qw (e.g. KAIST VIO's covariances): they are ignored,
+  // but every row must have as many as the first.
+  const std::size_t n = with_orientation ? std::max<std::size_t>(8, t.rows.front().fields.size()) : 4;
   const std::string_view layout = with_orientation ? "TUM: t x y z qx qy qz qw" : "t x y z";
   for (const auto& row : t.rows) {
     requireExactly(t, row, n, layout);
@@ -133,8 +135,9 @@ TrajectoryFormat detectTrajectoryFormat(const std::filesystem::path& path) {
     case 12: return TrajectoryFormat::Kitti;
     case 4: return TrajectoryFormat::TumXyz;
     default:
-      throw InputError(fmt::format("cannot detect the trajectory format from {} columns (TUM has 8, KITTI 12, "
-                                   "t x y z 4, ASL is comma-separated); pass --format",
+      if (row.fields.size() > 8) return TrajectoryFormat::Tum;  // TUM with extra columns
+      throw InputError(fmt::format("cannot detect the trajectory format from {} columns (TUM has 8 or more, KITTI "
+                                   "12, t x y z 4, ASL is comma-separated); pass --format",
                                    row.fields.size()),
                        {path.string(), row.line, ""});
   }
@@ -160,6 +163,8 @@ Trajectory readTrajectory(const std::filesystem::path& path, const TrajectoryRea
   }
   requireIncreasing(table, traj.stamps, "timestamp", options.allow_duplicate_stamps);
   traj.source = path.string();
+  traj.lines.reserve(table.rows.size());
+  for (const auto& row : table.rows) traj.lines.push_back(row.line);
   return traj;
 }
 

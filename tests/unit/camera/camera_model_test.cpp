@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-#include <limits>
 #include <iostream>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <string>
@@ -40,26 +40,43 @@ struct ModelCase {
 };
 
 // EuRoC MH_01 cam0 (the real sensor.yaml).
-const ModelCase kEuroc{"euroc_cam0_radtan", "pinhole-radtan", 752, 480,
+const ModelCase kEuroc{"euroc_cam0_radtan",
+                       "pinhole-radtan",
+                       752,
+                       480,
                        {458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05},
                        60.0 * std::numbers::pi / 180.0};
 // EuRoC cam0 with an OpenCV-style k3 added.
-const ModelCase kEurocK3{"radtan_k3", "pinhole-radtan", 752, 480,
-                         {458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05,
-                          -0.0021},
-                         60.0 * std::numbers::pi / 180.0};
+const ModelCase kEurocK3{
+    "radtan_k3",
+    "pinhole-radtan",
+    752,
+    480,
+    {458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, -0.0021},
+    60.0 * std::numbers::pi / 180.0};
 // TUM-VI cam0 (512x512 KB4 fisheye, ~195 degree field of view).
-const ModelCase kTumVi{"tumvi_cam0_kb4", "equidistant", 512, 512,
+const ModelCase kTumVi{"tumvi_cam0_kb4",
+                       "equidistant",
+                       512,
+                       512,
                        {190.978, 190.973, 254.932, 256.897, 0.00348239, 0.000715035, -0.00205324, 0.000202937},
                        110.0 * std::numbers::pi / 180.0};
 // A catadioptric-like MEI camera (xi > 1) with a small radial-tangential distortion.
-const ModelCase kMei{"mei_xi1.5", "mei", 752, 480,
+const ModelCase kMei{"mei_xi1.5",
+                     "mei",
+                     752,
+                     480,
                      {1.5, 750.0, 750.0, 376.0, 240.0, -0.05, 0.01, 0.0003, -0.0002},
                      120.0 * std::numbers::pi / 180.0};
 // MEI with xi < 1 (typical wide-angle fit).
-const ModelCase kMeiSmallXi{"mei_xi0.8", "mei", 640, 480,
+const ModelCase kMeiSmallXi{"mei_xi0.8",
+                            "mei",
+                            640,
+                            480,
                             {0.8, 480.0, 482.0, 321.0, 239.0, -0.12, 0.03, -0.0004, 0.0005},
                             110.0 * std::numbers::pi / 180.0};
+
+void PrintTo(const ModelCase& c, std::ostream* os) { *os << c.label; }
 
 std::unique_ptr<CameraModel> make(const ModelCase& c) {
   return makeCameraModel(c.name, c.width, c.height, c.parameters);
@@ -341,9 +358,9 @@ TEST(OpenCvParity, MeiUnprojectMatchesCvOmnidirUndistortPoints) {
       const Vector3d cv_bearing = Vector3d(normalized[i].x, normalized[i].y, 1.0).normalized();
       max_err = std::max(max_err, (bearing - cv_bearing).norm());
     }
-    // OpenCV stops after 20 fixed-point steps, so it is not converged to full precision.
+    // OpenCV stops after 20 fixed-point steps; with this mild distortion that is converged.
     report(c.label + "_vs_cv_omnidir_undistortPoints_max", max_err, "(unit vector)");
-    EXPECT_LT(max_err, 1e-8);
+    EXPECT_LT(max_err, 1e-12);
   }
 }
 

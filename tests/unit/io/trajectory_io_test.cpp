@@ -124,12 +124,28 @@ TEST(TrajectoryIo, ReadsTheSharedFilesOfEveryFormat) {
 
 TEST(TrajectoryIo, ExplicitFormatOverridesDetection) {
   const auto dir = t::makeTempDir("traj");
-  // 12 columns would be detected as KITTI; as TUM it is the wrong column count on line 2.
+  // 12 columns are detected as KITTI; read as TUM they are a pose with four extra columns.
   const auto path = t::writeFile(dir / "x.txt", "# header\n1 0 0 0 0 1 0 0 0 0 1 0\n");
-  EXPECT_EQ(readTrajectory(path).size(), 1u);
-  expectInputError(path, 2, "", "expected 8 columns", TrajectoryFormat::Tum);
+  EXPECT_TRUE(readTrajectory(path).index_stamps);
+  const Trajectory tum = readTrajectory(path, TrajectoryFormat::Tum);
+  EXPECT_FALSE(tum.index_stamps);
+  EXPECT_EQ(tum.stamps[0], kNsPerSecond);
+  // As t-x-y-z the column count is wrong on line 2.
+  expectInputError(path, 2, "", "expected 4 columns", TrajectoryFormat::TumXyz);
   EXPECT_EQ(parseTrajectoryFormat("euroc"), TrajectoryFormat::Asl);
   EXPECT_THROW(parseTrajectoryFormat("bag"), InputError);
+}
+
+TEST(TrajectoryIo, TumWithExtraColumnsIgnoresThem) {
+  const auto dir = t::makeTempDir("traj");
+  // KAIST VIO ground truth: TUM plus 12 covariance columns.
+  const auto path = t::writeFile(dir / "k.txt", "# timestamp(s) tx ty tz qx qy qz qw Pr11 Pr12\n"
+                                                "1.5 1 2 3 0 0 0 1 0.1 0.2\n2.5 1 2 4 0 0 0 1 0.1 0.2\n");
+  const Trajectory traj = readTrajectory(path);
+  ASSERT_EQ(traj.size(), 2u);
+  EXPECT_DOUBLE_EQ(traj.poses[1].translation().z(), 4.0);
+  const auto ragged = t::writeFile(dir / "r.txt", "1.5 1 2 3 0 0 0 1 0.1 0.2\n2.5 1 2 4 0 0 0 1\n");
+  expectInputError(ragged, 2, "", "expected 10 columns");
 }
 
 TEST(TrajectoryIoBadInput, MissingFile) {

@@ -1,4 +1,4 @@
-#include "dlvins/io/atomic_write.h"
+#include "dlvins/core/atomic_write.h"
 
 #include <fstream>
 #include <system_error>
@@ -7,7 +7,7 @@
 
 #include "dlvins/core/error.h"
 
-namespace dlvins::io {
+namespace dlvins {
 
 void writeFileAtomically(const std::filesystem::path& path, std::string_view content) {
   std::error_code ec;
@@ -34,4 +34,4 @@ void writeFileAtomically(const std::filesystem::path& path, std::string_view con
   }
 }
 
-}  // namespace dlvins::io
+}  // namespace dlvins

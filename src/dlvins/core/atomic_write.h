@@ -5,10 +5,10 @@
 #include <filesystem>
 #include <string_view>
 
-namespace dlvins::io {
+namespace dlvins {
 
 /// Writes `content` to a temporary file beside `path` and renames it over `path`. Creates parent
 /// directories. Throws InputError naming the path when it cannot be written.
 void writeFileAtomically(const std::filesystem::path& path, std::string_view content);
 
-}  // namespace dlvins::io
+}  // namespace dlvins

@@ -1,0 +1,263 @@
+#include "dlvins/sim/sequence_writer.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <mutex>
+#include <numbers>
+#include <thread>
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include "dlvins/camera/camera_yaml.h"
+#include "dlvins/core/error.h"
+#include "dlvins/core/atomic_write.h"
+#include "dlvins/io/image_io.h"
+#include "dlvins/io/trajectory_io.h"
+
+namespace dlvins::sim {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kMarker = "dlvins_simulation.yaml";
+
+Eigen::Matrix4d rowMajor(const double (&v)[16]) {
+  Eigen::Matrix4d T;
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) T(r, c) = v[4 * r + c];
+  return T;
+}
+
+/// Deterministic per-image random stream, independent of thread scheduling.
+std::uint64_t imageSeed(std::uint64_t seed, std::size_t frame, std::size_t cam) {
+  std::uint64_t x = seed * 0x9E3779B97F4A7C15ULL ^ (frame * 0xBF58476D1CE4E5B9ULL + cam * 0x94D049BB133111EBULL);
+  x ^= x >> 31;
+  return x * 0xD6E8FEB86659FD93ULL;
+}
+
+double gainAt(const SimulationOptions& o, double t, std::size_t cam) {
+  const double a = o.exposure_variation;
+  return o.photometry.gain * (1.0 + a * std::sin(2.0 * std::numbers::pi * t / 9.7 + 0.3) +
+                              0.4 * a * std::sin(2.0 * std::numbers::pi * t / 3.1)) *
+         (cam == 0 ? 1.0 : 0.96);
+}
+
+void prepareOutput(const fs::path& out) {
+  std::error_code ec;
+  if (fs::exists(out, ec)) {
+    if (!fs::is_directory(out)) throw InputError("exists and is not a folder", {out.string(), 0, "--out"});
+    const bool empty = fs::is_empty(out, ec);
+    if (!empty && !fs::exists(out / kMarker))
+      throw InputError("exists, is not empty and is not a dlvins simulation; refusing to replace it",
+                       {out.string(), 0, "--out"});
+  }
+  const fs::path parent = fs::absolute(out).parent_path();
+  fs::create_directories(parent, ec);
+  if (ec || ::access(parent.c_str(), W_OK) != 0)
+    throw InputError("output folder is not writable", {parent.string(), 0, "--out"});
+}
+
+std::string imuSensorYaml(const ImuSynthOptions& imu) {
+  return fmt::format(
+      "#Default imu sensor yaml file\n"
+      "sensor_type: imu\n"
+      "comment: dlvins simulated IMU (EuRoC ADIS16448 noise model)\n\n"
+      "# Sensor extrinsics wrt. the body-frame.\n"
+      "T_BS:\n  cols: 4\n  rows: 4\n"
+      "  data: [1.0, 0.0, 0.0, 0.0,\n         0.0, 1.0, 0.0, 0.0,\n         0.0, 0.0, 1.0, 0.0,\n"
+      "         0.0, 0.0, 0.0, 1.0]\n"
+      "rate_hz: {}\n\n"
+      "# inertial sensor noise model parameters (static)\n"
+      "gyroscope_noise_density: {}     # [ rad / s / sqrt(Hz) ]   ( gyro \"white noise\" )\n"
+      "gyroscope_random_walk: {}       # [ rad / s^2 / sqrt(Hz) ] ( gyro bias diffusion )\n"
+      "accelerometer_noise_density: {}  # [ m / s^2 / sqrt(Hz) ]   ( accel \"white noise\" )\n"
+      "accelerometer_random_walk: {}    # [ m / s^3 / sqrt(Hz) ].  ( accel bias diffusion )\n",
+      imu.rate_hz, imu.noise_free ? 0.0 : imu.noise.gyro_noise_density,
+      imu.noise_free ? 0.0 : imu.noise.gyro_random_walk, imu.noise_free ? 0.0 : imu.noise.accel_noise_density,
+      imu.noise_free ? 0.0 : imu.noise.accel_random_walk);
+}
+
+void writeImuCsv(const ImuSequence& imu, const fs::path& path) {
+  fmt::memory_buffer b;
+  fmt::format_to(std::back_inserter(b),
+                 "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                 "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+  for (const auto& s : imu.samples)
+    fmt::format_to(std::back_inserter(b), "{},{},{},{},{},{},{}\n", s.t_ns, s.gyr.x(), s.gyr.y(), s.gyr.z(), s.acc.x(),
+                   s.acc.y(), s.acc.z());
+  writeFileAtomically(path, std::string_view(b.data(), b.size()));
+}
+
+}  // namespace
+
+std::vector<camera::CameraCalibration> builtinCameras(const std::string& name, bool stereo) {
+  // EuRoC MH_01 cam0 / cam1 (VI-Sensor MT9M034), from their sensor.yaml files.
+  static const double kTBC0[16] = {0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975,
+                                   0.999557249008,  0.0149672133247, 0.025715529948,   -0.064676986768,
+                                   -0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949,
+                                   0.0, 0.0, 0.0, 1.0};
+  static const double kTBC1[16] = {0.0125552670891, -0.999755099723, 0.0182237714554, -0.0198435579556,
+                                   0.999598781151,  0.0130119051815, 0.0251588363115, 0.0453689425024,
+                                   -0.0253898008918, 0.0179005838253, 0.999517347078, 0.00786212447038,
+                                   0.0, 0.0, 0.0, 1.0};
+  std::vector<camera::CameraCalibration> cams;
+  for (int c = 0; c < (stereo ? 2 : 1); ++c) {
+    camera::CameraCalibration cal;
+    cal.name = fmt::format("cam{}", c);
+    cal.rate_hz = 20.0;
+    cal.T_B_C = SE3::fromMatrix(rowMajor(c == 0 ? kTBC0 : kTBC1));
+    if (name == "euroc") {
+      cal.model = c == 0 ? camera::makeCameraModel("pinhole-radtan", 752, 480,
+                                                   {458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+                                                    0.00019359, 1.76187114e-05})
+                         : camera::makeCameraModel("pinhole-radtan", 752, 480,
+                                                   {457.587, 456.134, 379.999, 255.238, -0.28368365, 0.07451284,
+                                                    -0.00010473, -3.55590700e-05});
+    } else if (name == "fisheye") {
+      // TUM-VI cam0/cam1-like Kannala-Brandt intrinsics at 512x512.
+      cal.model = c == 0 ? camera::makeCameraModel("equidistant", 512, 512,
+                                                   {190.978, 190.973, 254.932, 256.897, 0.00348239, 0.000715035,
+                                                    -0.00205324, 0.000202937})
+                         : camera::makeCameraModel("equidistant", 512, 512,
+                                                   {190.442, 190.434, 252.597, 254.917, 0.00340032, 0.00176604,
+                                                    -0.00266649, 0.000329402});
+    } else {
+      throw InputError(fmt::format("unknown camera '{}' (known: euroc, fisheye)", name), {"", 0, "--camera"});
+    }
+    cams.push_back(std::move(cal));
+  }
+  return cams;
+}
+
+SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& o) {
+  const auto t_start = std::chrono::steady_clock::now();
+  if (!(o.camera_rate_hz > 0.0 && o.camera_rate_hz <= 1000.0))
+    throw InputError("must be in (0, 1000] Hz", {"", 0, "--camera-rate"});
+  if (o.motion_blur_s < 0.0) throw InputError("must be >= 0", {"", 0, "--motion-blur"});
+  const std::vector<camera::CameraCalibration> cams = builtinCameras(o.camera, o.stereo);
+  const Motion motion = buildMotion(o.motion);
+  prepareOutput(out);
+
+  // Sample the motion: IMU and ground truth on the IMU grid, camera frames on every k-th IMU stamp.
+  const ImuSequence imu = synthesizeImu(motion.spline, motion.begin_ns, motion.end_ns, o.imu);
+  io::Trajectory gt;
+  gt.states.emplace();
+  std::vector<Eigen::Vector3d> positions;
+  for (std::size_t i = 0; i < imu.samples.size(); ++i) {
+    const SplineSample s = motion.spline.sample(imu.samples[i].t_ns);
+    gt.stamps.push_back(imu.samples[i].t_ns);
+    gt.poses.push_back(s.T_W_B);
+    gt.states->velocity.push_back(s.v_W);
+    gt.states->gyro_bias.push_back(imu.gyro_bias[i]);
+    gt.states->accel_bias.push_back(imu.accel_bias[i]);
+    for (const auto& cam : cams) positions.push_back((s.T_W_B * cam.T_B_C).translation());
+  }
+  const Timestamp frame_step = fromSeconds(1.0 / o.camera_rate_hz);
+  std::vector<Timestamp> frames;
+  for (Timestamp t = motion.begin_ns; t <= motion.end_ns; t += frame_step) frames.push_back(t);
+
+  WorldOptions world_options = o.world;
+  world_options.seed = o.seed;
+  const auto world = World::build(positions, world_options);
+
+  // Everything goes into a temporary sibling folder first.
+  const fs::path final_dir = fs::absolute(out);
+  const fs::path tmp = final_dir.parent_path() / fmt::format(".{}.partial-{}", final_dir.filename().string(), ::getpid());
+  fs::remove_all(tmp);
+  const fs::path mav0 = tmp / "mav0";
+  try {
+    for (std::size_t c = 0; c < cams.size(); ++c) fs::create_directories(mav0 / cams[c].name / "data");
+    fs::create_directories(mav0 / "imu0");
+    fs::create_directories(mav0 / "state_groundtruth_estimate0");
+
+    std::vector<std::unique_ptr<Renderer>> renderers;
+    for (const auto& cam : cams) renderers.push_back(std::make_unique<Renderer>(world, cam.model));
+    const auto t_render = std::chrono::steady_clock::now();
+    std::atomic<std::size_t> next{0};
+    std::exception_ptr failure;
+    std::mutex failure_mutex;
+    const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+    {
+      std::vector<std::jthread> workers;
+      for (int w = 0; w < threads; ++w) {
+        workers.emplace_back([&] {
+          std::vector<float> radiance;
+          std::vector<SE3> poses;
+          Image8U image;
+          try {
+            for (std::size_t k = next++; k < frames.size(); k = next++) {
+              for (std::size_t c = 0; c < cams.size(); ++c) {
+                poses.clear();
+                const int n = o.motion_blur_s > 0.0 ? std::max(2, o.blur_samples) : 1;
+                for (int j = 0; j < n; ++j) {
+                  const double off = n == 1 ? 0.0 : o.motion_blur_s * (static_cast<double>(j) / (n - 1) - 0.5);
+                  poses.push_back(motion.spline.pose(frames[k] + fromSeconds(off)) * cams[c].T_B_C);
+                }
+                renderers[c]->renderRadiance(poses, radiance, nullptr);
+                PhotometricOptions photometry = o.photometry;
+                photometry.gain = gainAt(o, toSeconds(frames[k] - motion.begin_ns), c);
+                std::mt19937_64 rng(imageSeed(o.seed, k, c));
+                renderers[c]->expose(radiance, photometry, rng, image);
+                io::writePng(image, mav0 / cams[c].name / "data" / fmt::format("{}.png", frames[k]));
+              }
+            }
+          } catch (...) {
+            std::lock_guard lock(failure_mutex);
+            if (!failure) failure = std::current_exception();
+            next = frames.size();
+          }
+        });
+      }
+    }
+    if (failure) std::rethrow_exception(failure);
+    const double render_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_render).count();
+
+    for (const auto& cam : cams) {
+      fmt::memory_buffer b;
+      fmt::format_to(std::back_inserter(b), "#timestamp [ns],filename\n");
+      for (const Timestamp t : frames) fmt::format_to(std::back_inserter(b), "{},{}.png\n", t, t);
+      writeFileAtomically(mav0 / cam.name / "data.csv", std::string_view(b.data(), b.size()));
+      camera::saveEurocSensorYaml(cam, mav0 / cam.name / "sensor.yaml",
+                                  fmt::format("dlvins simulated {} ({})", cam.name, o.camera));
+    }
+    writeImuCsv(imu, mav0 / "imu0/data.csv");
+    writeFileAtomically(mav0 / "imu0/sensor.yaml", imuSensorYaml(o.imu));
+    io::writeTrajectory(gt, mav0 / "state_groundtruth_estimate0/data.csv", io::TrajectoryFormat::Asl);
+    writeFileAtomically(mav0 / "body.yaml", "comment: dlvins simulated body (IMU frame)\n");
+    writeFileAtomically(
+        tmp / kMarker,
+        fmt::format("# Written by dlvins simulate; its presence lets a later run replace this folder.\n"
+                    "profile: \"{}\"\npreset: {}\nworld: {}\ncamera: {}\nstereo: {}\nseed: {}\nduration_s: {}\n"
+                    "noise_free_imu: {}\nmotion_blur_s: {}\nframes: {}\n",
+                    o.motion.profile, o.motion.profile.empty() ? o.motion.preset : "", o.world.name, o.camera,
+                    o.stereo, o.seed, motion.durationS(), o.imu.noise_free, o.motion_blur_s, frames.size()));
+
+    // Swap into place: the old sequence (if any) goes only after the new one is complete.
+    std::error_code ec;
+    if (fs::exists(final_dir)) {
+      const fs::path old = final_dir.parent_path() / fmt::format(".{}.old-{}", final_dir.filename().string(), ::getpid());
+      fs::rename(final_dir, old);
+      fs::rename(tmp, final_dir);
+      fs::remove_all(old, ec);
+    } else {
+      fs::rename(tmp, final_dir);
+    }
+    SimulationReport r;
+    r.frames = frames.size();
+    r.imu_samples = imu.samples.size();
+    r.duration_s = motion.durationS();
+    r.path_length_m = gt.pathLength();
+    r.render_wall_s = render_s;
+    r.total_wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    return r;
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    throw;
+  }
+}
+
+}  // namespace dlvins::sim

@@ -1,0 +1,53 @@
+#pragma once
+/// \file
+/// `dlvins simulate`: motion -> IMU + rendered stereo images -> a complete EuRoC/ASL folder with
+/// exact ground truth (p, q, v, b_w, b_a), readable unchanged by any EuRoC reader.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "dlvins/camera/camera_model.h"
+#include "dlvins/sim/imu_synthesizer.h"
+#include "dlvins/sim/motion_profile.h"
+#include "dlvins/sim/renderer.h"
+#include "dlvins/sim/world.h"
+
+namespace dlvins::sim {
+
+struct SimulationOptions {
+  MotionOptions motion;
+  WorldOptions world;
+  ImuSynthOptions imu;
+  /// "euroc" (EuRoC's pinhole + radial-tangential cam0/cam1, 752x480) or "fisheye" (equidistant
+  /// KB4, TUM-VI-like 512x512, same extrinsics). InputError (field "--camera") otherwise.
+  std::string camera = "euroc";
+  bool stereo = true;
+  double camera_rate_hz = 20.0;
+  PhotometricOptions photometry;
+  double exposure_variation = 0.15;  ///< amplitude of the slow gain changes over time [-]
+  double motion_blur_s = 0.0;        ///< exposure time for motion blur [s]; 0 = sharp images
+  int blur_samples = 5;              ///< poses averaged per blurred image
+  std::uint64_t seed = 1;
+  int threads = 0;                   ///< rendering threads; 0 = all cores
+};
+
+struct SimulationReport {
+  std::size_t frames = 0;
+  std::size_t imu_samples = 0;
+  double duration_s = 0.0;
+  double path_length_m = 0.0;
+  double render_wall_s = 0.0;  ///< rendering + PNG writing
+  double total_wall_s = 0.0;
+};
+
+/// The built-in cameras (EuRoC's calibration, copied from its cam0/cam1 sensor.yaml).
+std::vector<camera::CameraCalibration> builtinCameras(const std::string& name, bool stereo);
+
+/// Writes the sequence into `out` (creating it). The work happens in a sibling temporary folder
+/// that is renamed at the end, so a failed run leaves nothing that looks like a sequence. An
+/// existing `out` is replaced only if it is empty or an earlier dlvins simulation.
+SimulationReport simulateSequence(const std::filesystem::path& out, const SimulationOptions& options);
+
+}  // namespace dlvins::sim
