@@ -37,6 +37,11 @@ include(cmake/dlvins_helpers.cmake)
 add_subdirectory(src/dlvins)
 add_subdirectory(apps/dlvins)
 
+if(DLVINS_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
 if(DLVINS_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)

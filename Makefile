@@ -25,8 +25,11 @@ demo: build
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_FLAGS)
 
+# Benchmarks print figures; targets live here, not in unit tests.
 bench: build
-	@echo "no benchmarks yet (they arrive with the simulator and the estimator)"
+	$(BUILD_DIR)/bench/render_bench --benchmark_min_time=0.5
+	@echo "== simulate: 60 s stereo sequence (1,200 stereo pairs), target < 60 s on 2 cores"
+	/usr/bin/time -f "simulate wall %e s, peak RSS %M KiB" $(BUILD_DIR)/dlvins simulate --preset handheld --duration 60 --out build/bench/sim_handheld_60s
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

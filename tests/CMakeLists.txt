@@ -30,3 +30,11 @@ target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dl
 dlvins_test(sim_motion_test
   SOURCES unit/sim/motion_test.cpp
   DEPS dlvins::sim)
+
+dlvins_test(sim_sequence_test
+  SOURCES integration/simulate_test.cpp
+  DEPS dlvins::sim dlvins::io)
+
+dlvins_test(imu_test
+  SOURCES unit/imu/preintegration_test.cpp
+  DEPS dlvins::imu dlvins::sim)

@@ -1,5 +1,5 @@
-// dlvins demo: the built-in default job. Until the simulator and estimator land, it builds an
-// example trajectory with known truth, evaluates it like a real run and plots it.
+// dlvins demo: the built-in default job. It simulates the default sequence and, until the
+// estimator lands, evaluates an example estimate with known errors against its ground truth.
 #include <memory>
 #include <numbers>
 
@@ -9,24 +9,42 @@
 #include "dlvins/core/so3.h"
 #include "dlvins/eval/rpe.h"
 #include "dlvins/eval/synthetic_trajectory.h"
+#include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/sim/sequence_writer.h"
 
 namespace dlvins::app {
 namespace {
 
 struct DemoArgs {
   std::string out = "build/demo";
+  double duration_s = 20.0;
   bool plot = true;
 };
 
 void runDemo(const DemoArgs& a) {
   const std::filesystem::path out = a.out;
-  const io::Trajectory gt = eval::makeFigureEight(60.0, 200.0);
+  // 1. Simulate the default sequence (EuRoC layout, exact ground truth).
+  sim::SimulationOptions so;
+  so.motion.preset = "handheld";
+  so.motion.duration_s = a.duration_s;
+  const auto seq = out / "sequence";
+  fmt::print("simulating {} s of stereo + IMU (preset handheld, world room) into {}\n", a.duration_s, seq.string());
+  const sim::SimulationReport sr = sim::simulateSequence(seq, so);
+  fmt::print("  {} stereo frames, {} IMU samples, path {:.1f} m, rendered in {:.1f} s\n", sr.frames, sr.imu_samples,
+             sr.path_length_m, sr.render_wall_s);
+  io::EurocReader reader(seq);
+  const io::Trajectory gt = *reader.groundTruth();
+  fmt::print("  read back: {} frames, {} cameras, {} ground-truth poses\n", reader.frameCount(),
+             reader.cameras().size(), gt.size());
+  // 2. Until the estimator lands, evaluate an example estimate with known errors against it.
+  fmt::print("evaluating an example estimate (drift + noise, known by construction) against the ground truth\n");
   eval::EstimatePerturbation p;
   p.frame.R = so3::exp(Eigen::Vector3d(0.0, 0.0, 0.6));
   p.frame.t = Eigen::Vector3d(2.0, -1.0, 0.5);
   p.frame.scale = 1.0;
   const io::Trajectory est = eval::perturbEstimate(gt, p);
   const auto gt_path = out / "ground_truth.csv";
+
   const auto est_path = out / "estimate.tum";
   io::writeTrajectory(gt, gt_path, io::TrajectoryFormat::Asl);
   io::writeTrajectory(est, est_path, io::TrajectoryFormat::Tum);
@@ -55,7 +73,7 @@ void runDemo(const DemoArgs& a) {
   writeJson(summary, out / "ate.json");
   if (a.plot) {
     eval::AteOptions o;
-    runPlotScript(plotDescription(gt_file, {est_file}, {"example estimate"}, o, "dlvins demo: figure-eight example"),
+    runPlotScript(plotDescription(gt_file, {est_file}, {"example estimate"}, o, "dlvins demo: simulated handheld sequence"),
                   out / "trajectory.png");
     fmt::print("wrote {}\n", (out / "trajectory.png").string());
   }
@@ -67,8 +85,11 @@ void runDemo(const DemoArgs& a) {
 void registerDemo(CLI::App& app) {
   auto args = std::make_shared<DemoArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "demo", "Run the built-in default job: make an example trajectory with known truth, evaluate and plot it");
+      "demo",
+      "Run the built-in default job: simulate the default sequence (handheld preset, stereo + IMU), read it back, "
+      "evaluate an example estimate against its ground truth and plot it");
   cmd->add_option("--out", args->out, "output folder")->capture_default_str();
+  cmd->add_option("--duration", args->duration_s, "length of the simulated sequence [s]")->capture_default_str();
   cmd->add_flag("!--no-plot", args->plot, "skip the plot (no matplotlib needed)");
   cmd->callback([args] { runDemo(*args); });
 }

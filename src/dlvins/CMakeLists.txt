@@ -21,7 +21,11 @@ dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
   DEPS dlvins::core dlvins::io)
 
+dlvins_module(imu
+  SOURCES imu/preintegration.cpp
+  DEPS dlvins::core)
+
 dlvins_module(sim
-  SOURCES sim/texture.cpp sim/world.cpp sim/renderer.cpp
+  SOURCES sim/texture.cpp sim/world.cpp sim/box_world.cpp sim/renderer.cpp
           sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp
   DEPS dlvins::core dlvins::camera dlvins::io Threads::Threads)

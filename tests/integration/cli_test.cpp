@@ -106,7 +106,7 @@ TEST(Cli, PlotWritesAPng) {
 
 TEST(Cli, DemoRunsEndToEnd) {
   const auto dir = t::makeTempDir("cli");
-  const CliRun r = dlvins("demo --no-plot --out " + dir.string());
+  const CliRun r = dlvins("demo --no-plot --duration 3 --out " + dir.string());
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("ATE (se3"));
   EXPECT_TRUE(fs::exists(dir / "ate.json"));

@@ -1,0 +1,226 @@
+// dlvins simulate end to end: the written folder is a complete EuRoC/ASL sequence with the same
+// layout as the real EuRoC files, readable by our reader, with ground truth consistent with the IMU.
+#include <algorithm>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "dlvins/camera/camera_yaml.h"
+#include "dlvins/core/error.h"
+#include "dlvins/core/so3.h"
+#include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/io/trajectory_io.h"
+#include "dlvins/sim/sequence_writer.h"
+#include "support/test_paths.h"
+
+namespace dlvins::sim {
+namespace {
+
+using ::testing::HasSubstr;
+namespace fs = std::filesystem;
+namespace t = dlvins::testing;
+
+SimulationOptions shortRun(double duration_s) {
+  SimulationOptions o;
+  o.motion.preset = "handheld";
+  o.motion.duration_s = duration_s;
+  o.seed = 7;
+  return o;
+}
+
+std::string firstLine(const fs::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  std::getline(in, line);
+  return line;
+}
+
+std::size_t columns(const fs::path& p) {
+  std::ifstream in(p);
+  std::string line;
+  while (std::getline(in, line))
+    if (!line.empty() && line[0] != '#') return static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')) + 1;
+  return 0;
+}
+
+class SimulatedSequence : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() / "dlvins_tests" / "simulated_sequence");
+    fs::remove_all(*dir_);
+    report_ = new SimulationReport(simulateSequence(*dir_ / "seq", shortRun(3.0)));
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    delete report_;
+  }
+  static fs::path* dir_;
+  static SimulationReport* report_;
+};
+fs::path* SimulatedSequence::dir_ = nullptr;
+SimulationReport* SimulatedSequence::report_ = nullptr;
+
+TEST_F(SimulatedSequence, OurReaderReadsItCompletely) {
+  io::EurocReader reader(*dir_ / "seq");
+  ASSERT_EQ(reader.cameras().size(), 2u);
+  EXPECT_EQ(reader.frameCount(), 61u);  // 3 s at 20 Hz, both ends included
+  EXPECT_EQ(report_->frames, 61u);
+  EXPECT_EQ(reader.imuSamples().size(), 601u);
+  const auto gt = reader.groundTruth();
+  ASSERT_TRUE(gt.has_value());
+  ASSERT_TRUE(gt->states.has_value()) << "17-column ground truth";
+  EXPECT_EQ(gt->size(), 601u);
+  // Calibration written = calibration built in.
+  const auto builtin = builtinCameras("euroc", true);
+  EXPECT_EQ(reader.cameras()[1].model->parameters(), builtin[1].model->parameters());
+  EXPECT_LT((reader.cameras()[1].T_B_C.matrix() - builtin[1].T_B_C.matrix()).norm(), 1e-12);
+  // Images decode at the calibrated size and carry texture.
+  while (auto m = reader.next()) {
+    if (const auto* f = std::get_if<ImageFrame>(&*m)) {
+      const Image8U& img = f->images[1].get();
+      EXPECT_EQ(img.width, 752);
+      EXPECT_EQ(img.height, 480);
+      break;
+    }
+  }
+}
+
+TEST_F(SimulatedSequence, LayoutMatchesTheRealEurocFiles) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path real = t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0";
+  const fs::path ours = *dir_ / "seq/mav0";
+  for (const char* f : {"cam0/data.csv", "cam1/data.csv", "imu0/data.csv"}) {
+    EXPECT_EQ(firstLine(ours / f), firstLine(real / f)) << f;
+    EXPECT_EQ(columns(ours / f), columns(real / f)) << f;
+  }
+  EXPECT_EQ(columns(ours / "state_groundtruth_estimate0/data.csv"), 17u);
+  EXPECT_TRUE(fs::exists(ours / "body.yaml"));
+  // Image names are <stamp>.png inside data/, as in EuRoC.
+  std::ifstream csv(ours / "cam0/data.csv");
+  std::string line;
+  std::getline(csv, line);
+  std::getline(csv, line);
+  const auto comma = line.find(',');
+  EXPECT_EQ(line.substr(comma + 1), line.substr(0, comma) + ".png");
+  EXPECT_TRUE(fs::exists(ours / "cam0/data" / line.substr(comma + 1)));
+  // sensor.yaml: the same keys in the same order as the real file.
+  const auto keys = [](const fs::path& p) {
+    std::vector<std::string> out;
+    std::ifstream in(p);
+    std::string l;
+    while (std::getline(in, l))
+      if (!l.empty() && l[0] != '#' && l[0] != ' ' && l.find(':') != std::string::npos) out.push_back(l.substr(0, l.find(':')));
+    return out;
+  };
+  EXPECT_EQ(keys(ours / "cam0/sensor.yaml"), keys(real / "cam0/sensor.yaml"));
+  EXPECT_EQ(keys(ours / "imu0/sensor.yaml"), keys(real / "imu0/sensor.yaml"));
+}
+
+TEST_F(SimulatedSequence, GroundTruthVelocityIsTheDerivativeOfPosition) {
+  const io::Trajectory gt = io::readTrajectory(*dir_ / "seq/mav0/state_groundtruth_estimate0/data.csv");
+  double worst = 0.0;
+  for (std::size_t i = 1; i + 1 < gt.size(); ++i) {
+    const Eigen::Vector3d v_num = (gt.poses[i + 1].translation() - gt.poses[i - 1].translation()) / 0.01;
+    worst = std::max(worst, (v_num - gt.states->velocity[i]).norm());
+  }
+  // Central differences at 200 Hz: O(dt^2 * jerk) ~ 1e-4 m/s for this motion.
+  EXPECT_LT(worst, 2e-3);
+}
+
+TEST_F(SimulatedSequence, SameSeedSameImages) {
+  const fs::path again = *dir_ / "again";
+  simulateSequence(again, shortRun(3.0));
+  for (const char* f : {"cam0/data/1500000000000000000.png", "cam1/data/1500000001000000000.png", "imu0/data.csv"}) {
+    std::ifstream a(*dir_ / "seq/mav0" / f, std::ios::binary), b(again / "mav0" / f, std::ios::binary);
+    const std::string sa((std::istreambuf_iterator<char>(a)), {}), sb((std::istreambuf_iterator<char>(b)), {});
+    EXPECT_FALSE(sa.empty()) << f;
+    EXPECT_EQ(sa, sb) << f;
+  }
+}
+
+TEST(SimulateRealProfiles, ThreeRealMotionsGiveReadableSequencesThatFollowThem) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path data = t::sharedDir() / "data";
+  const fs::path dir = t::makeTempDir("simulate");
+  struct Case {
+    fs::path profile;
+    double start_s;
+  };
+  for (const Case& c : {Case{data / "euroc_gt_tum/MH_01_easy.txt", 45.0},
+                        Case{data / "motion_profiles/tum_vi/dataset-room1_512_16.txt", 20.0},
+                        Case{data / "motion_profiles/openvins_sim/udel_gore.txt", 30.0}}) {
+    SimulationOptions o;
+    o.motion.profile = c.profile.string();
+    o.motion.start_s = c.start_s;
+    o.motion.duration_s = 2.0;
+    o.stereo = false;
+    const fs::path out = dir / c.profile.stem();
+    simulateSequence(out, o);
+    io::EurocReader reader(out);
+    EXPECT_EQ(reader.frameCount(), 41u) << c.profile;
+    EXPECT_EQ(reader.cameras().size(), 1u);
+    const io::Trajectory gt = *reader.groundTruth();
+    const io::Trajectory profile = io::readTrajectory(c.profile);
+    // Ground truth stamps are the profile's own clock, and poses follow the profile.
+    double worst = 0.0;
+    for (std::size_t i = 0; i < gt.size(); i += 20) {
+      const auto it = std::lower_bound(profile.stamps.begin(), profile.stamps.end(), gt.stamps[i]);
+      if (it == profile.stamps.end()) continue;
+      const auto j = static_cast<std::size_t>(it - profile.stamps.begin());
+      if (std::llabs(profile.stamps[j] - gt.stamps[i]) > 5'000'000) continue;
+      worst = std::max(worst, (profile.poses[j].translation() - gt.poses[i].translation()).norm());
+    }
+    EXPECT_LT(worst, 0.05) << c.profile;
+    EXPECT_GE(gt.stamps.front(), profile.stamps.front());
+  }
+}
+
+TEST(SimulateBadInput, ClearErrorsAndNothingHalfWritten) {
+  const fs::path dir = t::makeTempDir("simulate");
+  SimulationOptions o = shortRun(1.0);
+  o.world.name = "moon";
+  try {
+    simulateSequence(dir / "seq", o);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().field, "--world");
+  }
+  o = shortRun(1.0);
+  o.camera = "pinhole-xyz";
+  EXPECT_THROW(simulateSequence(dir / "seq", o), InputError);
+  // A folder with someone else's files is not replaced.
+  t::writeFile(dir / "precious/notes.txt", "keep me");
+  try {
+    simulateSequence(dir / "precious", shortRun(1.0));
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("refusing to replace"));
+  }
+  EXPECT_TRUE(fs::exists(dir / "precious/notes.txt"));
+  // An unwritable place.
+  t::writeFile(dir / "a_file", "x");
+  EXPECT_THROW(simulateSequence(dir / "a_file" / "seq", shortRun(1.0)), InputError);
+  // A failure halfway (textures folder without images) leaves no sequence and no temporary folder.
+  o = shortRun(1.0);
+  fs::create_directories(dir / "empty_textures");
+  o.world.textures_dir = (dir / "empty_textures").string();
+  EXPECT_THROW(simulateSequence(dir / "seq", o), InputError);
+  EXPECT_FALSE(fs::exists(dir / "seq"));
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(entry.path().filename().string().find(".partial"), std::string::npos) << entry.path();
+}
+
+TEST(SimulateBadInput, AnEarlierSimulationIsReplacedOnlyWhenTheNewOneIsComplete) {
+  const fs::path dir = t::makeTempDir("simulate");
+  simulateSequence(dir / "seq", shortRun(1.0));
+  SimulationOptions bad = shortRun(1.0);
+  bad.world.textures_dir = (dir / "missing_textures").string();
+  EXPECT_THROW(simulateSequence(dir / "seq", bad), InputError);
+  EXPECT_EQ(io::EurocReader(dir / "seq").frameCount(), 21u) << "the earlier sequence is intact";
+  simulateSequence(dir / "seq", shortRun(2.0));
+  EXPECT_EQ(io::EurocReader(dir / "seq").frameCount(), 41u);
+}
+
+}  // namespace
+}  // namespace dlvins::sim
