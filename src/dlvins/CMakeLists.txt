@@ -25,6 +25,15 @@ dlvins_module(imu
   SOURCES imu/preintegration.cpp
   DEPS dlvins::core)
 
+dlvins_module(frontend
+  SOURCES frontend/extractor_registry.cpp frontend/extract/gftt_extractor.cpp frontend/track/lk_tracker.cpp
+  DEPS dlvins::core dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d)
+target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
+dlvins_module(estimator
+  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp
+  DEPS dlvins::core dlvins::imu Ceres::ceres)
+
 dlvins_module(sim
   SOURCES sim/texture.cpp sim/world.cpp sim/box_world.cpp sim/renderer.cpp
           sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp

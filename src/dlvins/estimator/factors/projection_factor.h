@@ -1,0 +1,33 @@
+#pragma once
+/// \file
+/// Reprojection of a landmark anchored in keyframe i (inverse depth along its normalized bearing
+/// there) into keyframe j, on the normalized image plane (VINS-Fusion's formulation), with the
+/// camera-IMU extrinsics and the camera-IMU time offset td as parameters. The observation moves
+/// with its image-plane velocity: x(td) = x - (td - td_obs) * velocity.
+/// Parameter blocks: pose_i [7], pose_j [7], T_B_C [7] (all PoseManifold), inverse depth [1], td [1].
+
+#include <ceres/sized_cost_function.h>
+
+#include <Eigen/Core>
+
+namespace dlvins::estimator {
+
+/// One observation on the normalized plane (z = 1) with its velocity there [1/s].
+struct PlaneObservation {
+  Eigen::Vector3d point = Eigen::Vector3d::UnitZ();
+  Eigen::Vector2d velocity = Eigen::Vector2d::Zero();
+  double td = 0.0;  ///< time offset value the observation's feature time was computed with [s]
+};
+
+class ProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1> {
+ public:
+  /// `sqrt_information`: 1 / sigma on the normalized plane, e.g. focal / 1.5 px.
+  ProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, double sqrt_information);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  PlaneObservation obs_i_, obs_j_;
+  double sqrt_info_;
+};
+
+}  // namespace dlvins::estimator

@@ -1,0 +1,53 @@
+#pragma once
+/// \file
+/// The extractor abstraction: an image maps to at most N keypoints with scores in [0, 1] and
+/// optional descriptors / covariances. Implementations are chosen by name through a registry.
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dlvins/core/image.h"
+
+namespace dlvins::frontend {
+
+struct Keypoints {
+  std::vector<Eigen::Vector2d> px;  ///< pixel coordinates, (0,0) = centre of the top-left pixel
+  std::vector<float> scores;        ///< [0, 1], higher is better
+  /// Row k is the L2-normalized descriptor of keypoint k (0 columns when the model has none).
+  Eigen::MatrixXf descriptors;
+  std::vector<Eigen::Matrix2f> covariances;  ///< empty unless the model predicts them
+  std::size_t size() const { return px.size(); }
+};
+
+/// Pixels where new keypoints may be placed: 255 = allowed, 0 = not (row-major, image size).
+using Mask = Image8U;
+
+class Extractor {
+ public:
+  virtual ~Extractor() = default;
+  virtual std::string name() const = 0;
+  /// At most `max_keypoints` keypoints, best first, only where `mask` allows (when given).
+  virtual Keypoints extract(const Image8U& image, int max_keypoints, const Mask* mask) = 0;
+};
+
+/// Options every extractor understands; model-specific ones live in the implementation.
+struct ExtractorOptions {
+  double min_distance_px = 30.0;  ///< minimum spacing of keypoints (GFTT's minDistance) [px]
+  double quality_level = 0.01;    ///< GFTT: corner quality relative to the best corner [-]
+  int block_size = 3;             ///< GFTT: structure tensor window [px]
+};
+
+using ExtractorFactory = std::function<std::unique_ptr<Extractor>(const ExtractorOptions&)>;
+
+/// Makes an extractor by registry name ("gftt", ...); InputError (field "extractor") listing the
+/// known names otherwise.
+std::unique_ptr<Extractor> makeExtractor(const std::string& name, const ExtractorOptions& options = {});
+std::vector<std::string> extractorNames();
+/// Registers a factory (one line per implementation, in extractor_registry.cpp).
+void registerExtractor(const std::string& name, ExtractorFactory factory);
+
+}  // namespace dlvins::frontend

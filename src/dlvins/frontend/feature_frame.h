@@ -1,0 +1,40 @@
+#pragma once
+/// \file
+/// What every front-end produces per frame, and all the estimator sees of images: per camera, the
+/// tracked features with persistent ids. A feature seen by cam0 and cam1 carries the same id in
+/// both (a stereo link). No OpenCV or torch type appears here.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dlvins/core/timestamp.h"
+
+namespace dlvins::frontend {
+
+struct CameraFeatures {
+  std::vector<std::uint64_t> ids;
+  std::vector<Eigen::Vector2d> keypoints_px;  ///< distorted pixel coordinates, (0,0) = centre of the top-left pixel
+  std::vector<Eigen::Vector3d> bearings;      ///< unit bearings in the camera frame (undistorted)
+  std::vector<Eigen::Vector2d> normalized;    ///< bearing / bearing.z (z > 0 for tracked features)
+  std::vector<Eigen::Vector2d> velocities;    ///< of `normalized` since the previous frame [1/s]
+  std::vector<float> scores;                  ///< detector score in [0, 1]
+  std::vector<int> track_lengths;             ///< frames this id has been tracked in this camera
+  /// Optional per-keypoint 2x2 pixel covariance (learned detectors with a covariance head).
+  std::vector<Eigen::Matrix2f> covariances;
+
+  std::size_t size() const { return ids.size(); }
+};
+
+struct FeatureFrame {
+  Timestamp t_ns = 0;
+  std::uint64_t seq = 0;
+  std::vector<CameraFeatures> cameras;  ///< cameras[c] belongs to camera c
+  /// Empty when tracking went well; otherwise why not (e.g. "too few tracks: 12").
+  std::string failure;
+};
+
+}  // namespace dlvins::frontend
