@@ -32,6 +32,7 @@ target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
   SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp
+          estimator/marginalization/marginalization.cpp
   DEPS dlvins::core dlvins::imu Ceres::ceres)
 
 dlvins_module(sim
