@@ -35,6 +35,10 @@ dlvins_module(estimator
           estimator/marginalization/marginalization.cpp
   DEPS dlvins::core dlvins::imu Ceres::ceres)
 
+dlvins_module(init
+  SOURCES init/visual_inertial_alignment.cpp
+  DEPS dlvins::core dlvins::imu)
+
 dlvins_module(sim
   SOURCES sim/texture.cpp sim/world.cpp sim/box_world.cpp sim/renderer.cpp
           sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp
