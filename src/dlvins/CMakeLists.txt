@@ -31,7 +31,7 @@ dlvins_module(frontend
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
-  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp
+  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp
           estimator/marginalization/marginalization.cpp
   DEPS dlvins::core dlvins::imu Ceres::ceres)
 

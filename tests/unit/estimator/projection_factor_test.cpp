@@ -103,5 +103,63 @@ TEST(ProjectionFactor, JacobiansMatchNumericDifferentiation) {
   }
 }
 
+/// Entry-wise comparison of GradientChecker's analytic and numeric tangent Jacobians.
+void expectJacobiansMatch(const ceres::CostFunction& f, const std::vector<const ceres::Manifold*>& manifolds,
+                          const double* const* params, const std::string& label) {
+  const ceres::GradientChecker checker(&f, &manifolds, ceres::NumericDiffOptions());
+  ceres::GradientChecker::ProbeResults results;
+  checker.Probe(params, 1e-6, &results);
+  ASSERT_EQ(results.local_jacobians.size(), manifolds.size());
+  for (std::size_t k = 0; k < results.local_jacobians.size(); ++k) {
+    const Eigen::MatrixXd& a = results.local_jacobians[k];
+    const Eigen::MatrixXd& num = results.local_numeric_jacobians[k];
+    for (Eigen::Index r = 0; r < a.rows(); ++r)
+      for (Eigen::Index c = 0; c < a.cols(); ++c)
+        EXPECT_NEAR(a(r, c), num(r, c), 1e-6 * std::max(std::abs(a(r, c)), std::abs(num(r, c))) + 1e-8)
+            << label << " block " << k << " row " << r << " col " << c;
+  }
+}
+
+TEST(StereoFactors, ZeroResidualAndJacobiansOnRandomStereoScenes) {
+  std::mt19937 rng(21);
+  std::normal_distribution<double> n(0.0, 1.0);
+  PoseManifold pose;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Scene s = randomScene(rng);
+    // cam1: 11 cm to the right of cam0, slightly rotated (EuRoC-like).
+    const SE3 T_B_C1 = s.T_B_C * SE3(so3::expQuat(Eigen::Vector3d(0.003, -0.01, 0.002)), Eigen::Vector3d(0.11, 0, 0));
+    PlaneObservation o0 = observe(s.T_W_Bi * s.T_B_C, s.landmark_W);
+    PlaneObservation o1_same = observe(s.T_W_Bi * T_B_C1, s.landmark_W);
+    PlaneObservation o1_next = observe(s.T_W_Bj * T_B_C1, s.landmark_W);
+    double pi[7], pj[7], e0[7], e1[7];
+    setPose(pi, s.T_W_Bi);
+    setPose(pj, s.T_W_Bj);
+    setPose(e0, s.T_B_C);
+    setPose(e1, T_B_C1);
+    double inv_depth = 1.0 / ((s.T_W_Bi * s.T_B_C).inverse() * s.landmark_W).z();
+    double td = 0.0;
+    const StereoProjectionFactor across(o0, o1_next, 300.0);
+    const SameFrameStereoFactor same(o0, o1_same, 300.0);
+    Eigen::Vector2d r;
+    const double* p_across[] = {pi, pj, e0, e1, &inv_depth, &td};
+    const double* p_same[] = {e0, e1, &inv_depth, &td};
+    ASSERT_TRUE(across.Evaluate(p_across, r.data(), nullptr));
+    EXPECT_LT(r.norm(), 1e-9);
+    ASSERT_TRUE(same.Evaluate(p_same, r.data(), nullptr));
+    EXPECT_LT(r.norm(), 1e-9);
+    // Perturbed and with velocities, for the Jacobians.
+    o0.velocity = Eigen::Vector2d(0.2 * n(rng), 0.2 * n(rng));
+    o1_next.velocity = Eigen::Vector2d(0.2 * n(rng), 0.2 * n(rng));
+    o1_same.velocity = o0.velocity;
+    const StereoProjectionFactor across_v(o0, o1_next, 300.0);
+    const SameFrameStereoFactor same_v(o0, o1_same, 300.0);
+    inv_depth *= 0.95;
+    td = 0.003;
+    setPose(e1, T_B_C1 * SE3(so3::expQuat(Eigen::Vector3d(0.01, 0.0, -0.01)), Eigen::Vector3d(0.005, 0.0, 0.0)));
+    expectJacobiansMatch(across_v, {&pose, &pose, &pose, &pose, nullptr, nullptr}, p_across, "across");
+    expectJacobiansMatch(same_v, {&pose, &pose, nullptr, nullptr}, p_same, "same");
+  }
+}
+
 }  // namespace
 }  // namespace dlvins::estimator

@@ -19,6 +19,7 @@ struct PlaneObservation {
   double td = 0.0;  ///< time offset value the observation's feature time was computed with [s]
 };
 
+/// Same camera in frames i and j (VINS-Fusion's ProjectionTwoFrameOneCam).
 class ProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1> {
  public:
   /// `sqrt_information`: 1 / sigma on the normalized plane, e.g. focal / 1.5 px.
@@ -27,6 +28,30 @@ class ProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1>
 
  private:
   PlaneObservation obs_i_, obs_j_;
+  double sqrt_info_;
+};
+
+/// Anchor camera (cam0) in frame i, another camera (cam1) in frame j. Parameter blocks: pose_i,
+/// pose_j, T_B_C0, T_B_C1 [7 each], inverse depth [1], td [1].
+class StereoProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 7, 1, 1> {
+ public:
+  StereoProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, double sqrt_information);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  PlaneObservation obs_i_, obs_j_;
+  double sqrt_info_;
+};
+
+/// Anchor camera and the other camera in the same frame (the pose cancels). Parameter blocks:
+/// T_B_C0, T_B_C1 [7 each], inverse depth [1], td [1].
+class SameFrameStereoFactor final : public ceres::SizedCostFunction<2, 7, 7, 1, 1> {
+ public:
+  SameFrameStereoFactor(const PlaneObservation& cam0, const PlaneObservation& cam1, double sqrt_information);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  PlaneObservation obs_0_, obs_1_;
   double sqrt_info_;
 };
 
