@@ -32,8 +32,8 @@ target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
   SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp
-          estimator/marginalization/marginalization.cpp
-  DEPS dlvins::core dlvins::imu Ceres::ceres)
+          estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
+  DEPS dlvins::core dlvins::imu dlvins::frontend Ceres::ceres)
 
 dlvins_module(init
   SOURCES init/visual_inertial_alignment.cpp
