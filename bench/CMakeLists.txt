@@ -1,4 +1,6 @@
 add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE dlvins::sim benchmark::benchmark dlvins_warnings)
-add_executable(scratch_dump scratch/dump.cpp)
-target_link_libraries(scratch_dump PRIVATE dlvins::sim)
+
+add_executable(frontend_bench frontend_bench.cpp)
+target_link_libraries(frontend_bench PRIVATE dlvins::frontend dlvins::io benchmark::benchmark dlvins_warnings)
+target_compile_definitions(frontend_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

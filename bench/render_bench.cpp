@@ -76,7 +76,8 @@ void renderAndExpose(benchmark::State& state, const char* name, int poses_per_im
   std::size_t k = 0;
   for (auto _ : state) {
     std::vector<SE3> blur;
-    for (int p = 0; p < poses_per_image; ++p) blur.push_back(scene.poses[(k + static_cast<std::size_t>(p)) % scene.poses.size()]);
+    for (int p = 0; p < poses_per_image; ++p)
+      blur.push_back(scene.poses[(k + static_cast<std::size_t>(p)) % scene.poses.size()]);
     scene.renderer->renderRadiance(blur, radiance, nullptr);
     scene.renderer->expose(radiance, photometric, rng, image);
     benchmark::DoNotOptimize(image.pixels.data());

@@ -38,3 +38,28 @@ dlvins_test(sim_sequence_test
 dlvins_test(imu_test
   SOURCES unit/imu/preintegration_test.cpp
   DEPS dlvins::imu dlvins::sim)
+
+dlvins_test(estimator_test
+  SOURCES unit/estimator/imu_factor_test.cpp unit/estimator/projection_factor_test.cpp
+          unit/estimator/marginalization_test.cpp unit/estimator/feature_manager_test.cpp
+  DEPS dlvins::estimator dlvins::sim)
+
+dlvins_test(frontend_test
+  SOURCES unit/frontend/lk_tracker_test.cpp
+  DEPS dlvins::frontend dlvins::io dlvins::sim)
+
+dlvins_test(sim_render_test
+  SOURCES unit/sim/renderer_test.cpp unit/sim/world_test.cpp
+  DEPS dlvins::sim)
+
+dlvins_test(init_test
+  SOURCES unit/init/visual_inertial_alignment_test.cpp
+  DEPS dlvins::init dlvins::sim)
+
+dlvins_test(vio_test
+  SOURCES integration/vio_test.cpp
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+# The end-to-end runs allocate per frame: link the caching allocator as the CLI does.
+if(DLVINS_JEMALLOC)
+  target_link_libraries(vio_test PRIVATE ${DLVINS_JEMALLOC})
+endif()

@@ -3,9 +3,17 @@ file(READ ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py DLVINS_PLOT_SCRIPT)
 configure_file(plot_script.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py)
 
-add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp common.cpp
+add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp common.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp)
 target_include_directories(dlvins PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(dlvins PRIVATE dlvins::eval dlvins::sim dlvins::io CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(dlvins PRIVATE dlvins::eval dlvins::sim dlvins::pipeline dlvins::io CLI11::CLI11 nlohmann_json::nlohmann_json
                                      spdlog::spdlog dlvins_warnings)
 set_target_properties(dlvins PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
+# jemalloc keeps freed pages instead of returning them to the OS every frame: on machines where a
+# first-touch page fault is expensive this more than halves the front-end's time (see README).
+find_library(DLVINS_JEMALLOC NAMES jemalloc libjemalloc.so.2)
+if(DLVINS_JEMALLOC)
+  target_link_libraries(dlvins PRIVATE ${DLVINS_JEMALLOC})
+  target_compile_definitions(dlvins PRIVATE DLVINS_WITH_JEMALLOC=1)
+endif()

@@ -48,6 +48,7 @@ void registerEval(CLI::App& app);
 void registerPlot(CLI::App& app);
 void registerDemo(CLI::App& app);
 void registerSimulate(CLI::App& app);
+void registerRun(CLI::App& app);
 
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.

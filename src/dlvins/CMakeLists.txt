@@ -33,7 +33,8 @@ target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 dlvins_module(estimator
   SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
-  DEPS dlvins::core dlvins::imu dlvins::frontend Ceres::ceres)
+          estimator/estimator.cpp estimator/estimator_solve.cpp
+  DEPS dlvins::core dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
 
 dlvins_module(init
   SOURCES init/visual_inertial_alignment.cpp
@@ -43,3 +44,7 @@ dlvins_module(sim
   SOURCES sim/texture.cpp sim/world.cpp sim/box_world.cpp sim/renderer.cpp
           sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp
   DEPS dlvins::core dlvins::camera dlvins::io Threads::Threads)
+
+dlvins_module(pipeline
+  SOURCES pipeline/sequential_runner.cpp
+  DEPS dlvins::io dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)

@@ -11,23 +11,26 @@ namespace dlvins::sim {
 namespace {
 
 /// Angle between two unit vectors, accurate for small angles.
-double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return 2.0 * std::asin(std::min(1.0, 0.5 * (a - b).norm())); }
+double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return 2.0 * std::asin(std::min(1.0, 0.5 * (a - b).norm()));
+}
 
 /// Standard normal quantile by bisection on the CDF (only used to fill a table once).
 double normalQuantile(double p) {
   double lo = -10.0, hi = 10.0;
   for (int i = 0; i < 100; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p) lo = mid;
-    else hi = mid;
+    if (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p)
+      lo = mid;
+    else
+      hi = mid;
   }
   return 0.5 * (lo + hi);
 }
 
 void checkOption(double value, double max, const char* field) {
   if (!std::isfinite(value) || value < 0.0 || value > max)
-    throw InputError("photometric option out of range (finite, >= 0" +
-                         std::string(max < 1e300 ? ", <= 1" : "") + ")",
+    throw InputError("photometric option out of range (finite, >= 0" + std::string(max < 1e300 ? ", <= 1" : "") + ")",
                      {"", 0, field});
 }
 
@@ -139,8 +142,7 @@ void Renderer::renderRadiance(std::span<const SE3> T_W_C, std::vector<float>& ra
   }
   const std::size_t poses = T_W_C.size(), middle = poses / 2;
   std::vector<BoxWorld::Frame> frames(poses);
-  for (std::size_t p = 0; p < poses; ++p)
-    box_world_->prepare(T_W_C[p].rotation(), T_W_C[p].translation(), frames[p]);
+  for (std::size_t p = 0; p < poses; ++p) box_world_->prepare(T_W_C[p].rotation(), T_W_C[p].translation(), frames[p]);
   const float inv_poses = 1.0f / static_cast<float>(poses);
 
   alignas(64) float tile_range[kTileSize * kTileSize];

@@ -20,9 +20,9 @@ namespace dlvins::sim {
 class BoxWorld;
 
 struct PhotometricOptions {
-  double noise_sigma = 1.5;        ///< white sensor noise, in grey levels (8-bit)
-  double gain = 1.0;               ///< exposure x gain multiplier of the radiance [-]
-  double vignetting = 0.15;        ///< brightness drop at the image corners [-]
+  double noise_sigma = 1.5;  ///< white sensor noise, in grey levels (8-bit)
+  double gain = 1.0;         ///< exposure x gain multiplier of the radiance [-]
+  double vignetting = 0.15;  ///< brightness drop at the image corners [-]
 };
 
 /// Renders one camera. Thread-safe: the render calls are const and keep no state, so several
@@ -38,7 +38,8 @@ class Renderer {
   /// range along each pixel's unit ray [m] (0 for pixels the model cannot unproject). With several
   /// poses (spread over the exposure time) the radiance is their average: motion blur; the range is
   /// then the one at the middle pose, T_W_C[size / 2]. The buffers are resized (reuse them: no
-  /// allocation when they already have the size). std::invalid_argument when T_W_C is empty.
+  /// allocation when they already have the size). std::invalid_argument when T_W_C is empty or a
+  /// camera centre lies outside a room world. About 7 ms for 752 x 480 (one pose, one core).
   void renderRadiance(std::span<const SE3> T_W_C, std::vector<float>& radiance, std::vector<float>* range) const;
 
   /// Radiance -> 8-bit image: grey = 255 * gain * (1 - vignetting * r^2 / r_corner^2) * radiance

@@ -5,13 +5,27 @@
 #include <stdexcept>
 #include <string>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace dlvins::sim {
 namespace {
 
 bool isPowerOfTwo(int n) { return n > 0 && (n & (n - 1)) == 0; }
 
+/// Texels of a mip pyramid whose sides both halve until the shorter one is 1.
+std::size_t pyramidSize(int width, int height) {
+  std::size_t total = 0;
+  for (int w = width, h = height;; w /= 2, h /= 2) {
+    total += static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
+    if (w == 1 || h == 1) break;
+  }
+  return total;
+}
+
 void checkSize(int width, int height) {
-  if (!isPowerOfTwo(width) || !isPowerOfTwo(height))
+  if (!isPowerOfTwo(width) || !isPowerOfTwo(height) || static_cast<long long>(width) * height > (1ll << 22))
     throw std::invalid_argument("Texture: width and height must be powers of two, got " + std::to_string(width) +
                                 " x " + std::to_string(height));
 }
@@ -102,51 +116,55 @@ Texture::Texture(int width, int height, const std::vector<float>& texels) {
   checkSize(width, height);
   if (texels.size() != static_cast<std::size_t>(width) * static_cast<std::size_t>(height))
     throw std::invalid_argument("Texture: texel count does not match width x height");
-  std::vector<std::uint8_t> level0(texels.size());
+  std::vector<std::uint8_t> level0(pyramidSize(width, height));
   std::transform(texels.begin(), texels.end(), level0.begin(), toByte);
   *this = Texture(width, height, std::move(level0));
 }
 
 Texture::Texture(int width, int height, std::vector<std::uint8_t> level0) {
   checkSize(width, height);
-  // Level sizes first, so the storage is allocated (and touched) once.
+  // Level sizes first, so the storage is allocated (and touched) once. Both sides halve at every
+  // level (the SIMD sampler relies on it), so the pyramid stops when the shorter side is 1.
   std::size_t total = 0;
-  for (int w = width, h = height;; w = std::max(1, w / 2), h = std::max(1, h / 2)) {
+  for (int w = width, h = height, l = 0;; w /= 2, h /= 2, ++l) {
     Level level;
     level.width = w;
     level.height = h;
     level.mask_x = static_cast<std::uint32_t>(w - 1);
     level.mask_y = static_cast<std::uint32_t>(h - 1);
-    level.scale_x = static_cast<float>(w) / static_cast<float>(width);
-    level.scale_y = static_cast<float>(h) / static_cast<float>(height);
+    level.scale = std::ldexp(1.0f, -l);
     level.offset = total;
     levels_.push_back(level);
     total += static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-    if (w == 1 && h == 1) break;
+    if (w == 1 || h == 1) break;
   }
-  level0.resize(total);
+  if (level0.size() < static_cast<std::size_t>(width) * static_cast<std::size_t>(height))
+    throw std::invalid_argument("Texture: fewer texels than width x height");
+  level0.resize(total);  // no reallocation when the caller allocated the pyramid already
   texels_ = std::move(level0);
   for (std::size_t l = 1; l < levels_.size(); ++l) {
     const Level& src = levels_[l - 1];
     const Level& dst = levels_[l];
     const std::uint8_t* in = texels_.data() + src.offset;
     std::uint8_t* out = texels_.data() + dst.offset;
-    const int sx = src.width / dst.width;  // 1 or 2
-    const int sy = src.height / dst.height;
-    const int n = sx * sy;
+    const std::size_t sw = static_cast<std::size_t>(src.width);
     for (int y = 0; y < dst.height; ++y) {
-      for (int x = 0; x < dst.width; ++x) {
-        int sum = 0;
-        for (int j = 0; j < sy; ++j)
-          for (int i = 0; i < sx; ++i)
-            sum += in[static_cast<std::size_t>(y * sy + j) * static_cast<std::size_t>(src.width) +
-                      static_cast<std::size_t>(x * sx + i)];
-        out[static_cast<std::size_t>(y) * static_cast<std::size_t>(dst.width) + static_cast<std::size_t>(x)] =
-            static_cast<std::uint8_t>((sum + n / 2) / n);
-      }
+      const std::uint8_t* r0 = in + static_cast<std::size_t>(2 * y) * sw;
+      const std::uint8_t* r1 = r0 + sw;
+      std::uint8_t* o = out + static_cast<std::size_t>(y) * static_cast<std::size_t>(dst.width);
+      for (int x = 0; x < dst.width; ++x)
+        o[x] = static_cast<std::uint8_t>((r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1] + 2) / 4);
     }
   }
   max_lod_ = static_cast<float>(levels_.size() - 1);
+}
+
+float Texture::mean() const {
+  const Level& l = levels_.back();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(l.width) * static_cast<std::size_t>(l.height); ++i)
+    sum += texels_[l.offset + i];
+  return static_cast<float>(sum / (255.0 * l.width * l.height));
 }
 
 float Texture::texel(int level, int x, int y) const {
@@ -156,8 +174,91 @@ float Texture::texel(int level, int x, int y) const {
   return texels_[l.offset + static_cast<std::size_t>(yi) * static_cast<std::uint32_t>(l.width) + xi] / 255.0f;
 }
 
+void Texture::sampleBatch(const float* u, const float* v, const float* footprint, int n, float* out) const {
+  int i = 0;
+#if defined(__SSE2__)
+  // Same arithmetic as sample(), four points at a time. Level parameters are computed, not looked
+  // up: scale 2^-l from the exponent bits, sizes W * 2^-l, offsets sum_k<l W H 4^-k = 4 (W H - w h) / 3
+  // (all exact in float since the storage has < 2^24 texels); only the texel reads are scalar.
+  const __m128 one = _mm_set1_ps(1.0f);
+  const __m128 half = _mm_set1_ps(0.5f);
+  const __m128 max_lod = _mm_set1_ps(max_lod_);
+  const __m128 width = _mm_set1_ps(static_cast<float>(levels_.front().width));
+  const __m128 height = _mm_set1_ps(static_cast<float>(levels_.front().height));
+  const __m128 area4 =
+      _mm_set1_ps(4.0f * static_cast<float>(levels_.front().width) * static_cast<float>(levels_.front().height));
+  const __m128 four = _mm_set1_ps(4.0f);
+  const __m128 three = _mm_set1_ps(3.0f);
+  const __m128 inv255 = _mm_set1_ps(1.0f / 255.0f);
+  const __m128i one_i = _mm_set1_epi32(1);
+  const std::uint8_t* texels = texels_.data();
+  alignas(16) std::int32_t index[16];
+  alignas(16) std::int32_t value[16];
+
+  auto floorPs = [&](__m128 x) {
+    const __m128 t = _mm_cvtepi32_ps(_mm_cvttps_epi32(x));
+    return _mm_sub_ps(t, _mm_and_ps(_mm_cmpgt_ps(t, x), one));
+  };
+  auto bilinear4 = [&](__m128i level, __m128 uu, __m128 vv) {
+    const __m128 scale = _mm_castsi128_ps(_mm_slli_epi32(_mm_sub_epi32(_mm_set1_epi32(127), level), 23));
+    const __m128 w = _mm_mul_ps(width, scale);
+    const __m128 h = _mm_mul_ps(height, scale);
+    const __m128 offset = _mm_div_ps(_mm_sub_ps(area4, _mm_mul_ps(four, _mm_mul_ps(w, h))), three);
+    const __m128 x = _mm_sub_ps(_mm_mul_ps(uu, scale), half);
+    const __m128 y = _mm_sub_ps(_mm_mul_ps(vv, scale), half);
+    const __m128 x0 = floorPs(x);
+    const __m128 y0 = floorPs(y);
+    const __m128 fx = _mm_sub_ps(x, x0);
+    const __m128 fy = _mm_sub_ps(y, y0);
+    const __m128i mask_x = _mm_sub_epi32(_mm_cvttps_epi32(w), one_i);
+    const __m128i mask_y = _mm_sub_epi32(_mm_cvttps_epi32(h), one_i);
+    const __m128i xi = _mm_cvttps_epi32(x0);
+    const __m128i yi = _mm_cvttps_epi32(y0);
+    const __m128i xa = _mm_and_si128(xi, mask_x);
+    const __m128i xb = _mm_and_si128(_mm_add_epi32(xi, one_i), mask_x);
+    const __m128 ya = _mm_cvtepi32_ps(_mm_and_si128(yi, mask_y));
+    const __m128 yb = _mm_cvtepi32_ps(_mm_and_si128(_mm_add_epi32(yi, one_i), mask_y));
+    const __m128i row_a = _mm_cvttps_epi32(_mm_add_ps(offset, _mm_mul_ps(ya, w)));
+    const __m128i row_b = _mm_cvttps_epi32(_mm_add_ps(offset, _mm_mul_ps(yb, w)));
+    _mm_store_si128(reinterpret_cast<__m128i*>(index + 0), _mm_add_epi32(row_a, xa));
+    _mm_store_si128(reinterpret_cast<__m128i*>(index + 4), _mm_add_epi32(row_a, xb));
+    _mm_store_si128(reinterpret_cast<__m128i*>(index + 8), _mm_add_epi32(row_b, xa));
+    _mm_store_si128(reinterpret_cast<__m128i*>(index + 12), _mm_add_epi32(row_b, xb));
+    for (int k = 0; k < 16; ++k) value[k] = texels[index[k]];
+    const __m128 t00 = _mm_cvtepi32_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(value + 0)));
+    const __m128 t01 = _mm_cvtepi32_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(value + 4)));
+    const __m128 t10 = _mm_cvtepi32_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(value + 8)));
+    const __m128 t11 = _mm_cvtepi32_ps(_mm_load_si128(reinterpret_cast<const __m128i*>(value + 12)));
+    const __m128 top = _mm_add_ps(t00, _mm_mul_ps(fx, _mm_sub_ps(t01, t00)));
+    const __m128 bottom = _mm_add_ps(t10, _mm_mul_ps(fx, _mm_sub_ps(t11, t10)));
+    return _mm_mul_ps(_mm_add_ps(top, _mm_mul_ps(fy, _mm_sub_ps(bottom, top))), inv255);
+  };
+
+  for (; i + 4 <= n; i += 4) {
+    const __m128 fp = _mm_loadu_ps(footprint + i);
+    const __m128i bits = _mm_castps_si128(fp);
+    const __m128 exponent = _mm_cvtepi32_ps(_mm_sub_epi32(_mm_srli_epi32(bits, 23), _mm_set1_epi32(127)));
+    const __m128 mantissa =
+        _mm_castsi128_ps(_mm_or_si128(_mm_and_si128(bits, _mm_set1_epi32(0x007FFFFF)), _mm_set1_epi32(0x3F800000)));
+    __m128 lod = _mm_add_ps(exponent, _mm_sub_ps(mantissa, one));
+    lod = _mm_and_ps(lod, _mm_cmpgt_ps(fp, one));  // 0 where footprint <= 1
+    lod = _mm_min_ps(lod, max_lod);
+    const __m128i l0 = _mm_cvttps_epi32(lod);
+    const __m128 l0f = _mm_cvtepi32_ps(l0);
+    const __m128 frac = _mm_sub_ps(lod, l0f);
+    const __m128i l1 = _mm_cvttps_epi32(_mm_min_ps(_mm_add_ps(l0f, one), max_lod));
+    const __m128 uu = _mm_loadu_ps(u + i);
+    const __m128 vv = _mm_loadu_ps(v + i);
+    const __m128 a = bilinear4(l0, uu, vv);
+    const __m128 b = bilinear4(l1, uu, vv);
+    _mm_storeu_ps(out + i, _mm_add_ps(a, _mm_mul_ps(frac, _mm_sub_ps(b, a))));
+  }
+#endif
+  for (; i < n; ++i) out[i] = sample(u[i], v[i], footprint[i]);
+}
+
 Texture Texture::procedural(std::uint64_t seed, int size_log2, std::vector<float>* scratch) {
-  if (size_log2 < 5 || size_log2 > 13) throw std::invalid_argument("Texture::procedural: size_log2 must be in [5, 13]");
+  if (size_log2 < 5 || size_log2 > 11) throw std::invalid_argument("Texture::procedural: size_log2 must be in [5, 11]");
   const int size = 1 << size_log2;
   SplitMix rng(seed * 0x2545F4914F6CDD1Dull + 0x1234567ull);
 
@@ -189,11 +290,15 @@ Texture Texture::procedural(std::uint64_t seed, int size_log2, std::vector<float
   }
   const double mean = sum / static_cast<double>(count);
   const double std = std::sqrt(std::max(1e-12, sum2 / static_cast<double>(count) - mean * mean));
-  const float gain = static_cast<float>(0.12 / std);
-  const float bias = static_cast<float>(0.5 - mean * 0.12 / std);
+  // Each texture has its own brightness, contrast and shape density, so surfaces differ.
+  const double target_mean = rng.uniform(0.35f, 0.65f);
+  const double target_std = rng.uniform(0.08f, 0.15f);
+  const float coverage = rng.uniform(0.12f, 0.30f);
+  const float gain = static_cast<float>(target_std / std);
+  const float bias = static_cast<float>(target_mean - mean * target_std / std);
   for (std::size_t i = 0; i < count; ++i) cur[i] = cur[i] * gain + bias;
 
-  std::vector<std::uint8_t> level0(static_cast<std::size_t>(size) * size);
+  std::vector<std::uint8_t> level0(pyramidSize(size, size));  // room for the mip levels: no copy later
   {
     const int mask = half - 1;
     for (int y = 0; y < size; ++y) {
@@ -210,11 +315,11 @@ Texture Texture::procedural(std::uint64_t seed, int size_log2, std::vector<float
     }
   }
 
-  // Shapes of contrasting grey, coarse to fine, each scale covering ~22 % of the area: corners and
+  // Shapes of contrasting grey, coarse to fine, each scale covering 12-30 % of the area: corners and
   // blobs at every distance. Alpha < 1 keeps the noise visible inside large shapes.
   Painter painter(level0.data(), size);
   for (int scale = size / 8; scale >= 6; scale /= 2) {
-    const std::size_t shapes = static_cast<std::size_t>(0.22 * size * size / (static_cast<double>(scale) * scale));
+    const std::size_t shapes = static_cast<std::size_t>(coverage * size * size / (static_cast<double>(scale) * scale));
     for (std::size_t k = 0; k < shapes; ++k) {
       const int x = static_cast<int>(rng.next() >> 40) & (size - 1);
       const int y = static_cast<int>(rng.next() >> 40) & (size - 1);
@@ -238,7 +343,7 @@ Texture Texture::fromImage(const Image8U& gray, int width, int height) {
   if (gray.width <= 0 || gray.height <= 0 || gray.channels != 1 ||
       gray.pixels.size() != static_cast<std::size_t>(gray.width) * static_cast<std::size_t>(gray.height))
     throw std::invalid_argument("Texture::fromImage: expected a non-empty 1-channel image");
-  std::vector<std::uint8_t> level0(static_cast<std::size_t>(width) * static_cast<std::size_t>(height));
+  std::vector<std::uint8_t> level0(pyramidSize(width, height));
   const float sx = static_cast<float>(gray.width) / static_cast<float>(width);
   const float sy = static_cast<float>(gray.height) / static_cast<float>(height);
   for (int y = 0; y < height; ++y) {

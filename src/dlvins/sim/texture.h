@@ -17,13 +17,14 @@ namespace dlvins::sim {
 class Texture {
  public:
   /// From level-0 texels (row-major, values in [0, 1], clamped). Width and height must be powers of
-  /// two (std::invalid_argument otherwise). Builds the mip pyramid by 2x2 box averaging.
+  /// two with width * height <= 2^22 (std::invalid_argument otherwise). Builds the mip pyramid by
+  /// 2x2 box averaging, down to a side of one texel.
   Texture(int width, int height, const std::vector<float>& texels);
 
   /// Multi-scale procedural pattern, deterministic for `seed`: value noise over octaves from
   /// width/8 down to 2 texels, with rectangles and discs of contrasting grey painted at sizes from
   /// width/8 down to 6 texels, so that it has corners at every scale. Square, 2^size_log2 texels
-  /// (size_log2 in [5, 13]). `scratch`, when given, is a reusable work buffer (touching fresh memory
+  /// (size_log2 in [5, 11]). `scratch`, when given, is a reusable work buffer (touching fresh memory
   /// is slow; pass the same one when making several textures).
   static Texture procedural(std::uint64_t seed, int size_log2, std::vector<float>* scratch = nullptr);
 
@@ -34,23 +35,27 @@ class Texture {
   int width() const { return levels_.front().width; }
   int height() const { return levels_.front().height; }
   int levels() const { return static_cast<int>(levels_.size()); }
-  /// Mean of all texels (the coarsest mip level).
-  float mean() const { return texel(levels() - 1, 0, 0); }
+  /// Mean of all texels (from the coarsest mip level).
+  float mean() const;
   /// Texel (x, y) of mip `level`, coordinates wrapped.
   float texel(int level, int x, int y) const;
 
   /// Trilinear sample at level-0 texel coordinates (u, v). `footprint` is the pixel's extent on the
   /// surface in level-0 texels: the mip level is log2(footprint) (0 when <= 1: bilinear, so a
-  /// footprint of 0 gives the point-sampled value).
+  /// footprint of 0 gives the point-sampled value), at most levels() - 1.
   float sample(float u, float v, float footprint) const {
     float lod = footprint > 1.0f ? log2Approx(footprint) : 0.0f;
     if (lod > max_lod_) lod = max_lod_;
     const int l0 = static_cast<int>(lod);
     const float f = lod - static_cast<float>(l0);
+    const int l1 = l0 + 1 < levels() ? l0 + 1 : l0;
     const float a = bilinear(levels_[static_cast<std::size_t>(l0)], u, v);
-    if (f <= 1e-4f) return a;
-    return a + f * (bilinear(levels_[static_cast<std::size_t>(l0) + 1], u, v) - a);
+    const float b = bilinear(levels_[static_cast<std::size_t>(l1)], u, v);
+    return a + f * (b - a);
   }
+
+  /// sample() for n points at once (SIMD where available, bit-identical to sample()).
+  void sampleBatch(const float* u, const float* v, const float* footprint, int n, float* out) const;
 
  private:
   struct Level {
@@ -58,8 +63,7 @@ class Texture {
     int height = 0;
     std::uint32_t mask_x = 0;
     std::uint32_t mask_y = 0;
-    float scale_x = 1.0f;  ///< level texels per level-0 texel
-    float scale_y = 1.0f;
+    float scale = 1.0f;      ///< level texels per level-0 texel: 2^-level
     std::size_t offset = 0;  ///< into texels_
   };
 
@@ -78,8 +82,8 @@ class Texture {
   }
 
   float bilinear(const Level& level, float u, float v) const {
-    const float x = u * level.scale_x - 0.5f;
-    const float y = v * level.scale_y - 0.5f;
+    const float x = u * level.scale - 0.5f;
+    const float y = v * level.scale - 0.5f;
     const int x0 = floorToInt(x);
     const int y0 = floorToInt(y);
     const float fx = x - static_cast<float>(x0);

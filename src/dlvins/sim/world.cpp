@@ -19,6 +19,10 @@ namespace {
 
 namespace fs = std::filesystem;
 
+/// Light from above and one side: a fixed shading per face direction (-x, +x, -y, +y, -z, +z),
+/// varied per face by the seed.
+constexpr std::array<double, 6> kFaceLight{0.92, 0.78, 0.85, 0.97, 0.62, 0.9};
+
 /// Uniform numbers from raw 64-bit words: the same sequence with every standard library.
 class Uniform {
  public:
@@ -42,7 +46,7 @@ struct WorldKind {
   double box_size_min, box_size_max;
   double floor_area_per_pillar;
   int pillars_min, pillars_max;
-  double pillar_min, pillar_max;    ///< pillar side [m]
+  double pillar_min, pillar_max;          ///< pillar side [m]
   double room_texel_min, room_texel_max;  ///< texel size on the room's faces [m]
 };
 
@@ -125,13 +129,16 @@ class LayoutBuilder {
       map.texel_m = rng_(kind.room_texel_min, kind.room_texel_max);
       map.offset_u = rng_(0.0, 50.0);
       map.offset_v = rng_(0.0, 50.0);
+      // Seen from inside, the -x wall faces +x: the room's faces take the opposite direction's light.
+      map.brightness = std::min(1.0, kFaceLight[static_cast<std::size_t>(f ^ 1)] * rng_(0.92, 1.08));
     }
   }
 
   BoxWorldLayout build() {
     const Eigen::Vector3d room = layout_.room_hi - layout_.room_lo;
     const double floor_area = room.x() * room.y();
-    const int boxes = std::clamp(static_cast<int>(floor_area / kind_.floor_area_per_box), kind_.boxes_min, kind_.boxes_max);
+    const int boxes =
+        std::clamp(static_cast<int>(floor_area / kind_.floor_area_per_box), kind_.boxes_min, kind_.boxes_max);
     const int pillars =
         std::clamp(static_cast<int>(floor_area / kind_.floor_area_per_pillar), kind_.pillars_min, kind_.pillars_max);
     const int shelves = std::clamp(static_cast<int>(2.0 * (room.x() + room.y()) / 3.0), 4, 20);
@@ -150,11 +157,13 @@ class LayoutBuilder {
     for (int attempt = 0; attempt < 40; ++attempt) {
       Block block = make();
       if (intrudes(grid_, block.lo, block.hi, clearance_)) continue;
-      for (SurfaceMap& map : block.faces) {
+      for (std::size_t f = 0; f < 6; ++f) {
+        SurfaceMap& map = block.faces[f];
         map.texture = photos_ ? rng_.index(room_textures_) : room_textures_ + rng_.index(object_textures_);
         map.texel_m = rng_(0.005, 0.007);
         map.offset_u = rng_(0.0, 50.0);
         map.offset_v = rng_(0.0, 50.0);
+        map.brightness = std::min(1.0, kFaceLight[f] * rng_(0.92, 1.08));
       }
       // Tall blocks are stored as stacked segments with the same mapping: tighter culling cones.
       const double height = block.hi.z() - block.lo.z();
@@ -239,7 +248,8 @@ class LayoutBuilder {
 
 bool isImageFile(const fs::path& path) {
   std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg";
 }
 
@@ -289,7 +299,8 @@ std::shared_ptr<const World> World::build(const std::vector<Eigen::Vector3d>& po
   } else {
     std::vector<float> scratch;  // one work buffer for all textures
     Uniform rng(options.seed ^ 0x7E47u);
-    for (int k = 0; k < kRoomTextures; ++k) textures.push_back(Texture::procedural(rng.bits(), kRoomTextureLog2, &scratch));
+    for (int k = 0; k < kRoomTextures; ++k)
+      textures.push_back(Texture::procedural(rng.bits(), kRoomTextureLog2, &scratch));
     for (int k = 0; k < kObjectTextures; ++k)
       textures.push_back(Texture::procedural(rng.bits(), kObjectTextureLog2, &scratch));
     room_textures = kRoomTextures;

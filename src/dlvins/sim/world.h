@@ -25,23 +25,28 @@ struct WorldOptions {
 
 /// Result of a ray cast.
 struct RayHit {
-  double range = 0.0;           ///< distance along the unit ray [m]
-  float radiance = 0.0f;        ///< texture value at the hit, [0, 1], filtered for `footprint`
+  double range = 0.0;     ///< distance along the unit ray [m]
+  float radiance = 0.0f;  ///< texture value at the hit, [0, 1], filtered for `footprint`
 };
 
 class World {
  public:
-  /// Builds the world around the axis-aligned box of the trajectory's positions. `positions`
-  /// (world frame) are used to keep boxes and pillars out of the flight path.
-  static std::shared_ptr<const World> build(const std::vector<Eigen::Vector3d>& positions,
-                                            const WorldOptions& options);
+  /// Builds the world around the axis-aligned box of the trajectory's positions (world frame, z up:
+  /// the floor is at the lowest z). No surface comes closer than options.clearance_m to any of the
+  /// `positions` (all are checked; pass samples dense enough for the path between them). Textures
+  /// are procedural, or photos: up to 8 of the *.png / *.jpg in options.textures_dir, chosen by
+  /// the seed. Deterministic for a seed. InputError: unknown name (field "--world"), clearance not
+  /// finite and >= 0 (field "clearance_m"), no or non-finite positions (field "positions"), textures
+  /// folder missing, unreadable or without images (file = the folder, field "textures_dir"), an
+  /// image that does not decode (file = the image). Takes ~0.15 s (textures).
+  static std::shared_ptr<const World> build(const std::vector<Eigen::Vector3d>& positions, const WorldOptions& options);
   virtual ~World() = default;
 
   /// Casts the unit ray origin + s * dir. `footprint` is the ray's spread: the pixel's solid angle
-  /// as an angle [rad] (texture filtering uses range * footprint / |cos(incidence)|). Returns false
-  /// when nothing is hit (cannot happen from inside the room).
-  virtual bool cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double footprint,
-                    RayHit& hit) const = 0;
+  /// as an angle [rad] (texture filtering uses range * footprint / |cos(incidence)|, times a filter
+  /// width of ~1.6 that stands for the optics' blur; 0 = point sampling). Returns false when nothing
+  /// is hit (cannot happen from inside the room). Thread-safe.
+  virtual bool cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double footprint, RayHit& hit) const = 0;
 
   /// Names the valid values of WorldOptions::name.
   static std::vector<std::string> names();

@@ -1,0 +1,215 @@
+#include "dlvins/estimator/estimator.h"
+#include "dlvins/estimator/estimator_frame.h"
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "dlvins/core/error.h"
+#include "dlvins/core/so3.h"
+#include "dlvins/init/visual_inertial_alignment.h"
+
+namespace dlvins::estimator {
+
+namespace {
+void writePose(double* block, const SE3& T) {
+  Eigen::Map<Eigen::Vector3d> p(block);
+  Eigen::Map<Eigen::Quaterniond> q(block + 3);
+  p = T.translation();
+  q = T.quaternion();
+}
+
+ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
+  const double alpha = b.t_ns == a.t_ns ? 0.0 : static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
+  ImuSample s;
+  s.t_ns = t;
+  s.gyr = (1 - alpha) * a.gyr + alpha * b.gyr;
+  s.acc = (1 - alpha) * a.acc + alpha * b.acc;
+  return s;
+}
+}  // namespace
+
+Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise,
+                     const EstimatorOptions& options)
+    : cameras_(std::move(cameras)), options_(options), features_(options.features) {
+  if (cameras_.size() < 2) throw InputError("this estimator version needs a stereo pair", {"", 0, "mode"});
+  options_.imu.noise = noise;
+  for (int c = 0; c < 2; ++c) writePose(ex_[c], cameras_[static_cast<std::size_t>(c)].T_B_C);
+}
+
+Estimator::~Estimator() = default;
+
+void Estimator::addImu(const ImuSample& sample) { imu_buffer_.push_back(sample); }
+
+std::vector<ImuSample> Estimator::takeImuUntil(Timestamp t) {
+  // Samples with stamp <= t, plus one interpolated at t; the sample after t stays for next time
+  // (and an interpolated copy at t starts the next interval).
+  std::vector<ImuSample> out;
+  std::size_t k = 0;
+  while (k < imu_buffer_.size() && imu_buffer_[k].t_ns <= t) out.push_back(imu_buffer_[k++]);
+  if (k < imu_buffer_.size() && !out.empty() && out.back().t_ns < t) {
+    const ImuSample at = interpolate(out.back(), imu_buffer_[k], t);
+    out.push_back(at);
+    imu_buffer_.erase(imu_buffer_.begin(), imu_buffer_.begin() + static_cast<long>(k));
+    imu_buffer_.insert(imu_buffer_.begin(), at);
+  } else {
+    imu_buffer_.erase(imu_buffer_.begin(), imu_buffer_.begin() + static_cast<long>(k));
+    if (!out.empty()) imu_buffer_.insert(imu_buffer_.begin(), out.back());
+  }
+  return out;
+}
+
+SE3 Estimator::poseOf(const Frame& f) const {
+  return SE3(Eigen::Map<const Eigen::Quaterniond>(f.pose + 3), Eigen::Map<const Eigen::Vector3d>(f.pose));
+}
+
+std::vector<SE3> Estimator::cameraPoses() const {
+  std::vector<SE3> out;
+  for (const auto& f : window_) out.push_back(poseOf(*f) * cameras_[0].T_B_C);
+  return out;
+}
+
+void Estimator::reset(const std::string& why) {
+  last_failure_ = why;
+  ++resets_;
+  window_.clear();
+  features_ = FeatureManager(options_.features);
+  prior_.reset();
+  initialized_ = false;
+}
+
+std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& ff) {
+  const std::vector<ImuSample> imu = takeImuUntil(ff.t_ns);
+  auto frame = std::make_unique<Frame>();
+  frame->t = ff.t_ns;
+  if (window_.empty()) {
+    // Gravity alignment from the accelerometer (specific force points up), yaw zero.
+    Eigen::Vector3d acc = Eigen::Vector3d::Zero();
+    for (const auto& s : imu) acc += s.acc;
+    if (imu.empty()) acc = Eigen::Vector3d(0, 0, 1);
+    const Eigen::Matrix3d R0 = init::gravityAlignedRotation(-acc);
+    writePose(frame->pose, SE3(R0, Eigen::Vector3d::Zero()));
+  } else {
+    Frame& prev = *window_.back();
+    if (imu.size() < 2) {
+      reset("no IMU samples between frames");
+      return std::nullopt;
+    }
+    frame->pre = std::make_unique<imu::Preintegration>(imu.front(), prev.ba(), prev.bg(), options_.imu);
+    for (std::size_t k = 1; k < imu.size(); ++k) frame->pre->push(imu[k]);
+    // Propagate the previous state through the preintegration.
+    const double dt = frame->pre->dt();
+    const Eigen::Quaterniond qi = prev.q();
+    frame->q() = (qi * frame->pre->deltaQ()).normalized();
+    frame->v() = prev.v() + options_.gravity * dt + qi * frame->pre->deltaV();
+    frame->p() = prev.p() + prev.v() * dt + 0.5 * options_.gravity * dt * dt + qi * frame->pre->deltaP();
+    frame->ba() = prev.ba();
+    frame->bg() = prev.bg();
+  }
+  window_.push_back(std::move(frame));
+  const int index = static_cast<int>(window_.size()) - 1;
+  const bool keyframe = features_.addFrame(index, ff, td_);
+  const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[1].T_B_C;
+
+  if (!initialized_) {
+    if (index > 0) pnp(*window_.back());
+    features_.triangulate(cameraPoses(), T_C0_C1);
+    if (index == options_.window_size && !tryInitialize()) {
+      // Not yet: drop the oldest frame and keep collecting.
+      features_.removeOldestWithoutDepth();
+      window_.pop_front();
+      window_.front()->pre.reset();
+      features_.triangulate(cameraPoses(), T_C0_C1);
+      return std::nullopt;
+    }
+    if (!initialized_) return std::nullopt;
+  } else {
+    features_.triangulate(cameraPoses(), T_C0_C1);
+    optimize();
+    removeOutliers();
+    Frame& newest = *window_.back();
+    if (newest.ba().norm() > options_.max_accel_bias || newest.bg().norm() > options_.max_gyro_bias ||
+        !newest.p().allFinite()) {
+      reset(fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})", newest.ba().norm(), newest.bg().norm()));
+      return std::nullopt;
+    }
+    if (!ff.failure.empty()) last_failure_ = ff.failure;
+  }
+  StateEstimate out;
+  Frame& newest = *window_.back();
+  out.t_ns = newest.t;
+  out.T_W_B = poseOf(newest);
+  out.v_W = newest.v();
+  out.ba = newest.ba();
+  out.bg = newest.bg();
+  if (static_cast<int>(window_.size()) == options_.window_size + 1) marginalizeAndSlide(keyframe);
+  return out;
+}
+
+bool Estimator::pnp(Frame& frame) {
+  // Pose-only Gauss-Newton on the triangulated landmarks seen in the newest frame, starting from
+  // the IMU propagation; Huber-weighted.
+  const int index = static_cast<int>(window_.size()) - 1;
+  const std::vector<SE3> T_W_C = cameraPoses();
+  std::vector<Eigen::Vector3d> world;
+  std::vector<Eigen::Vector2d> obs;
+  for (const auto& [id, l] : features_.landmarks()) {
+    if (l.inverse_depth <= 0.0 || l.start_frame >= index || l.endFrame() != index) continue;
+    world.push_back(T_W_C[static_cast<std::size_t>(l.start_frame)] * (l.observations.front().cam0.point / l.inverse_depth));
+    obs.push_back(l.observations.back().cam0.point.head<2>());
+  }
+  if (static_cast<int>(world.size()) < options_.min_pnp_points) return false;
+  SE3 T = T_W_C.back();
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    const Eigen::Matrix3d Rt = T.rotation().transpose();
+    for (std::size_t k = 0; k < world.size(); ++k) {
+      const Eigen::Vector3d pc = Rt * (world[k] - T.translation());
+      if (pc.z() < 1e-3) continue;
+      const Eigen::Vector2d r = pc.head<2>() / pc.z() - obs[k];
+      Eigen::Matrix<double, 2, 3> dproj;
+      dproj << 1 / pc.z(), 0, -pc.x() / (pc.z() * pc.z()), 0, 1 / pc.z(), -pc.y() / (pc.z() * pc.z());
+      Eigen::Matrix<double, 3, 6> dpc;  // right perturbation of T_W_C: [dt, dtheta]
+      dpc << -Rt, so3::hat(pc);
+      const Eigen::Matrix<double, 2, 6> J = dproj * dpc;
+      const double e = options_.focal_px * r.norm();
+      const double w = e < 1.0 ? 1.0 : 1.0 / e;
+      H += w * J.transpose() * J;
+      g += w * J.transpose() * r;
+    }
+    const Eigen::Matrix<double, 6, 1> d = -H.ldlt().solve(g);
+    if (!d.allFinite()) return false;
+    T = SE3(T.quaternion() * so3::expQuat(d.tail<3>()), T.translation() + d.head<3>());
+    if (d.norm() < 1e-8) break;
+  }
+  writePose(frame.pose, T * cameras_[0].T_B_C.inverse());
+  return true;
+}
+
+bool Estimator::tryInitialize() {
+  // Stereo gives metric poses: estimate the gyro bias from the rotations, re-integrate, set
+  // velocities by central differences, then optimize everything.
+  std::vector<init::VisualFrame> vf;
+  const std::vector<SE3> T_W_C = cameraPoses();
+  for (std::size_t k = 0; k < window_.size(); ++k)
+    vf.push_back({T_W_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
+  const Eigen::Vector3d bg = init::estimateGyroBias(vf, cameras_[0].T_B_C);
+  if (!bg.allFinite() || bg.norm() > 0.3) return false;
+  for (std::size_t k = 0; k < window_.size(); ++k) {
+    window_[k]->bg() = bg;
+    if (window_[k]->pre) window_[k]->pre->repropagate(Eigen::Vector3d::Zero(), bg);
+  }
+  const std::size_t n = window_.size();
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t a = k == 0 ? 0 : k - 1, b = k + 1 < n ? k + 1 : n - 1;
+    window_[k]->v() = (window_[b]->p() - window_[a]->p()) / toSeconds(window_[b]->t - window_[a]->t);
+  }
+  if (features_.usableCount(2) < 30) return false;
+  initialized_ = true;
+  optimize();
+  removeOutliers();
+  return true;
+}
+
+}  // namespace dlvins::estimator

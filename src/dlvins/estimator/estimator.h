@@ -1,0 +1,90 @@
+#pragma once
+/// \file
+/// The sliding-window visual-inertial estimator (VINS-Fusion's design, written anew): keyframe
+/// states p, q, v, b_a, b_g; IMU factors between consecutive frames; reprojection factors of the
+/// window's landmarks (inverse depth in their anchor frame); a marginalization prior; stereo
+/// initialization (gravity from the accelerometer, PnP on stereo landmarks, gyro bias);
+/// marginalization of the oldest frame after a keyframe, of the second-newest otherwise.
+/// This first version estimates in stereo mode with fixed extrinsics and time offset.
+
+#include <deque>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "dlvins/camera/camera_model.h"
+#include "dlvins/core/imu_params.h"
+#include "dlvins/core/packets.h"
+#include "dlvins/estimator/feature_manager.h"
+#include "dlvins/estimator/marginalization/marginalization.h"
+#include "dlvins/frontend/feature_frame.h"
+#include "dlvins/imu/preintegration.h"
+
+namespace dlvins::estimator {
+
+struct EstimatorOptions {
+  int window_size = 10;               ///< keyframes besides the newest frame
+  double focal_px = 460.0;            ///< virtual focal of the normalized plane
+  double pixel_sigma = 1.5;           ///< reprojection noise [px on focal_px]
+  double huber_threshold = 1.0;       ///< on whitened reprojection residuals
+  int max_iterations = 8;             ///< per solve
+  double max_solver_time_s = 0.0;     ///< 0 = no time cap (deterministic)
+  double outlier_threshold_px = 3.0;  ///< mean reprojection error that removes a landmark
+  Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
+  imu::PreintegrationOptions imu;
+  FeatureManagerOptions features;
+  int min_pnp_points = 15;
+  /// Failure detection: these trigger a reset and a new initialization.
+  double max_accel_bias = 2.5, max_gyro_bias = 1.0;  ///< [m/s^2], [rad/s]
+};
+
+/// The newest state after a frame.
+struct StateEstimate {
+  Timestamp t_ns = 0;
+  SE3 T_W_B;
+  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+};
+
+class Estimator {
+ public:
+  Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise, const EstimatorOptions& options = {});
+  ~Estimator();
+
+  void addImu(const ImuSample& sample);
+  /// Processes a frame; returns the newest state once initialized.
+  std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
+
+  bool initialized() const { return initialized_; }
+  int resets() const { return resets_; }
+  const std::string& lastFailure() const { return last_failure_; }
+
+  /// A window frame (defined in estimator_frame.h; internal to the estimator module).
+  struct Frame;
+
+ private:
+  void reset(const std::string& why);
+  void optimize();
+  void marginalizeAndSlide(bool keyframe);
+  bool tryInitialize();
+  bool pnp(Frame& frame);
+  std::vector<SE3> cameraPoses() const;
+  void removeOutliers();
+  SE3 poseOf(const Frame& f) const;
+  std::vector<ImuSample> takeImuUntil(Timestamp t);
+
+  std::vector<camera::CameraCalibration> cameras_;
+  EstimatorOptions options_;
+  std::deque<std::unique_ptr<Frame>> window_;
+  FeatureManager features_;
+  std::vector<ImuSample> imu_buffer_;
+  std::shared_ptr<Marginalization> prior_;
+  double ex_[2][7];  ///< T_B_C of cam0 and cam1 as parameter blocks
+  double td_ = 0.0;
+  bool initialized_ = false;
+  int resets_ = 0;
+  std::string last_failure_;
+};
+
+}  // namespace dlvins::estimator

@@ -1,0 +1,28 @@
+#pragma once
+/// \file
+/// One window frame of the Estimator (internal): parameter blocks and the preintegration from the
+/// previous window frame. Heap-allocated, so block addresses stay valid while the window slides.
+
+#include <memory>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include "dlvins/estimator/estimator.h"
+
+namespace dlvins::estimator {
+
+struct Estimator::Frame {
+  Timestamp t = 0;
+  double pose[7] = {0, 0, 0, 0, 0, 0, 1};  ///< [p, q_xyzw] of T_W_B
+  double sb[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};  ///< [v_W, b_a, b_g]
+  std::unique_ptr<imu::Preintegration> pre;  ///< from the previous window frame to this one
+
+  Eigen::Map<Eigen::Vector3d> p() { return Eigen::Map<Eigen::Vector3d>(pose); }
+  Eigen::Map<Eigen::Quaterniond> q() { return Eigen::Map<Eigen::Quaterniond>(pose + 3); }
+  Eigen::Map<Eigen::Vector3d> v() { return Eigen::Map<Eigen::Vector3d>(sb); }
+  Eigen::Map<Eigen::Vector3d> ba() { return Eigen::Map<Eigen::Vector3d>(sb + 3); }
+  Eigen::Map<Eigen::Vector3d> bg() { return Eigen::Map<Eigen::Vector3d>(sb + 6); }
+};
+
+}  // namespace dlvins::estimator

@@ -1,0 +1,195 @@
+// The Estimator's optimization, outlier rejection and window sliding (marginalization).
+#include <ceres/loss_function.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include "dlvins/estimator/estimator.h"
+#include "dlvins/estimator/estimator_frame.h"
+#include "dlvins/estimator/factors/imu_factor.h"
+#include "dlvins/estimator/factors/projection_factor.h"
+#include "dlvins/estimator/pose_manifold.h"
+
+namespace dlvins::estimator {
+namespace {
+
+const PoseManifold& poseManifold() {
+  static const PoseManifold m;
+  return m;
+}
+
+/// A visual residual with its parameter blocks and which of them belong to the anchor frame.
+struct VisualTerm {
+  std::shared_ptr<ceres::CostFunction> cost;
+  std::vector<double*> blocks;
+  std::vector<int> anchor_blocks;  ///< indices of the anchor pose and the inverse depth
+};
+
+bool inOptimization(const Landmark& l) {
+  return l.inverse_depth > 0.0 && (l.observations.size() >= 2 || l.observations.front().stereo);
+}
+
+}  // namespace
+
+namespace detail_terms {
+
+std::vector<VisualTerm> visualTerms(Landmark& l, std::deque<std::unique_ptr<Estimator::Frame>>& window, double (&ex)[2][7],
+                                    double* td, double sqrt_info) {
+  std::vector<VisualTerm> terms;
+  const int i = l.start_frame;
+  const auto& anchor = l.observations.front().cam0;
+  double* pose_i = window[static_cast<std::size_t>(i)]->pose;
+  for (std::size_t k = 0; k < l.observations.size(); ++k) {
+    const auto& obs = l.observations[k];
+    double* pose_j = window[static_cast<std::size_t>(i) + k]->pose;
+    if (k > 0)
+      terms.push_back({std::make_shared<ProjectionFactor>(anchor, obs.cam0, sqrt_info),
+                       {pose_i, pose_j, ex[0], &l.inverse_depth, td},
+                       {0, 3}});
+    if (!obs.stereo) continue;
+    if (k == 0) {
+      terms.push_back({std::make_shared<SameFrameStereoFactor>(anchor, obs.cam1, sqrt_info),
+                       {ex[0], ex[1], &l.inverse_depth, td},
+                       {2}});
+    } else {
+      terms.push_back({std::make_shared<StereoProjectionFactor>(anchor, obs.cam1, sqrt_info),
+                       {pose_i, pose_j, ex[0], ex[1], &l.inverse_depth, td},
+                       {0, 4}});
+    }
+  }
+  return terms;
+}
+
+}  // namespace detail_terms
+
+void Estimator::optimize() {
+  ceres::Problem::Options po;
+  po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(po);
+  auto* manifold = const_cast<PoseManifold*>(&poseManifold());
+  for (auto& f : window_) {
+    problem.AddParameterBlock(f->pose, 7, manifold);
+    problem.AddParameterBlock(f->sb, 9);
+  }
+  for (auto& e : ex_) {
+    problem.AddParameterBlock(e, 7, manifold);
+    problem.SetParameterBlockConstant(e);
+  }
+  problem.AddParameterBlock(&td_, 1);
+  problem.SetParameterBlockConstant(&td_);
+  // Keep-alive for the factors of this solve (the problem does not own them).
+  std::vector<std::shared_ptr<ceres::CostFunction>> keep;
+  if (prior_) {
+    keep.push_back(std::make_shared<MarginalizationFactor>(prior_));
+    problem.AddResidualBlock(keep.back().get(), nullptr, prior_->keptBlocks());
+  } else {
+    problem.SetParameterBlockConstant(window_.front()->pose);  // fix the gauge until a prior exists
+  }
+  for (std::size_t k = 1; k < window_.size(); ++k) {
+    const auto* pre = window_[k]->pre.get();
+    if (!pre || pre->dt() > 10.0) continue;
+    keep.push_back(std::make_shared<ImuFactor>(pre, options_.gravity));
+    problem.AddResidualBlock(keep.back().get(), nullptr, window_[k - 1]->pose, window_[k - 1]->sb, window_[k]->pose,
+                             window_[k]->sb);
+  }
+  auto* huber = new ceres::HuberLoss(options_.huber_threshold);  // owned by the problem
+  const double sqrt_info = options_.focal_px / options_.pixel_sigma;
+  for (auto& [id, l] : features_.landmarks()) {
+    if (!inOptimization(l)) continue;
+    for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info)) {
+      keep.push_back(t.cost);
+      problem.AddResidualBlock(t.cost.get(), huber, t.blocks);
+    }
+  }
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.trust_region_strategy_type = ceres::DOGLEG;
+  so.max_num_iterations = options_.max_iterations;
+  if (options_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = options_.max_solver_time_s;
+  so.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &problem, &summary);
+}
+
+void Estimator::removeOutliers() {
+  const std::vector<SE3> T_W_C = cameraPoses();
+  std::vector<std::uint64_t> bad;
+  for (const auto& [id, l] : features_.landmarks()) {
+    if (l.inverse_depth == -1.0) continue;  // not triangulated yet
+    if (l.inverse_depth <= 0.0) {
+      bad.push_back(id);
+      continue;
+    }
+    if (l.observations.size() < 2) continue;
+    const Eigen::Vector3d p_W =
+        T_W_C[static_cast<std::size_t>(l.start_frame)] * (l.observations.front().cam0.point / l.inverse_depth);
+    double err = 0.0;
+    for (std::size_t k = 1; k < l.observations.size(); ++k) {
+      const Eigen::Vector3d p_C = T_W_C[static_cast<std::size_t>(l.start_frame) + k].inverse() * p_W;
+      err += p_C.z() > 0 ? (p_C.head<2>() / p_C.z() - l.observations[k].cam0.point.head<2>()).norm() : 1.0;
+    }
+    if (options_.focal_px * err / static_cast<double>(l.observations.size() - 1) > options_.outlier_threshold_px)
+      bad.push_back(id);
+  }
+  features_.remove(bad);
+}
+
+void Estimator::marginalizeAndSlide(bool keyframe) {
+  const auto huber = std::make_shared<ceres::HuberLoss>(options_.huber_threshold);
+  const double sqrt_info = options_.focal_px / options_.pixel_sigma;
+  if (keyframe) {
+    Frame& f0 = *window_[0];
+    Frame& f1 = *window_[1];
+    auto marg = std::make_shared<Marginalization>();
+    if (prior_) {
+      MarginalizationTerm t{std::make_shared<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), {}};
+      for (std::size_t k = 0; k < t.parameters.size(); ++k)
+        if (t.parameters[k] == f0.pose || t.parameters[k] == f0.sb) t.dropped.push_back(static_cast<int>(k));
+      marg->add(std::move(t));
+    }
+    if (f1.pre && f1.pre->dt() <= 10.0)
+      marg->add({std::make_shared<ImuFactor>(f1.pre.get(), options_.gravity), nullptr, {f0.pose, f0.sb, f1.pose, f1.sb}, {0, 1}});
+    for (auto& [id, l] : features_.landmarks()) {
+      if (l.start_frame != 0 || !inOptimization(l)) continue;
+      for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info))
+        marg->add({t.cost, huber, t.blocks, t.anchor_blocks});
+    }
+    if (marg->marginalize()) prior_ = marg;
+    const std::vector<SE3> T_W_C = cameraPoses();
+    features_.removeOldest(T_W_C[0], T_W_C[1]);
+    // The prior's linearization keeps f1.pre alive through its factor? No: the IMU term of f1 was
+    // linearized above; f1's preintegration (0 -> 1) is not needed any more.
+    window_.pop_front();
+    window_.front()->pre.reset();
+    return;
+  }
+  // Drop the second-newest frame; its IMU interval joins the newest one.
+  const std::size_t s = window_.size() - 2;
+  Frame& second = *window_[s];
+  Frame& newest = *window_[s + 1];
+  if (prior_) {
+    bool touches = false;
+    MarginalizationTerm t{std::make_shared<MarginalizationFactor>(prior_), nullptr, prior_->keptBlocks(), {}};
+    for (std::size_t k = 0; k < t.parameters.size(); ++k)
+      if (t.parameters[k] == second.pose || t.parameters[k] == second.sb) {
+        t.dropped.push_back(static_cast<int>(k));
+        touches = true;
+      }
+    if (touches) {
+      auto marg = std::make_shared<Marginalization>();
+      marg->add(std::move(t));
+      if (marg->marginalize()) prior_ = marg;
+    }
+  }
+  if (second.pre && newest.pre) {
+    auto merged = std::make_unique<imu::Preintegration>(second.pre->samples().front(), second.pre->linearizedBa(),
+                                                        second.pre->linearizedBg(), options_.imu);
+    for (std::size_t k = 1; k < second.pre->samples().size(); ++k) merged->push(second.pre->samples()[k]);
+    for (std::size_t k = 1; k < newest.pre->samples().size(); ++k) merged->push(newest.pre->samples()[k]);
+    newest.pre = std::move(merged);
+  }
+  features_.removeSecondNewest(static_cast<int>(s + 1));
+  window_.erase(window_.begin() + static_cast<long>(s));
+}
+
+}  // namespace dlvins::estimator

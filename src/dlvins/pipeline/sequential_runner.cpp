@@ -1,0 +1,84 @@
+#include "dlvins/pipeline/sequential_runner.h"
+
+#include <chrono>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "dlvins/core/atomic_write.h"
+#include "dlvins/core/error.h"
+#include "dlvins/io/trajectory_io.h"
+
+namespace dlvins::pipeline {
+
+RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& o) {
+  if (o.mode != "stereo")
+    throw InputError(fmt::format("mode '{}' is not available yet (this version runs stereo)", o.mode), {"", 0, "--mode"});
+  const std::string suffix = "_lk";
+  if (o.frontend.size() <= suffix.size() || o.frontend.compare(o.frontend.size() - suffix.size(), suffix.size(), suffix) != 0)
+    throw InputError(fmt::format("unknown front-end '{}' (known: gftt_lk)", o.frontend), {"", 0, "--frontend"});
+  const auto t0 = std::chrono::steady_clock::now();
+  io::EurocReader reader(dataset, o.reader);
+  if (reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
+  frontend::LkTracker tracker(reader.cameras(), frontend::makeExtractor(o.frontend.substr(0, o.frontend.size() - 3)),
+                              o.tracker);
+  estimator::Estimator estimator(reader.cameras(), reader.imu().noise, o.estimator);
+  RunResult r;
+  TimingRecorder timing;
+  r.odometry.source = "dlvins";
+  Timestamp first = -1;
+  while (auto m = reader.next()) {
+    if (const auto* imu = std::get_if<ImuSample>(&*m)) {
+      estimator.addImu(*imu);
+      continue;
+    }
+    const auto& frame = std::get<ImageFrame>(*m);
+    ++r.frames_in;
+    if (first < 0) first = frame.t_ns;
+    FrameLog log;
+    log.t_ns = frame.t_ns;
+    ScopedTimer ft(timing, "frontend");
+    const frontend::FeatureFrame features =
+        tracker.process(frame.t_ns, frame.seq, {&frame.images[0].get(), &frame.images[1].get()});
+    log.frontend_ms = ft.stop();
+    log.features_cam0 = features.cameras[0].size();
+    log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
+    ScopedTimer et(timing, "estimator");
+    const auto state = estimator.addFrame(features);
+    log.estimator_ms = et.stop();
+    log.initialized = state.has_value();
+    log.failure = features.failure;
+    if (state) {
+      r.odometry.stamps.push_back(state->t_ns);
+      r.odometry.poses.push_back(state->T_W_B);
+      if (r.init_time_s < 0.0) r.init_time_s = toSeconds(state->t_ns - first);
+    }
+    r.frames.push_back(log);
+  }
+  r.failures = estimator.resets();
+  r.timing = timing.allStats();
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
+  if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
+  fmt::memory_buffer csv;
+  fmt::format_to(std::back_inserter(csv), "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,failure\n");
+  for (const auto& f : r.frames)
+    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{}\n", f.t_ns, f.features_cam0, f.features_cam1,
+                   f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, f.failure);
+  writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
+  nlohmann::json j;
+  j["frames_in"] = r.frames_in;
+  j["frames_processed"] = r.odometry.size();
+  j["wall_s"] = r.wall_s;
+  j["fps"] = r.wall_s > 0.0 ? static_cast<double>(r.frames_in) / r.wall_s : 0.0;
+  j["init_time_s"] = r.init_time_s;
+  j["failures"] = r.failures;
+  for (const auto& [stage, s] : r.timing)
+    j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
+  writeFileAtomically(out / "summary.json", j.dump(2) + "\n");
+}
+
+}  // namespace dlvins::pipeline

@@ -1,0 +1,51 @@
+#pragma once
+/// \file
+/// Runs reader -> front-end -> estimator on one thread, deterministically (the `--sequential`
+/// mode; the threaded pipeline with bounded queues is still to come), and collects the outputs.
+
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "dlvins/core/timing.h"
+#include "dlvins/estimator/estimator.h"
+#include "dlvins/frontend/track/lk_tracker.h"
+#include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/io/trajectory.h"
+
+namespace dlvins::pipeline {
+
+struct RunOptions {
+  std::string frontend = "gftt_lk";  ///< "<extractor>_lk"
+  std::string mode = "stereo";       ///< only stereo in this version
+  io::EurocReaderOptions reader;
+  frontend::LkTrackerOptions tracker;
+  estimator::EstimatorOptions estimator;
+};
+
+struct FrameLog {
+  Timestamp t_ns = 0;
+  std::size_t features_cam0 = 0, features_cam1 = 0;
+  double frontend_ms = 0.0, estimator_ms = 0.0;
+  bool initialized = false;
+  std::string failure;
+};
+
+struct RunResult {
+  io::Trajectory odometry;  ///< body pose per processed frame once initialized
+  std::vector<FrameLog> frames;
+  std::size_t frames_in = 0;
+  double wall_s = 0.0;
+  double init_time_s = -1.0;  ///< from the first frame to the first estimate [s]
+  int failures = 0;           ///< estimator resets
+  std::map<std::string, TimingStats> timing;  ///< per stage
+};
+
+/// InputError for an unknown front-end or mode.
+RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& options);
+
+/// Writes odometry.tum, feature_tracker.csv and summary.json into `out`.
+void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
+
+}  // namespace dlvins::pipeline

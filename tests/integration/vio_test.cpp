@@ -1,0 +1,66 @@
+// End to end: simulator -> GFTT/LK -> sliding-window stereo VIO -> evaluation, and the real clip.
+#include <gtest/gtest.h>
+
+#include "dlvins/core/error.h"
+#include "dlvins/eval/ate.h"
+#include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/io/trajectory_io.h"
+#include "dlvins/pipeline/sequential_runner.h"
+#include "dlvins/sim/sequence_writer.h"
+#include "support/test_paths.h"
+
+namespace dlvins::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+namespace t = dlvins::testing;
+
+TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
+  const fs::path dir = t::makeTempDir("vio");
+  sim::SimulationOptions so;
+  so.motion.preset = "handheld";
+  so.motion.duration_s = 12.0;
+  so.seed = 3;
+  sim::simulateSequence(dir / "seq", so);
+  const RunResult r = runSequential(dir / "seq", {});
+  writeRunOutputs(r, dir / "out");
+  EXPECT_EQ(r.failures, 0);
+  EXPECT_GE(r.odometry.size(), static_cast<std::size_t>(0.9 * static_cast<double>(r.frames_in)));
+  const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
+  const io::Trajectory est = io::readTrajectory(dir / "out/odometry.tum");
+  const eval::AteResult ate = eval::computeAte(gt, est);
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  EXPECT_LT(ate.stats.rmse, 0.005 * ate.gt_length_m) << "rmse " << ate.stats.rmse << " path " << ate.gt_length_m;
+  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+  ::testing::Test::RecordProperty("path_m", std::to_string(ate.gt_length_m));
+}
+
+TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
+  DLVINS_REQUIRE_SHARED();
+  const RunResult r = runSequential(t::sharedDir() / "data/euroc_MH_01_easy_clip", {});
+  EXPECT_EQ(r.frames_in, 400u);
+  EXPECT_GE(r.odometry.size(), 300u);
+  EXPECT_LE(r.failures, 2);
+  eval::AteOptions o;
+  o.association.max_diff_s = 0.05;
+  const eval::AteResult ate =
+      eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, o);
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  // Measured 0.023 m (one reset); VINS-Fusion reaches 0.0062 m: see the issue notes.
+  EXPECT_LT(ate.stats.rmse, 0.05);
+  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+}
+
+TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
+  RunOptions o;
+  o.frontend = "orb_lk";
+  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+  o.frontend = "gftt";
+  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+  o = {};
+  o.mode = "mono";
+  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+}
+
+}  // namespace
+}  // namespace dlvins::pipeline
