@@ -157,8 +157,7 @@ void Estimator::marginalizeAndSlide(bool keyframe) {
     if (marg->marginalize()) prior_ = marg;
     const std::vector<SE3> T_W_C = cameraPoses();
     features_.removeOldest(T_W_C[0], T_W_C[1]);
-    // The prior's linearization keeps f1.pre alive through its factor? No: the IMU term of f1 was
-    // linearized above; f1's preintegration (0 -> 1) is not needed any more.
+    // The IMU term 0 -> 1 now lives in the prior: frame 1's preintegration is not needed.
     window_.pop_front();
     window_.front()->pre.reset();
     return;

@@ -133,13 +133,6 @@ bool Marginalization::marginalize() {
   return true;
 }
 
-void Marginalization::remap(const std::unordered_map<const double*, double*>& moved) {
-  for (double*& p : kept_) {
-    const auto it = moved.find(p);
-    if (it != moved.end()) p = it->second;
-  }
-}
-
 MarginalizationFactor::MarginalizationFactor(std::shared_ptr<const Marginalization> prior) : prior_(std::move(prior)) {
   for (const int s : prior_->keptSizes()) mutable_parameter_block_sizes()->push_back(s);
   set_num_residuals(static_cast<int>(prior_->residual().size()));

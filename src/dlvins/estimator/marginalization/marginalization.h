@@ -7,7 +7,6 @@
 /// Blocks of size 7 are poses (PoseManifold, tangent size 6); others are Euclidean.
 
 #include <memory>
-#include <unordered_map>
 #include <vector>
 
 #include <ceres/cost_function.h>
@@ -40,9 +39,6 @@ class Marginalization {
   const std::vector<std::vector<double>>& linearizationPoint() const { return x0_; }
   const Eigen::MatrixXd& jacobian() const { return J_; }   ///< rows: tangent size of the kept blocks
   const Eigen::VectorXd& residual() const { return r_; }
-  /// After the window shifts its parameter arrays, points the kept blocks at their new homes
-  /// (blocks missing from `moved` stay where they are).
-  void remap(const std::unordered_map<const double*, double*>& moved);
   /// The prior's information matrix J^T J (for tests and diagnostics).
   Eigen::MatrixXd information() const { return J_.transpose() * J_; }
 
