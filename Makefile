@@ -28,6 +28,10 @@ test: build
 # Benchmarks print figures; targets live here, not in unit tests.
 bench: build
 	$(BUILD_DIR)/bench/render_bench --benchmark_min_time=0.5
+	$(BUILD_DIR)/bench/frontend_bench
+	@echo "== stereo VIO on the real EuRoC clip (400 frames); ATE with max-diff 0.05 s"
+	$(BUILD_DIR)/dlvins run --dataset ../shared/data/euroc_MH_01_easy_clip --out build/bench/run_mh01_clip
+	$(BUILD_DIR)/dlvins eval ate --gt ../shared/data/euroc_gt_tum/MH_01_easy.txt --est build/bench/run_mh01_clip/odometry.tum --max-diff 0.05
 	@echo "== simulate: 60 s stereo sequence (1,200 stereo pairs), target < 60 s on 2 cores"
 	/usr/bin/time -f "simulate wall %e s, peak RSS %M KiB" $(BUILD_DIR)/dlvins simulate --preset handheld --duration 60 --out build/bench/sim_handheld_60s
 
