@@ -39,10 +39,13 @@ dlvins_test(imu_test
   SOURCES unit/imu/preintegration_test.cpp
   DEPS dlvins::imu dlvins::sim)
 
+add_library(dlvins_factor_checks STATIC support/factor_checks.cpp)
+target_link_libraries(dlvins_factor_checks PUBLIC dlvins_test_support dlvins::estimator GTest::gtest)
+
 dlvins_test(estimator_test
   SOURCES unit/estimator/imu_factor_test.cpp unit/estimator/projection_factor_test.cpp
           unit/estimator/marginalization_test.cpp unit/estimator/feature_manager_test.cpp
-  DEPS dlvins::estimator dlvins::sim)
+  DEPS dlvins::estimator dlvins::sim dlvins_factor_checks)
 
 dlvins_test(frontend_test
   SOURCES unit/frontend/lk_tracker_test.cpp

@@ -1,5 +1,6 @@
 #include "dlvins/estimator/estimator.h"
 #include "dlvins/estimator/estimator_frame.h"
+#include "dlvins/estimator/pose_manifold.h"
 
 #include <algorithm>
 
@@ -12,12 +13,7 @@
 namespace dlvins::estimator {
 
 namespace {
-void writePose(double* block, const SE3& T) {
-  Eigen::Map<Eigen::Vector3d> p(block);
-  Eigen::Map<Eigen::Quaterniond> q(block + 3);
-  p = T.translation();
-  q = T.quaternion();
-}
+void writePose(double* block, const SE3& T) { writePoseBlock(block, T.quaternion(), T.translation()); }
 
 ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
   const double alpha = b.t_ns == a.t_ns ? 0.0 : static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);

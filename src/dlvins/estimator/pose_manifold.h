@@ -23,6 +23,14 @@ class PoseManifold final : public ceres::Manifold {
   bool MinusJacobian(const double* x, double* jacobian) const override;
 };
 
+/// Writes T into a pose block [p, q_xyzw].
+inline void writePoseBlock(double* block, const Eigen::Quaterniond& q, const Eigen::Vector3d& p) {
+  Eigen::Map<Eigen::Vector3d> pb(block);
+  Eigen::Map<Eigen::Quaterniond> qb(block + 3);
+  pb = p;
+  qb = q.normalized();
+}
+
 /// d(q * Exp(dtheta)) / d(dtheta) at 0, rows in [x, y, z, w] order: 0.5 [w I + [v]x; -v^T].
 Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const Eigen::Quaterniond& q);
 

@@ -11,9 +11,12 @@
 #include "dlvins/estimator/pose_manifold.h"
 #include "dlvins/sim/imu_synthesizer.h"
 #include "dlvins/sim/motion_profile.h"
+#include "support/factor_checks.h"
 
 namespace dlvins::estimator {
 namespace {
+
+using dlvins::testing::setPose;
 
 const Eigen::Vector3d kGravity(0.0, 0.0, -9.81);
 
@@ -21,13 +24,6 @@ struct Blocks {
   double pose_i[7], sb_i[9], pose_j[7], sb_j[9];
   std::vector<const double*> pointers() const { return {pose_i, sb_i, pose_j, sb_j}; }
 };
-
-void setPose(double* block, const SE3& T) {
-  Eigen::Map<Eigen::Vector3d> p(block);
-  Eigen::Map<Eigen::Quaterniond> q(block + 3);
-  p = T.translation();
-  q = T.quaternion();
-}
 
 void setSpeedBias(double* block, const Eigen::Vector3d& v, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg) {
   Eigen::Map<Eigen::Matrix<double, 9, 1>> sb(block);
@@ -91,8 +87,6 @@ TEST(ImuFactor, JacobiansMatchNumericDifferentiation) {
   const ImuFactor factor(f.pre.get(), kGravity);
   PoseManifold pose_manifold;
   const std::vector<const ceres::Manifold*> manifolds = {&pose_manifold, nullptr, &pose_manifold, nullptr};
-  ceres::NumericDiffOptions numeric;
-  const ceres::GradientChecker checker(&factor, &manifolds, numeric);
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
   for (int trial = 0; trial < 10; ++trial) {
@@ -107,18 +101,7 @@ TEST(ImuFactor, JacobiansMatchNumericDifferentiation) {
     for (double* s : {b.sb_i, b.sb_j})
       for (int k = 0; k < 9; ++k) s[k] += (k < 3 ? 0.1 : k < 6 ? 0.02 : 0.002) * n(rng);
     const auto params = b.pointers();
-    ceres::GradientChecker::ProbeResults results;
-    checker.Probe(params.data(), 1e-5, &results);
-    // Entry-wise: relative 1e-5, with an absolute floor for entries that are zero by structure
-    // (the finite differences leave ~1e-13 there, which a purely relative test flags).
-    for (std::size_t k = 0; k < results.local_jacobians.size(); ++k) {
-      const Eigen::MatrixXd& a = results.local_jacobians[k];
-      const Eigen::MatrixXd& num = results.local_numeric_jacobians[k];
-      for (Eigen::Index r = 0; r < a.rows(); ++r)
-        for (Eigen::Index c = 0; c < a.cols(); ++c)
-          EXPECT_NEAR(a(r, c), num(r, c), 1e-5 * std::max(std::abs(a(r, c)), std::abs(num(r, c))) + 1e-8)
-              << "block " << k << " row " << r << " col " << c;
-    }
+    testing::expectJacobiansMatch(factor, manifolds, params.data(), 1e-5, 1e-8, "imu trial " + std::to_string(trial));
   }
 }
 

@@ -14,6 +14,7 @@
 #include "dlvins/core/so3.h"
 #include "dlvins/estimator/factors/projection_factor.h"
 #include "dlvins/estimator/pose_manifold.h"
+#include "support/factor_checks.h"
 
 namespace dlvins::estimator {
 namespace {
@@ -154,18 +155,8 @@ TEST(MarginalizationFactor, JacobiansOnPosesMatchNumericDifferentiation) {
   td = 0.003;
   PoseManifold pose;
   const std::vector<const ceres::Manifold*> manifolds = {&pose, &pose, &pose, nullptr};
-  const ceres::GradientChecker checker(&prior, &manifolds, ceres::NumericDiffOptions());
-  ceres::GradientChecker::ProbeResults results;
   const double* params[] = {pose_i, pose_j, ex, &td};
-  checker.Probe(params, 1e-6, &results);
-  for (std::size_t k = 0; k < results.local_jacobians.size(); ++k) {
-    const Eigen::MatrixXd& a = results.local_jacobians[k];
-    const Eigen::MatrixXd& num = results.local_numeric_jacobians[k];
-    for (Eigen::Index r = 0; r < a.rows(); ++r)
-      for (Eigen::Index c = 0; c < a.cols(); ++c)
-        EXPECT_NEAR(a(r, c), num(r, c), 1e-6 * std::max(std::abs(a(r, c)), std::abs(num(r, c))) + 1e-7)
-            << "block " << k << " row " << r << " col " << c;
-  }
+  testing::expectJacobiansMatch(prior, manifolds, params, 1e-6, 1e-7, "prior");
 }
 
 }  // namespace

@@ -9,16 +9,12 @@
 #include "dlvins/core/se3.h"
 #include "dlvins/core/so3.h"
 #include "dlvins/estimator/pose_manifold.h"
+#include "support/factor_checks.h"
 
 namespace dlvins::estimator {
 namespace {
 
-void setPose(double* block, const SE3& T) {
-  Eigen::Map<Eigen::Vector3d> p(block);
-  Eigen::Map<Eigen::Quaterniond> q(block + 3);
-  p = T.translation();
-  q = T.quaternion();
-}
+using dlvins::testing::setPose;
 
 struct Scene {
   SE3 T_W_Bi, T_W_Bj, T_B_C;
@@ -89,34 +85,7 @@ TEST(ProjectionFactor, JacobiansMatchNumericDifferentiation) {
     double inv_depth = 0.9 / ((s.T_W_Bi * s.T_B_C).inverse() * s.landmark_W).z();
     double td = 0.004;
     const double* params[] = {pi, pj, ex, &inv_depth, &td};
-    const ceres::GradientChecker checker(&f, &manifolds, ceres::NumericDiffOptions());
-    ceres::GradientChecker::ProbeResults results;
-    checker.Probe(params, 1e-6, &results);
-    for (std::size_t k = 0; k < results.local_jacobians.size(); ++k) {
-      const Eigen::MatrixXd& a = results.local_jacobians[k];
-      const Eigen::MatrixXd& num = results.local_numeric_jacobians[k];
-      for (Eigen::Index r = 0; r < a.rows(); ++r)
-        for (Eigen::Index c = 0; c < a.cols(); ++c)
-          EXPECT_NEAR(a(r, c), num(r, c), 1e-6 * std::max(std::abs(a(r, c)), std::abs(num(r, c))) + 1e-8)
-              << "trial " << trial << " block " << k << " row " << r << " col " << c;
-    }
-  }
-}
-
-/// Entry-wise comparison of GradientChecker's analytic and numeric tangent Jacobians.
-void expectJacobiansMatch(const ceres::CostFunction& f, const std::vector<const ceres::Manifold*>& manifolds,
-                          const double* const* params, const std::string& label) {
-  const ceres::GradientChecker checker(&f, &manifolds, ceres::NumericDiffOptions());
-  ceres::GradientChecker::ProbeResults results;
-  checker.Probe(params, 1e-6, &results);
-  ASSERT_EQ(results.local_jacobians.size(), manifolds.size());
-  for (std::size_t k = 0; k < results.local_jacobians.size(); ++k) {
-    const Eigen::MatrixXd& a = results.local_jacobians[k];
-    const Eigen::MatrixXd& num = results.local_numeric_jacobians[k];
-    for (Eigen::Index r = 0; r < a.rows(); ++r)
-      for (Eigen::Index c = 0; c < a.cols(); ++c)
-        EXPECT_NEAR(a(r, c), num(r, c), 1e-6 * std::max(std::abs(a(r, c)), std::abs(num(r, c))) + 1e-8)
-            << label << " block " << k << " row " << r << " col " << c;
+    testing::expectJacobiansMatch(f, manifolds, params, 1e-6, 1e-8, "trial " + std::to_string(trial));
   }
 }
 
@@ -156,8 +125,9 @@ TEST(StereoFactors, ZeroResidualAndJacobiansOnRandomStereoScenes) {
     inv_depth *= 0.95;
     td = 0.003;
     setPose(e1, T_B_C1 * SE3(so3::expQuat(Eigen::Vector3d(0.01, 0.0, -0.01)), Eigen::Vector3d(0.005, 0.0, 0.0)));
-    expectJacobiansMatch(across_v, {&pose, &pose, &pose, &pose, nullptr, nullptr}, p_across, "across");
-    expectJacobiansMatch(same_v, {&pose, &pose, nullptr, nullptr}, p_same, "same");
+    testing::expectJacobiansMatch(across_v, {&pose, &pose, &pose, &pose, nullptr, nullptr}, p_across, 1e-6, 1e-8,
+                                  "across");
+    testing::expectJacobiansMatch(same_v, {&pose, &pose, nullptr, nullptr}, p_same, 1e-6, 1e-8, "same");
   }
 }
 
