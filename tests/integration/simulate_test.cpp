@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <fstream>
 
+#include <unistd.h>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -46,20 +48,31 @@ std::size_t columns(const fs::path& p) {
 
 class SimulatedSequence : public ::testing::Test {
  protected:
+  // One sequence per test process (ctest runs each test in its own process, in parallel).
   static void SetUpTestSuite() {
-    dir_ = new fs::path(fs::temp_directory_path() / "dlvins_tests" / "simulated_sequence");
+    dir_ = new fs::path(fs::temp_directory_path() / "dlvins_tests" / ("simulated_sequence_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
-    report_ = new SimulationReport(simulateSequence(*dir_ / "seq", shortRun(3.0)));
+    try {
+      report_ = new SimulationReport(simulateSequence(*dir_ / "seq", shortRun(3.0)));
+    } catch (const std::exception& e) {
+      *setup_error_ = e.what();
+    }
   }
   static void TearDownTestSuite() {
+    fs::remove_all(*dir_);
     delete dir_;
     delete report_;
+    report_ = nullptr;
   }
+  // A failed simulation must fail every test, not skip them.
+  void SetUp() override { ASSERT_NE(report_, nullptr) << "simulation failed: " << *setup_error_; }
   static fs::path* dir_;
   static SimulationReport* report_;
+  static std::string* setup_error_;
 };
 fs::path* SimulatedSequence::dir_ = nullptr;
 SimulationReport* SimulatedSequence::report_ = nullptr;
+std::string* SimulatedSequence::setup_error_ = new std::string;
 
 TEST_F(SimulatedSequence, OurReaderReadsItCompletely) {
   io::EurocReader reader(*dir_ / "seq");
