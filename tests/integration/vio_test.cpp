@@ -40,14 +40,14 @@ TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
   const RunResult r = runSequential(t::sharedDir() / "data/euroc_MH_01_easy_clip", {});
   EXPECT_EQ(r.frames_in, 400u);
   EXPECT_GE(r.odometry.size(), 300u);
-  EXPECT_LE(r.failures, 2);
+  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
   eval::AteOptions o;
   o.association.max_diff_s = 0.05;
   const eval::AteResult ate =
       eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, o);
   EXPECT_FALSE(ate.failed) << ate.failure_reason;
-  // Measured 0.023 m (one reset); VINS-Fusion reaches 0.0062 m: see the issue notes.
-  EXPECT_LT(ate.stats.rmse, 0.05);
+  // Measured 0.0052 m; VINS-Fusion reaches 0.0062 m, OpenVINS 0.0052 m (issue 4's table).
+  EXPECT_LT(ate.stats.rmse, 0.01);
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
 }
 

@@ -184,24 +184,34 @@ bool Estimator::pnp(Frame& frame) {
 }
 
 bool Estimator::tryInitialize() {
-  // Stereo gives metric poses: estimate the gyro bias from the rotations, re-integrate, set
-  // velocities by central differences, then optimize everything.
+  // Stereo gives metric poses, but gravity so far comes from the accelerometer of the first frame
+  // (wrong by degrees when the sensor moves). Estimate the gyro bias from the rotations,
+  // re-integrate, then align: velocities, gravity, accelerometer bias (scale must come out ~1).
   std::vector<init::VisualFrame> vf;
   const std::vector<SE3> T_W_C = cameraPoses();
   for (std::size_t k = 0; k < window_.size(); ++k)
     vf.push_back({T_W_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
   const Eigen::Vector3d bg = init::estimateGyroBias(vf, cameras_[0].T_B_C);
   if (!bg.allFinite() || bg.norm() > 0.3) return false;
-  for (std::size_t k = 0; k < window_.size(); ++k) {
-    window_[k]->bg() = bg;
-    if (window_[k]->pre) window_[k]->pre->repropagate(Eigen::Vector3d::Zero(), bg);
-  }
-  const std::size_t n = window_.size();
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t a = k == 0 ? 0 : k - 1, b = k + 1 < n ? k + 1 : n - 1;
-    window_[k]->v() = (window_[b]->p() - window_[a]->p()) / toSeconds(window_[b]->t - window_[a]->t);
-  }
+  for (auto& f : window_)
+    if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
+  init::AlignmentOptions ao;
+  ao.gravity_magnitude = options_.gravity.norm();
+  const auto aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
+  if (!aligned || std::abs(aligned->scale - 1.0) > 0.2) return false;
   if (features_.usableCount(2) < 30) return false;
+  // Rotate the window so the estimated gravity points along -z (yaw unchanged to first order).
+  const Eigen::Matrix3d R = init::gravityAlignedRotation(aligned->gravity_r);
+  const Eigen::Quaterniond qR(R);
+  for (std::size_t k = 0; k < window_.size(); ++k) {
+    Frame& f = *window_[k];
+    f.p() = R * f.p();
+    f.q() = (qR * Eigen::Quaterniond(f.q())).normalized();
+    f.v() = R * aligned->velocities_r[k];
+    f.ba() = aligned->accel_bias;
+    f.bg() = bg;
+    if (f.pre) f.pre->repropagate(aligned->accel_bias, bg);
+  }
   initialized_ = true;
   optimize();
   removeOutliers();

@@ -48,6 +48,11 @@ RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& 
     log.estimator_ms = et.stop();
     log.initialized = state.has_value();
     log.failure = features.failure;
+    if (estimator.resets() > r.failures) {
+      r.failures = estimator.resets();
+      r.reset_reasons.push_back(fmt::format("{}: {}", formatSeconds(frame.t_ns), estimator.lastFailure()));
+      log.failure = "estimator reset: " + estimator.lastFailure();
+    }
     if (state) {
       r.odometry.stamps.push_back(state->t_ns);
       r.odometry.poses.push_back(state->T_W_B);
@@ -76,6 +81,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["fps"] = r.wall_s > 0.0 ? static_cast<double>(r.frames_in) / r.wall_s : 0.0;
   j["init_time_s"] = r.init_time_s;
   j["failures"] = r.failures;
+  j["failure_reasons"] = r.reset_reasons;
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");

@@ -39,6 +39,7 @@ struct RunResult {
   double wall_s = 0.0;
   double init_time_s = -1.0;  ///< from the first frame to the first estimate [s]
   int failures = 0;           ///< estimator resets
+  std::vector<std::string> reset_reasons;  ///< "<stamp>: <why>" per reset
   std::map<std::string, TimingStats> timing;  ///< per stage
 };
 
