@@ -46,5 +46,5 @@ dlvins_module(sim
   DEPS dlvins::core dlvins::camera dlvins::io Threads::Threads)
 
 dlvins_module(pipeline
-  SOURCES pipeline/sequential_runner.cpp
+  SOURCES pipeline/runner.cpp
   DEPS dlvins::io dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)

@@ -5,7 +5,7 @@
 #include "dlvins/eval/ate.h"
 #include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/trajectory_io.h"
-#include "dlvins/pipeline/sequential_runner.h"
+#include "dlvins/pipeline/runner.h"
 #include "dlvins/sim/sequence_writer.h"
 #include "support/test_paths.h"
 
@@ -22,8 +22,17 @@ TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
   so.motion.duration_s = 12.0;
   so.seed = 3;
   sim::simulateSequence(dir / "seq", so);
-  const RunResult r = runSequential(dir / "seq", {});
+  const RunResult r = runPipeline(dir / "seq", {});
   writeRunOutputs(r, dir / "out");
+  // One thread or two: the estimator sees the same events in the same order, so the same poses.
+  RunOptions sequential;
+  sequential.sequential = true;
+  const RunResult s = runPipeline(dir / "seq", sequential);
+  ASSERT_EQ(s.odometry.size(), r.odometry.size());
+  for (std::size_t k = 0; k < s.odometry.size(); ++k) {
+    EXPECT_EQ(s.odometry.stamps[k], r.odometry.stamps[k]);
+    EXPECT_EQ(s.odometry.poses[k].translation(), r.odometry.poses[k].translation()) << k;
+  }
   EXPECT_EQ(r.failures, 0);
   EXPECT_GE(r.odometry.size(), static_cast<std::size_t>(0.9 * static_cast<double>(r.frames_in)));
   const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
@@ -37,7 +46,7 @@ TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
 
 TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
   DLVINS_REQUIRE_SHARED();
-  const RunResult r = runSequential(t::sharedDir() / "data/euroc_MH_01_easy_clip", {});
+  const RunResult r = runPipeline(t::sharedDir() / "data/euroc_MH_01_easy_clip", {});
   EXPECT_EQ(r.frames_in, 400u);
   EXPECT_GE(r.odometry.size(), 300u);
   EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
@@ -54,12 +63,12 @@ TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
 TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
   RunOptions o;
   o.frontend = "orb_lk";
-  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+  EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
   o.frontend = "gftt";
-  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+  EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
   o = {};
   o.mode = "mono";
-  EXPECT_THROW(runSequential("/nonexistent", o), InputError);
+  EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
 }
 
 }  // namespace

@@ -183,6 +183,31 @@ bool Estimator::pnp(Frame& frame) {
   return true;
 }
 
+std::optional<init::AlignmentResult> Estimator::staticAlignment(const Eigen::Vector3d& bg) const {
+  // A (nearly) still window does not make gravity observable against motion, but then the mean
+  // specific force is gravity itself: use it when the speeds and the force spread are small.
+  std::vector<Eigen::Vector3d> force;
+  for (const auto& f : window_) {
+    if (!f->pre) continue;
+    const Eigen::Quaterniond q(f->q());
+    for (const auto& s : f->pre->samples()) force.push_back(q * s.acc);
+  }
+  if (force.size() < 10) return std::nullopt;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& a : force) mean += a;
+  mean /= static_cast<double>(force.size());
+  double spread = 0.0;
+  for (const auto& a : force) spread += (a - mean).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(force.size()));
+  const double span = (window_.back()->p() - window_.front()->p()).norm();
+  if (spread > 0.3 || span > 0.05) return std::nullopt;
+  init::AlignmentResult r;
+  r.gravity_r = -mean.normalized() * options_.gravity.norm();
+  r.velocities_r.assign(window_.size(), Eigen::Vector3d::Zero());
+  r.gyro_bias = bg;
+  return r;
+}
+
 bool Estimator::tryInitialize() {
   // Stereo gives metric poses, but gravity so far comes from the accelerometer of the first frame
   // (wrong by degrees when the sensor moves). Estimate the gyro bias from the rotations,
@@ -197,8 +222,9 @@ bool Estimator::tryInitialize() {
     if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
   init::AlignmentOptions ao;
   ao.gravity_magnitude = options_.gravity.norm();
-  const auto aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
-  if (!aligned || std::abs(aligned->scale - 1.0) > 0.2) return false;
+  std::optional<init::AlignmentResult> aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
+  if (!aligned || std::abs(aligned->scale - 1.0) > 0.2) aligned = staticAlignment(bg);
+  if (!aligned) return false;
   if (features_.usableCount(2) < 30) return false;
   // Rotate the window so the estimated gravity points along -z (yaw unchanged to first order).
   const Eigen::Matrix3d R = init::gravityAlignedRotation(aligned->gravity_r);

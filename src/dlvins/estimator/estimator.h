@@ -20,6 +20,7 @@
 #include "dlvins/estimator/marginalization/marginalization.h"
 #include "dlvins/frontend/feature_frame.h"
 #include "dlvins/imu/preintegration.h"
+#include "dlvins/init/visual_inertial_alignment.h"
 
 namespace dlvins::estimator {
 
@@ -68,6 +69,7 @@ class Estimator {
   void optimize();
   void marginalizeAndSlide(bool keyframe);
   bool tryInitialize();
+  std::optional<init::AlignmentResult> staticAlignment(const Eigen::Vector3d& bg) const;
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
   void removeOutliers();

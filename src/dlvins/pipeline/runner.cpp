@@ -1,6 +1,8 @@
-#include "dlvins/pipeline/sequential_runner.h"
+#include "dlvins/pipeline/runner.h"
 
 #include <chrono>
+#include <exception>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -8,10 +10,22 @@
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
 #include "dlvins/io/trajectory_io.h"
+#include "dlvins/pipeline/bounded_queue.h"
 
 namespace dlvins::pipeline {
 
-RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& o) {
+namespace {
+
+/// What the front-end hands the estimator, in time order.
+struct Event {
+  std::optional<ImuSample> imu;
+  frontend::FeatureFrame features;
+  double frontend_ms = 0.0;
+};
+
+}  // namespace
+
+RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
   if (o.mode != "stereo")
     throw InputError(fmt::format("mode '{}' is not available yet (this version runs stereo)", o.mode), {"", 0, "--mode"});
   const std::string suffix = "_lk";
@@ -27,20 +41,34 @@ RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& 
   TimingRecorder timing;
   r.odometry.source = "dlvins";
   Timestamp first = -1;
-  while (auto m = reader.next()) {
-    if (const auto* imu = std::get_if<ImuSample>(&*m)) {
-      estimator.addImu(*imu);
-      continue;
+
+  // Stage 1: read and track.
+  const auto produce = [&](const auto& emit) {
+    while (auto m = reader.next()) {
+      if (const auto* imu = std::get_if<ImuSample>(&*m)) {
+        if (!emit(Event{*imu, {}, 0.0})) return;
+        continue;
+      }
+      const auto& frame = std::get<ImageFrame>(*m);
+      ScopedTimer ft(timing, "frontend");
+      Event e;
+      e.features = tracker.process(frame.t_ns, frame.seq, {&frame.images[0].get(), &frame.images[1].get()});
+      e.frontend_ms = ft.stop();
+      if (!emit(std::move(e))) return;
     }
-    const auto& frame = std::get<ImageFrame>(*m);
+  };
+  // Stage 2: estimate.
+  const auto consume = [&](Event& e) {
+    if (e.imu) {
+      estimator.addImu(*e.imu);
+      return;
+    }
+    const auto& features = e.features;
     ++r.frames_in;
-    if (first < 0) first = frame.t_ns;
+    if (first < 0) first = features.t_ns;
     FrameLog log;
-    log.t_ns = frame.t_ns;
-    ScopedTimer ft(timing, "frontend");
-    const frontend::FeatureFrame features =
-        tracker.process(frame.t_ns, frame.seq, {&frame.images[0].get(), &frame.images[1].get()});
-    log.frontend_ms = ft.stop();
+    log.t_ns = features.t_ns;
+    log.frontend_ms = e.frontend_ms;
     log.features_cam0 = features.cameras[0].size();
     log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
     ScopedTimer et(timing, "estimator");
@@ -50,7 +78,7 @@ RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& 
     log.failure = features.failure;
     if (estimator.resets() > r.failures) {
       r.failures = estimator.resets();
-      r.reset_reasons.push_back(fmt::format("{}: {}", formatSeconds(frame.t_ns), estimator.lastFailure()));
+      r.reset_reasons.push_back(fmt::format("{}: {}", formatSeconds(features.t_ns), estimator.lastFailure()));
       log.failure = "estimator reset: " + estimator.lastFailure();
     }
     if (state) {
@@ -59,8 +87,33 @@ RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& 
       if (r.init_time_s < 0.0) r.init_time_s = toSeconds(state->t_ns - first);
     }
     r.frames.push_back(log);
+  };
+
+  if (o.sequential) {
+    produce([&](Event e) {
+      consume(e);
+      return true;
+    });
+  } else {
+    BoundedQueue<Event> queue(std::max<std::size_t>(1, o.queue_capacity));
+    std::exception_ptr producer_error;
+    std::jthread producer([&] {
+      try {
+        produce([&](Event e) { return queue.push(std::move(e)); });
+      } catch (...) {
+        producer_error = std::current_exception();
+      }
+      queue.close();
+    });
+    try {
+      while (auto e = queue.pop()) consume(*e);
+    } catch (...) {
+      queue.close();  // unblocks the producer, which then ends
+      throw;
+    }
+    producer.join();
+    if (producer_error) std::rethrow_exception(producer_error);
   }
-  r.failures = estimator.resets();
   r.timing = timing.allStats();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

@@ -1,7 +1,8 @@
 #pragma once
 /// \file
-/// Runs reader -> front-end -> estimator on one thread, deterministically (the `--sequential`
-/// mode; the threaded pipeline with bounded queues is still to come), and collects the outputs.
+/// Runs reader -> front-end -> estimator and collects the outputs: on one thread (`sequential`),
+/// or with the front-end and the estimator on their own threads joined by a bounded queue. Both
+/// give the same result: the estimator sees the same events in the same order.
 
 #include <filesystem>
 #include <map>
@@ -22,6 +23,8 @@ struct RunOptions {
   io::EurocReaderOptions reader;
   frontend::LkTrackerOptions tracker;
   estimator::EstimatorOptions estimator;
+  bool sequential = false;          ///< everything on the caller's thread
+  std::size_t queue_capacity = 16;  ///< front-end -> estimator events in flight
 };
 
 struct FrameLog {
@@ -44,7 +47,7 @@ struct RunResult {
 };
 
 /// InputError for an unknown front-end or mode.
-RunResult runSequential(const std::filesystem::path& dataset, const RunOptions& options);
+RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options);
 
 /// Writes odometry.tum, feature_tracker.csv and summary.json into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
