@@ -66,3 +66,7 @@ dlvins_test(vio_test
 if(DLVINS_JEMALLOC)
   target_link_libraries(vio_test PRIVATE ${DLVINS_JEMALLOC})
 endif()
+
+dlvins_test(config_test
+  SOURCES unit/config/option_registry_test.cpp
+  DEPS dlvins::config dlvins::pipeline)

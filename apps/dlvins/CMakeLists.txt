@@ -6,6 +6,7 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_
 add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp common.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp)
 target_include_directories(dlvins PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_definitions(dlvins PRIVATE DLVINS_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")
 target_link_libraries(dlvins PRIVATE dlvins::eval dlvins::sim dlvins::pipeline dlvins::io CLI11::CLI11 nlohmann_json::nlohmann_json
                                      spdlog::spdlog dlvins_warnings)
 set_target_properties(dlvins PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

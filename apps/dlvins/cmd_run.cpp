@@ -1,9 +1,11 @@
 // dlvins run
+#include <cstdlib>
 #include <memory>
 
 #include <fmt/format.h>
 
 #include "common.h"
+#include "dlvins/core/error.h"
 #include "dlvins/pipeline/runner.h"
 
 namespace dlvins::app {
@@ -13,9 +15,35 @@ struct RunArgs {
   std::string dataset;
   std::string out;
   pipeline::RunOptions options;
+  std::string dataset_config = "euroc";
+  std::string configs_dir;
+  std::vector<std::string> config_files;
+  std::vector<std::string> assignments;
+  bool list_options = false;
+  std::string frontend, mode;
+  bool frontend_given = false, mode_given = false, sequential_flag = false;
 };
 
-void runRun(const RunArgs& a) {
+std::filesystem::path configsDir(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("DLVINS_CONFIG_DIR")) return env;
+  return DLVINS_DEFAULT_CONFIG_DIR;
+}
+
+void runRun(RunArgs a) {
+  if (a.frontend_given) a.assignments.insert(a.assignments.begin(), "frontend=" + a.frontend);
+  if (a.mode_given) a.assignments.insert(a.assignments.begin(), "mode=" + a.mode);
+  if (a.sequential_flag) a.assignments.push_back("sequential=true");
+  pipeline::composeRunOptions(a.options, configsDir(a.configs_dir), a.dataset_config, a.config_files, a.assignments);
+  if (a.list_options) {
+    config::OptionRegistry registry;
+    pipeline::registerRunOptions(a.options, registry);
+    fmt::print("options after composing the configuration (set with --set key=value or in a --config file):\n{}",
+               registry.describe());
+    return;
+  }
+  if (a.dataset.empty()) throw InputError("is required", {"", 0, "--dataset"});
+  if (a.out.empty()) throw InputError("is required", {"", 0, "--out"});
   const pipeline::RunResult r = pipeline::runPipeline(a.dataset, a.options);
   pipeline::writeRunOutputs(r, a.out);
   fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, initialized after {:.2f} s, {} resets; wrote {}\n",
@@ -30,12 +58,21 @@ void registerRun(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "run", "Run visual-inertial odometry on an EuRoC/ASL sequence and write odometry.tum, feature_tracker.csv and "
              "summary.json (first version: stereo, GFTT + LK).");
-  cmd->add_option("--dataset", a->dataset, "EuRoC/ASL folder (holding mav0/)")->required();
-  cmd->add_option("--out", a->out, "output folder")->required();
-  cmd->add_option("--frontend", a->options.frontend, "front-end: gftt_lk")->capture_default_str();
-  cmd->add_option("--mode", a->options.mode, "stereo (mono is not available yet)")->capture_default_str();
-  cmd->add_option("--max-features", a->options.tracker.max_features, "keypoint cap")->capture_default_str();
-  cmd->add_flag("--sequential", a->options.sequential,
+  cmd->add_option("--dataset", a->dataset, "EuRoC/ASL folder (holding mav0/)");
+  cmd->add_option("--out", a->out, "output folder");
+  cmd->add_option("--frontend", a->frontend, "front-end: gftt_lk (default)")->each([a](const std::string&) {
+    a->frontend_given = true;
+  });
+  cmd->add_option("--mode", a->mode, "stereo (default; mono is not available yet)")->each([a](const std::string&) {
+    a->mode_given = true;
+  });
+  cmd->add_option("--dataset-config", a->dataset_config, "configs/datasets/<name>.yaml to start from")
+      ->capture_default_str();
+  cmd->add_option("--config", a->config_files, "further YAML files, applied in order (repeatable)");
+  cmd->add_option("--set", a->assignments, "key=value, applied last (repeatable), e.g. tracker.max_features=150");
+  cmd->add_option("--configs-dir", a->configs_dir, "where configs/ lives (default: the source tree's, or $DLVINS_CONFIG_DIR)");
+  cmd->add_flag("--list-options", a->list_options, "print every option with its composed value and exit");
+  cmd->add_flag("--sequential", a->sequential_flag,
                 "run every stage on the caller's thread (default: front-end and estimator on two threads; the "
                 "result is the same either way)");
   cmd->callback([a] { runRun(*a); });

@@ -3,7 +3,7 @@ dlvins_module(core
   DEPS Eigen3::Eigen fmt::fmt)
 
 dlvins_module(config
-  SOURCES config/yaml_file.cpp
+  SOURCES config/yaml_file.cpp config/option_registry.cpp
   DEPS dlvins::core yaml-cpp)
 
 dlvins_module(camera
@@ -47,4 +47,4 @@ dlvins_module(sim
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp
-  DEPS dlvins::io dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)
+  DEPS dlvins::io dlvins::config dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)

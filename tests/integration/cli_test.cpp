@@ -41,7 +41,12 @@ std::string peers() { return (t::sharedDir() / "data/peer_trajectories").string(
 TEST(Cli, HelpExplainsEveryCommand) {
   const CliRun top = dlvins("--help");
   EXPECT_EQ(top.rc, 0);
-  for (const char* cmd : {"eval", "plot", "demo"}) EXPECT_THAT(top.out, HasSubstr(cmd));
+  for (const char* cmd : {"run", "eval", "plot", "simulate", "demo"}) EXPECT_THAT(top.out, HasSubstr(cmd));
+  const CliRun run = dlvins("run --help");
+  EXPECT_EQ(run.rc, 0);
+  for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential"})
+    EXPECT_THAT(run.out, HasSubstr(opt));
+  EXPECT_EQ(dlvins("simulate --help").rc, 0);
   const CliRun ate = dlvins("eval ate --help");
   EXPECT_EQ(ate.rc, 0);
   for (const char* opt : {"--gt", "--est", "--align", "--max-diff", "--offset", "--n-align", "--json", "--format"})
@@ -110,9 +115,9 @@ TEST(Cli, DemoRunsEndToEnd) {
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_THAT(r.out, HasSubstr("ATE (se3"));
   EXPECT_TRUE(fs::exists(dir / "ate.json"));
-  // The demo's files are ordinary inputs for eval.
-  const CliRun ate = dlvins("eval ate --gt " + (dir / "ground_truth.csv").string() + " --est " +
-                         (dir / "estimate.tum").string() + " --align sim3");
+  // The demo's outputs are ordinary inputs for eval.
+  const CliRun ate = dlvins("eval ate --gt " + (dir / "sequence/mav0/state_groundtruth_estimate0/data.csv").string() +
+                            " --est " + (dir / "run/odometry.tum").string());
   EXPECT_EQ(ate.rc, 0) << ate.out;
 }
 
@@ -149,6 +154,10 @@ TEST(CliBadInput, EachCaseNamesFileLineAndField) {
               "do not overlap");
   expectError("eval ate --align se2 --gt " + g + " --est " + g, "field '--align'", "unknown alignment");
   expectError("eval rpe --delta-unit parsec --gt " + g + " --est " + g, "field '--delta-unit'", "unknown delta unit");
+  expectError("run --set tracker.max_feature=150 --list-options", "--set: field 'tracker.max_feature'",
+              "did you mean tracker.max_features");
+  expectError("run --out " + (dir / "o").string() + " --dataset " + (dir / "nowhere").string(),
+              (dir / "nowhere").string(), "dataset folder not found");
 }
 
 TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {

@@ -119,6 +119,51 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   return r;
 }
 
+void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
+  r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk)");
+  r.add("mode", &o.mode, "stereo (mono to come)");
+  r.add("sequential", &o.sequential, "all stages on one thread");
+  r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
+  r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
+  r.add("reader.stride", &o.reader.stride, "use every n-th frame");
+  r.add("tracker.max_features", &o.tracker.max_features, "keypoint cap");
+  r.add("tracker.min_distance_px", &o.tracker.min_distance_px, "spacing of keypoints [px]");
+  r.add("tracker.window_px", &o.tracker.window_px, "LK window [px]");
+  r.add("tracker.pyramid_levels", &o.tracker.pyramid_levels, "LK pyramid levels");
+  r.add("tracker.fb_threshold_px", &o.tracker.fb_threshold_px, "forward-backward check [px]");
+  r.add("tracker.ransac", &o.tracker.ransac, "fundamental-matrix RANSAC on temporal tracks");
+  r.add("tracker.ransac_threshold_px", &o.tracker.ransac_threshold_px, "RANSAC threshold [px]");
+  r.add("tracker.stereo_epipolar_px", &o.tracker.stereo_epipolar_px, "stereo epipolar gate [px], 0 = off");
+  r.add("tracker.stereo_depth_guess_m", &o.tracker.stereo_depth_guess_m, "depth of the stereo search start [m]");
+  r.add("estimator.window_size", &o.estimator.window_size, "keyframes in the window");
+  r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
+  r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none (deterministic)");
+  r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
+  r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "Huber threshold (whitened)");
+  r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");
+  r.add("estimator.min_parallax_px", &o.estimator.features.min_parallax_px, "keyframe parallax [px]");
+  r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
+  r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");
+}
+
+void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, const std::string& dataset,
+                       const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments) {
+  config::OptionRegistry registry;
+  registerRunOptions(o, registry);
+  // The front-end and mode may themselves be set on the command line: apply those first.
+  for (const auto& a : assignments)
+    if (a.rfind("frontend=", 0) == 0 || a.rfind("mode=", 0) == 0) registry.setAssignment(a);
+  const auto dataset_file = configs_dir / "datasets" / (dataset + ".yaml");
+  if (!std::filesystem::exists(dataset_file))
+    throw InputError("no such dataset configuration", {dataset_file.string(), 0, "--dataset-config"});
+  registry.loadYaml(dataset_file);
+  const std::string frontend = o.frontend, mode = o.mode;
+  for (const auto& file : {configs_dir / "frontends" / (frontend + ".yaml"), configs_dir / "modes" / (mode + ".yaml")})
+    if (std::filesystem::exists(file)) registry.loadYaml(file);
+  for (const auto& f : extra_files) registry.loadYaml(f);
+  for (const auto& a : assignments) registry.setAssignment(a);
+}
+
 void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   fmt::memory_buffer csv;

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "dlvins/config/option_registry.h"
 #include "dlvins/core/timing.h"
 #include "dlvins/estimator/estimator.h"
 #include "dlvins/frontend/track/lk_tracker.h"
@@ -45,6 +46,15 @@ struct RunResult {
   std::vector<std::string> reset_reasons;  ///< "<stamp>: <why>" per reset
   std::map<std::string, TimingStats> timing;  ///< per stage
 };
+
+/// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...).
+void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
+
+/// Composes a run's configuration: configs/datasets/<dataset>.yaml, configs/frontends/<frontend>.yaml
+/// and configs/modes/<mode>.yaml from `configs_dir` (each if present), then `extra_files`, then
+/// `assignments` ("key=value"). The front-end and mode come from `options` unless overridden there.
+void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,
+                       const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments);
 
 /// InputError for an unknown front-end or mode.
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options);
