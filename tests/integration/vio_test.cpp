@@ -1,7 +1,9 @@
 // End to end: simulator -> GFTT/LK -> sliding-window stereo VIO -> evaluation, and the real clip.
 #include <gtest/gtest.h>
 
+#include "dlvins/camera/camera_yaml.h"
 #include "dlvins/core/error.h"
+#include "dlvins/core/so3.h"
 #include "dlvins/eval/ate.h"
 #include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/trajectory_io.h"
@@ -42,6 +44,31 @@ TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
   EXPECT_LT(ate.stats.rmse, 0.005 * ate.gt_length_m) << "rmse " << ate.stats.rmse << " path " << ate.gt_length_m;
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
   ::testing::Test::RecordProperty("path_m", std::to_string(ate.gt_length_m));
+}
+
+TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
+  // The estimator starts from a cam1 calibration off by 1 cm and 0.5 deg and recovers it.
+  const fs::path dir = t::makeTempDir("vio");
+  sim::SimulationOptions so;
+  so.motion.preset = "handheld";
+  so.motion.duration_s = 12.0;
+  so.seed = 5;
+  sim::simulateSequence(dir / "seq", so);
+  const auto yaml = dir / "seq/mav0/cam1/sensor.yaml";
+  camera::CameraCalibration cam1 = camera::loadCameraYaml(yaml);
+  const SE3 truth = cam1.T_B_C;
+  cam1.T_B_C = truth * SE3(so3::expQuat(Eigen::Vector3d(0.0, 0.5 * M_PI / 180.0, 0.0)), Eigen::Vector3d(0.01, 0, 0));
+  camera::saveEurocSensorYaml(cam1, yaml);
+  RunOptions o;
+  o.estimator.estimate_extrinsics = true;
+  const RunResult r = runPipeline(dir / "seq", o);
+  ASSERT_EQ(r.extrinsics.size(), 2u);
+  const SE3 err = truth.inverse() * r.extrinsics[1];
+  ::testing::Test::RecordProperty("translation_error_m", std::to_string(err.translation().norm()));
+  ::testing::Test::RecordProperty("rotation_error_deg", std::to_string(so3::angle(err.quaternion()) * 180.0 / M_PI));
+  EXPECT_LT(err.translation().norm(), 0.005) << "started 10 mm off";
+  EXPECT_LT(so3::angle(err.quaternion()) * 180.0 / M_PI, 0.2) << "started 0.5 deg off";
+  EXPECT_EQ(r.failures, 0);
 }
 
 TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {

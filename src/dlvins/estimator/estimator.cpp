@@ -35,6 +35,11 @@ Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNo
 
 Estimator::~Estimator() = default;
 
+SE3 Estimator::extrinsics(int c) const {
+  const double* e = ex_[c];
+  return SE3(Eigen::Map<const Eigen::Quaterniond>(e + 3), Eigen::Map<const Eigen::Vector3d>(e));
+}
+
 void Estimator::addImu(const ImuSample& sample) { imu_buffer_.push_back(sample); }
 
 std::vector<ImuSample> Estimator::takeImuUntil(Timestamp t) {

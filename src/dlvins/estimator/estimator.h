@@ -36,6 +36,9 @@ struct EstimatorOptions {
   imu::PreintegrationOptions imu;
   FeatureManagerOptions features;
   int min_pnp_points = 15;
+  /// Estimate the camera-IMU extrinsics T_B_C (both cameras) / the camera-IMU time offset online.
+  bool estimate_extrinsics = false;
+  bool estimate_td = false;
   /// Failure detection: these trigger a reset and a new initialization.
   double max_accel_bias = 2.5, max_gyro_bias = 1.0;  ///< [m/s^2], [rad/s]
 };
@@ -58,6 +61,10 @@ class Estimator {
   std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
 
   bool initialized() const { return initialized_; }
+  /// Current T_B_C of camera c (the calibration, or its online estimate).
+  SE3 extrinsics(int c) const;
+  /// Current camera-IMU time offset estimate [s] (image time + td = IMU time).
+  double timeOffset() const { return td_; }
   int resets() const { return resets_; }
   const std::string& lastFailure() const { return last_failure_; }
 

@@ -73,10 +73,10 @@ void Estimator::optimize() {
   }
   for (auto& e : ex_) {
     problem.AddParameterBlock(e, 7, manifold);
-    problem.SetParameterBlockConstant(e);
+    if (!options_.estimate_extrinsics) problem.SetParameterBlockConstant(e);
   }
   problem.AddParameterBlock(&td_, 1);
-  problem.SetParameterBlockConstant(&td_);
+  if (!options_.estimate_td) problem.SetParameterBlockConstant(&td_);
   // Keep-alive for the factors of this solve (the problem does not own them).
   std::vector<std::shared_ptr<ceres::CostFunction>> keep;
   if (prior_) {

@@ -115,6 +115,8 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     if (producer_error) std::rethrow_exception(producer_error);
   }
   r.timing = timing.allStats();
+  for (int c = 0; c < 2; ++c) r.extrinsics.push_back(estimator.extrinsics(c));
+  r.time_offset_s = estimator.timeOffset();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
@@ -144,6 +146,8 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.min_parallax_px", &o.estimator.features.min_parallax_px, "keyframe parallax [px]");
   r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
   r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");
+  r.add("estimator.estimate_extrinsics", &o.estimator.estimate_extrinsics, "estimate T_B_C online");
+  r.add("estimator.estimate_td", &o.estimator.estimate_td, "estimate the camera-IMU time offset online");
 }
 
 void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, const std::string& dataset,
@@ -180,6 +184,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["init_time_s"] = r.init_time_s;
   j["failures"] = r.failures;
   j["failure_reasons"] = r.reset_reasons;
+  j["time_offset_s"] = r.time_offset_s;
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");

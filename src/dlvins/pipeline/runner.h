@@ -44,6 +44,8 @@ struct RunResult {
   double init_time_s = -1.0;  ///< from the first frame to the first estimate [s]
   int failures = 0;           ///< estimator resets
   std::vector<std::string> reset_reasons;  ///< "<stamp>: <why>" per reset
+  std::vector<SE3> extrinsics;             ///< final T_B_C per camera (estimated when enabled)
+  double time_offset_s = 0.0;              ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
 };
 
