@@ -1,4 +1,6 @@
 // End to end: simulator -> GFTT/LK -> sliding-window stereo VIO -> evaluation, and the real clip.
+#include <fstream>
+
 #include <gtest/gtest.h>
 
 #include "dlvins/camera/camera_yaml.h"

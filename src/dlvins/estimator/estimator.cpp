@@ -109,7 +109,9 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   }
   window_.push_back(std::move(frame));
   const int index = static_cast<int>(window_.size()) - 1;
-  const bool keyframe = features_.addFrame(index, ff, td_);
+  // States live at the image stamps, so every observation is taken at td = 0 and the factor
+  // moves it by -td * velocity (first order, fine for offsets of tens of milliseconds).
+  const bool keyframe = features_.addFrame(index, ff, 0.0);
   const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[1].T_B_C;
 
   if (!initialized_) {

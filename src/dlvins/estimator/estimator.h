@@ -36,8 +36,10 @@ struct EstimatorOptions {
   imu::PreintegrationOptions imu;
   FeatureManagerOptions features;
   int min_pnp_points = 15;
-  /// Estimate the camera-IMU extrinsics T_B_C (both cameras) / the camera-IMU time offset online.
+  /// Estimate the camera-IMU extrinsics T_B_C (both cameras) online.
   bool estimate_extrinsics = false;
+  /// Estimate the camera-IMU time offset online. Experimental: it does not yet recover a 10 ms
+  /// shift of the image stamps on the simulator (see issue 4's notes).
   bool estimate_td = false;
   /// Failure detection: these trigger a reset and a new initialization.
   double max_accel_bias = 2.5, max_gyro_bias = 1.0;  ///< [m/s^2], [rad/s]

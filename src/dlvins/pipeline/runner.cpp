@@ -147,7 +147,7 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
   r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");
   r.add("estimator.estimate_extrinsics", &o.estimator.estimate_extrinsics, "estimate T_B_C online");
-  r.add("estimator.estimate_td", &o.estimator.estimate_td, "estimate the camera-IMU time offset online");
+  r.add("estimator.estimate_td", &o.estimator.estimate_td, "estimate the camera-IMU time offset online (experimental)");
 }
 
 void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, const std::string& dataset,
