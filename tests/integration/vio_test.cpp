@@ -19,13 +19,18 @@ namespace {
 namespace fs = std::filesystem;
 namespace t = dlvins::testing;
 
-TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
-  const fs::path dir = t::makeTempDir("vio");
+/// 12 s of the hand-held preset (stereo + IMU) simulated into dir/seq.
+void simulateHandheld(const fs::path& dir, std::uint64_t seed) {
   sim::SimulationOptions so;
   so.motion.preset = "handheld";
   so.motion.duration_s = 12.0;
-  so.seed = 3;
+  so.seed = seed;
   sim::simulateSequence(dir / "seq", so);
+}
+
+TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
+  const fs::path dir = t::makeTempDir("vio");
+  simulateHandheld(dir, 3);
   const RunResult r = runPipeline(dir / "seq", {});
   writeRunOutputs(r, dir / "out");
   // One thread or two: the estimator sees the same events in the same order, so the same poses.
@@ -51,11 +56,7 @@ TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
 TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
   // The estimator starts from a cam1 calibration off by 1 cm and 0.5 deg and recovers it.
   const fs::path dir = t::makeTempDir("vio");
-  sim::SimulationOptions so;
-  so.motion.preset = "handheld";
-  so.motion.duration_s = 12.0;
-  so.seed = 5;
-  sim::simulateSequence(dir / "seq", so);
+  simulateHandheld(dir, 5);
   const auto yaml = dir / "seq/mav0/cam1/sensor.yaml";
   camera::CameraCalibration cam1 = camera::loadCameraYaml(yaml);
   const SE3 truth = cam1.T_B_C;

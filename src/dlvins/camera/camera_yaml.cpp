@@ -184,7 +184,6 @@ std::string formatMatrixRows(const Eigen::Matrix4d& T, std::size_t indent) {
   return out;
 }
 
-void writeText(const std::filesystem::path& path, const std::string& text) { writeFileAtomically(path, text); }
 
 const CameraModel& requireModel(const CameraCalibration& calibration, const std::filesystem::path& path) {
   if (!calibration.model) throw InputError("calibration has no camera model", {path.string(), 0, "model"});
@@ -222,7 +221,7 @@ void saveCameraYaml(const CameraCalibration& calibration, const std::filesystem:
   text += fmt::format("parameters: {}  # {}\n", formatList(model.parameters()), order);
   text += fmt::format("T_B_C: {}\n", formatMatrixRows(calibration.T_B_C.matrix(), 8));
   text += fmt::format("rate_hz: {}\n", formatRate(calibration.rate_hz));
-  writeText(path, text);
+  writeFileAtomically(path, text);
 }
 
 void saveEurocSensorYaml(const CameraCalibration& calibration, const std::filesystem::path& path,
@@ -250,7 +249,7 @@ void saveEurocSensorYaml(const CameraCalibration& calibration, const std::filesy
   text +=
       fmt::format("distortion_model: {}\n", model.modelName() == "equidistant" ? "equidistant" : "radial-tangential");
   text += fmt::format("distortion_coefficients: {}\n\n", formatList(coefficients));
-  writeText(path, text);
+  writeFileAtomically(path, text);
 }
 
 }  // namespace dlvins::camera

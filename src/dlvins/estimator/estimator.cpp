@@ -13,7 +13,6 @@
 namespace dlvins::estimator {
 
 namespace {
-void writePose(double* block, const SE3& T) { writePoseBlock(block, T.quaternion(), T.translation()); }
 
 ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
   const double alpha = b.t_ns == a.t_ns ? 0.0 : static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
@@ -30,7 +29,10 @@ Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNo
     : cameras_(std::move(cameras)), options_(options), features_(options.features) {
   if (cameras_.size() < 2) throw InputError("this estimator version needs a stereo pair", {"", 0, "mode"});
   options_.imu.noise = noise;
-  for (int c = 0; c < 2; ++c) writePose(ex_[c], cameras_[static_cast<std::size_t>(c)].T_B_C);
+  for (int c = 0; c < 2; ++c) {
+    const SE3& T = cameras_[static_cast<std::size_t>(c)].T_B_C;
+    writePoseBlock(ex_[c], T.quaternion(), T.translation());
+  }
 }
 
 Estimator::~Estimator() = default;
@@ -89,7 +91,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     for (const auto& s : imu) acc += s.acc;
     if (imu.empty()) acc = Eigen::Vector3d(0, 0, 1);
     const Eigen::Matrix3d R0 = init::gravityAlignedRotation(-acc);
-    writePose(frame->pose, SE3(R0, Eigen::Vector3d::Zero()));
+    writePoseBlock(frame->pose, Eigen::Quaterniond(R0), Eigen::Vector3d::Zero());
   } else {
     Frame& prev = *window_.back();
     if (imu.size() < 2) {
@@ -186,7 +188,8 @@ bool Estimator::pnp(Frame& frame) {
     T = SE3(T.quaternion() * so3::expQuat(d.tail<3>()), T.translation() + d.head<3>());
     if (d.norm() < 1e-8) break;
   }
-  writePose(frame.pose, T * cameras_[0].T_B_C.inverse());
+  const SE3 T_W_B = T * cameras_[0].T_B_C.inverse();
+  writePoseBlock(frame.pose, T_W_B.quaternion(), T_W_B.translation());
   return true;
 }
 

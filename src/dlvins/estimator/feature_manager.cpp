@@ -5,13 +5,9 @@
 namespace dlvins::estimator {
 
 bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, double td) {
-  std::map<std::uint64_t, const Eigen::Vector2d*> right;
-  std::map<std::uint64_t, const Eigen::Vector2d*> right_vel;
+  std::map<std::uint64_t, std::size_t> right;  // id -> index in cam1
   if (f.cameras.size() > 1)
-    for (std::size_t k = 0; k < f.cameras[1].size(); ++k) {
-      right[f.cameras[1].ids[k]] = &f.cameras[1].normalized[k];
-      right_vel[f.cameras[1].ids[k]] = &f.cameras[1].velocities[k];
-    }
+    for (std::size_t k = 0; k < f.cameras[1].size(); ++k) right[f.cameras[1].ids[k]] = k;
   int continued = 0;
   const auto& c0 = f.cameras.at(0);
   for (std::size_t k = 0; k < c0.size(); ++k) {
@@ -22,8 +18,9 @@ bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, 
     const auto r = right.find(c0.ids[k]);
     if (r != right.end()) {
       obs.stereo = true;
-      obs.cam1.point = Eigen::Vector3d(r->second->x(), r->second->y(), 1.0);
-      obs.cam1.velocity = *right_vel[c0.ids[k]];
+      const auto& n = f.cameras[1].normalized[r->second];
+      obs.cam1.point = Eigen::Vector3d(n.x(), n.y(), 1.0);
+      obs.cam1.velocity = f.cameras[1].velocities[r->second];
       obs.cam1.td = td;
     }
     auto it = landmarks_.find(c0.ids[k]);
@@ -104,6 +101,15 @@ void FeatureManager::triangulate(const std::vector<SE3>& T_W_C0, const SE3& T_C0
 }
 
 void FeatureManager::removeOldest(const SE3& T_W_C0_old, const SE3& T_W_C0_new) {
+  dropOldestFrame(&T_W_C0_old, &T_W_C0_new);
+}
+
+void FeatureManager::removeOldestWithoutDepth() { dropOldestFrame(nullptr, nullptr); }
+
+void FeatureManager::dropOldestFrame(const SE3* T_W_C0_old, const SE3* T_W_C0_new) {
+  // With poses, landmarks keep their depth (re-anchored in the next frame) and need two
+  // observations to stay useful; without, depths are dropped and any observation keeps them.
+  const std::size_t keep_min = T_W_C0_old ? 2 : 1;
   for (auto it = landmarks_.begin(); it != landmarks_.end();) {
     Landmark& l = it->second;
     if (l.start_frame != 0) {
@@ -113,35 +119,18 @@ void FeatureManager::removeOldest(const SE3& T_W_C0_old, const SE3& T_W_C0_new) 
     }
     const Eigen::Vector3d p_old = l.observations.front().cam0.point;
     l.observations.erase(l.observations.begin());
-    if (l.observations.size() < 2) {
+    if (l.observations.size() < keep_min) {
       it = landmarks_.erase(it);
       continue;
     }
-    if (l.inverse_depth > 0.0) {
-      // Re-anchor the depth in the next frame's cam0.
-      const Eigen::Vector3d p_W = T_W_C0_old * (p_old / l.inverse_depth);
-      const double depth = (T_W_C0_new.inverse() * p_W).z();
+    if (!T_W_C0_old) {
+      l.inverse_depth = -1.0;
+    } else if (l.inverse_depth > 0.0) {
+      const Eigen::Vector3d p_W = *T_W_C0_old * (p_old / l.inverse_depth);
+      const double depth = (T_W_C0_new->inverse() * p_W).z();
       l.inverse_depth = depth > options_.min_depth_m ? 1.0 / depth : -1.0;
     }
     ++it;
-  }
-}
-
-void FeatureManager::removeOldestWithoutDepth() {
-  for (auto it = landmarks_.begin(); it != landmarks_.end();) {
-    Landmark& l = it->second;
-    if (l.start_frame != 0) {
-      --l.start_frame;
-      ++it;
-      continue;
-    }
-    l.observations.erase(l.observations.begin());
-    l.inverse_depth = -1.0;
-    if (l.observations.empty()) {
-      it = landmarks_.erase(it);
-    } else {
-      ++it;
-    }
   }
 }
 

@@ -68,6 +68,8 @@ class FeatureManager {
   double lastParallaxPx() const { return last_parallax_px_; }
 
  private:
+  void dropOldestFrame(const SE3* T_W_C0_old, const SE3* T_W_C0_new);
+
   FeatureManagerOptions options_;
   std::map<std::uint64_t, Landmark> landmarks_;
   double last_parallax_px_ = 0.0;

@@ -40,6 +40,23 @@ void expectRelative(double actual, double expected, const std::string& what) {
   EXPECT_NEAR(actual, expected, 1e-6 * std::abs(expected)) << what;
 }
 
+double statistic(const ErrorStats& s, const std::string& key) {
+  if (key == "rmse") return s.rmse;
+  if (key == "mean") return s.mean;
+  if (key == "median") return s.median;
+  if (key == "std") return s.std;
+  if (key == "min") return s.min;
+  if (key == "max") return s.max;
+  if (key == "sse") return s.sse;
+  ADD_FAILURE() << "unknown statistic " << key;
+  return 0.0;
+}
+
+/// Each named statistic of `s` equals evo's published one to 1e-6 relative.
+void expectStatsMatch(const ErrorStats& s, const nlohmann::json& published, std::initializer_list<const char*> keys) {
+  for (const char* key : keys) expectRelative(statistic(s, key), published[key], key);
+}
+
 TEST(EvoReference, EveryApeCaseMatches) {
   DLVINS_REQUIRE_SHARED();
   const auto cases = readJson(peers() / "evo_reference_ape.json");
@@ -83,11 +100,8 @@ TEST(EvoReference, PublishedVinsMonoApeStatsIncludingStdMinSse) {
   const AteResult r = computeAte(io::readTrajectory(dir / "ground_truth_leica_position.tum"),
                                  io::readTrajectory(dir / "vins_tum.txt"), o);
   EXPECT_EQ(r.pairs, 771u);
-  expectRelative(r.stats.rmse, published["rmse"], "rmse");
   EXPECT_NEAR(r.stats.rmse, 0.1403046, 5e-8);
-  expectRelative(r.stats.std, published["std"], "std");
-  expectRelative(r.stats.min, published["min"], "min");
-  expectRelative(r.stats.sse, published["sse"], "sse");
+  expectStatsMatch(r.stats, published, {"rmse", "std", "min", "sse"});
 }
 
 TEST(EvoReference, PublishedKittiApe) {
@@ -96,16 +110,7 @@ TEST(EvoReference, PublishedKittiApe) {
   const auto published = readJson(dir / "published_results/orb_ape/stats.json");
   const AteResult r = computeAte(io::readTrajectory(dir / "KITTI_00_gt.txt"), io::readTrajectory(dir / "KITTI_00_ORB.txt"));
   EXPECT_NEAR(r.stats.rmse, 1.3034497, 5e-8);
-  for (const char* key : {"rmse", "mean", "median", "std", "min", "max", "sse"}) {
-    const double value = std::string(key) == "rmse"     ? r.stats.rmse
-                         : std::string(key) == "mean"   ? r.stats.mean
-                         : std::string(key) == "median" ? r.stats.median
-                         : std::string(key) == "std"    ? r.stats.std
-                         : std::string(key) == "min"    ? r.stats.min
-                         : std::string(key) == "max"    ? r.stats.max
-                                                        : r.stats.sse;
-    expectRelative(value, published[key], key);
-  }
+  expectStatsMatch(r.stats, published, {"rmse", "mean", "median", "std", "min", "max", "sse"});
 }
 
 TEST(EvoReference, PublishedKittiRpeTenMetres) {
@@ -117,12 +122,7 @@ TEST(EvoReference, PublishedKittiRpeTenMetres) {
   o.delta = 10.0;
   o.unit = DeltaUnit::Meters;
   const RpeResult r = computeRpe(io::readTrajectory(dir / "KITTI_00_gt.txt"), io::readTrajectory(dir / "KITTI_00_ORB.txt"), o);
-  expectRelative(r.translation.rmse, published["rmse"], "rmse");
-  expectRelative(r.translation.mean, published["mean"], "mean");
-  expectRelative(r.translation.median, published["median"], "median");
-  expectRelative(r.translation.max, published["max"], "max");
-  expectRelative(r.translation.min, published["min"], "min");
-  expectRelative(r.translation.sse, published["sse"], "sse");
+  expectStatsMatch(r.translation, published, {"rmse", "mean", "median", "max", "min", "sse"});
 }
 
 TEST(EvoReference, PublishedVinsMonoRpeOneFrame) {
@@ -135,11 +135,7 @@ TEST(EvoReference, PublishedVinsMonoRpeOneFrame) {
   o.align = AlignMode::SE3;
   const RpeResult r = computeRpe(io::readTrajectory(dir / "ground_truth_leica_position.tum"),
                                  io::readTrajectory(dir / "vins_tum.txt"), o);
-  expectRelative(r.translation.rmse, published["rmse"], "rmse");
-  expectRelative(r.translation.mean, published["mean"], "mean");
-  expectRelative(r.translation.median, published["median"], "median");
-  expectRelative(r.translation.std, published["std"], "std");
-  expectRelative(r.translation.max, published["max"], "max");
+  expectStatsMatch(r.translation, published, {"rmse", "mean", "median", "std", "max"});
 }
 
 }  // namespace
