@@ -32,6 +32,16 @@ class Extractor {
   virtual std::string name() const = 0;
   /// At most `max_keypoints` keypoints, best first, only where `mask` allows (when given).
   virtual Keypoints extract(const Image8U& image, int max_keypoints, const Mask* mask) = 0;
+  /// Several images at once (a stereo pair runs as one batch of 2 in the networks). `masks` is
+  /// empty or holds one entry (possibly null) per image. The default runs `extract` per image.
+  virtual std::vector<Keypoints> extractBatch(const std::vector<const Image8U*>& images, int max_keypoints,
+                                              const std::vector<const Mask*>& masks) {
+    std::vector<Keypoints> out;
+    out.reserve(images.size());
+    for (std::size_t i = 0; i < images.size(); ++i)
+      out.push_back(extract(*images[i], max_keypoints, masks.empty() ? nullptr : masks[i]));
+    return out;
+  }
 };
 
 /// Options every extractor understands; model-specific ones live in the implementation.
@@ -39,6 +49,13 @@ struct ExtractorOptions {
   double min_distance_px = 30.0;  ///< minimum spacing of keypoints (GFTT's minDistance) [px]
   double quality_level = 0.01;    ///< GFTT: corner quality relative to the best corner [-]
   int block_size = 3;             ///< GFTT: structure tensor window [px]
+  // Learned extractors (implemented in dnn/, the only module that sees LibTorch):
+  std::string model;                     ///< checkpoint variant, e.g. "aliked-n16"; "" = the extractor's default
+  std::string models_dir;                ///< searched first; then models/ and ../shared/models
+  std::string device = "cpu";            ///< "cpu" or "cuda" (InputError when LibTorch has no CUDA)
+  int threads = 0;                       ///< intra-op threads, 0 = LibTorch's default
+  std::string preprocess = "letterbox";  ///< "letterbox" (the paper's) or "official" (each repository's own)
+  bool descriptors = true;               ///< false skips the descriptor head (LK tracking needs none)
 };
 
 using ExtractorFactory = std::function<std::unique_ptr<Extractor>(const ExtractorOptions&)>;

@@ -34,7 +34,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   const auto t0 = std::chrono::steady_clock::now();
   io::EurocReader reader(dataset, o.reader);
   if (reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
-  frontend::LkTracker tracker(reader.cameras(), frontend::makeExtractor(o.frontend.substr(0, o.frontend.size() - 3)),
+  frontend::LkTracker tracker(reader.cameras(), frontend::makeExtractor(o.frontend.substr(0, o.frontend.size() - 3), o.extractor),
                               o.tracker);
   estimator::Estimator estimator(reader.cameras(), reader.imu().noise, o.estimator);
   RunResult r;
@@ -128,6 +128,12 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
   r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
   r.add("reader.stride", &o.reader.stride, "use every n-th frame");
+  r.add("extractor.model", &o.extractor.model, "learned extractor checkpoint variant, \"\" = default");
+  r.add("extractor.models_dir", &o.extractor.models_dir, "checkpoints are looked for here first");
+  r.add("extractor.device", &o.extractor.device, "cpu or cuda");
+  r.add("extractor.threads", &o.extractor.threads, "LibTorch intra-op threads, 0 = default");
+  r.add("extractor.preprocess", &o.extractor.preprocess, "letterbox (paper) or official");
+  r.add("extractor.descriptors", &o.extractor.descriptors, "run the descriptor head");
   r.add("tracker.max_features", &o.tracker.max_features, "keypoint cap");
   r.add("tracker.min_distance_px", &o.tracker.min_distance_px, "spacing of keypoints [px]");
   r.add("tracker.window_px", &o.tracker.window_px, "LK window [px]");

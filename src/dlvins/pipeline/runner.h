@@ -22,6 +22,7 @@ struct RunOptions {
   std::string frontend = "gftt_lk";  ///< "<extractor>_lk"
   std::string mode = "stereo";       ///< only stereo in this version
   io::EurocReaderOptions reader;
+  frontend::ExtractorOptions extractor;
   frontend::LkTrackerOptions tracker;
   estimator::EstimatorOptions estimator;
   bool sequential = false;          ///< everything on the caller's thread
