@@ -27,6 +27,8 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Ceres 2 REQUIRED)
+# LibTorch: Debian's libtorch-dev (CPU), or any LibTorch (CUDA too) through -DTorch_DIR=...
+find_package(Torch REQUIRED CONFIG)
 
 # Warnings for our own targets only (third-party headers are included as SYSTEM).
 add_library(dlvins_warnings INTERFACE)

@@ -48,3 +48,10 @@ dlvins_module(sim
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp
   DEPS dlvins::io dlvins::config dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)
+
+# The only module that includes torch. Its public headers (used by frontend adapters, the CLI) are
+# torch-free; torch headers are included as SYSTEM so our warnings do not apply to them.
+dlvins_module(dnn
+  SOURCES dnn/checkpoint.cpp
+  DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
+target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
