@@ -56,7 +56,7 @@ dlvins_test(sim_render_test
   DEPS dlvins::sim)
 
 dlvins_test(init_test
-  SOURCES unit/init/visual_inertial_alignment_test.cpp
+  SOURCES unit/init/visual_inertial_alignment_test.cpp unit/init/mono_sfm_test.cpp
   DEPS dlvins::init dlvins::sim)
 
 dlvins_test(vio_test

@@ -31,14 +31,15 @@ dlvins_module(frontend
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
-  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp
+  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp estimator/factors/bias_prior_factor.cpp
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
           estimator/estimator.cpp estimator/estimator_solve.cpp
   DEPS dlvins::core dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
 
 dlvins_module(init
-  SOURCES init/visual_inertial_alignment.cpp
-  DEPS dlvins::core dlvins::imu)
+  SOURCES init/visual_inertial_alignment.cpp init/mono_sfm.cpp
+  DEPS dlvins::core dlvins::imu Ceres::ceres opencv_core opencv_calib3d)
+target_include_directories(dlvins_init SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(sim
   SOURCES sim/texture.cpp sim/world.cpp sim/box_world.cpp sim/renderer.cpp

@@ -97,8 +97,75 @@ TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
   o.frontend = "gftt";
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
   o = {};
-  o.mode = "mono";
+  o.mode = "trinocular";
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
+}
+
+/// The shipped configuration of a mode (configs/datasets/euroc.yaml + frontends/gftt_lk.yaml +
+/// modes/<mode>.yaml), as `dlvins run` composes it.
+RunOptions shippedOptions(const std::string& mode) {
+  RunOptions o;
+  composeRunOptions(o, t::sourceDir() / "configs", "euroc", {}, {"mode=" + mode});
+  return o;
+}
+
+/// Largest angle between the estimated and the true gravity direction in the body frame over the
+/// first `seconds` of estimates (roll and pitch errors; yaw is unobservable) [deg].
+double gravityDirectionErrorDeg(const io::Trajectory& gt, const io::Trajectory& est, double seconds) {
+  double worst = 0.0;
+  std::size_t g = 0;
+  for (std::size_t k = 0; k < est.size() && est.stamps[k] - est.stamps[0] <= static_cast<Timestamp>(seconds * 1e9); ++k) {
+    while (g + 1 < gt.size() && gt.stamps[g + 1] <= est.stamps[k]) ++g;
+    const Eigen::Vector3d up_est = est.poses[k].rotation().transpose() * Eigen::Vector3d::UnitZ();
+    const Eigen::Vector3d up_gt = gt.poses[g].rotation().transpose() * Eigen::Vector3d::UnitZ();
+    worst = std::max(worst, std::acos(std::clamp(up_est.dot(up_gt), -1.0, 1.0)) * 180.0 / M_PI);
+  }
+  return worst;
+}
+
+TEST(MonoVio, SimulatedHandheldInitializesWithScaleAndGravityThenStaysWithinOnePercent) {
+  const fs::path dir = t::makeTempDir("vio");
+  simulateHandheld(dir, 3);
+  const RunResult r = runPipeline(dir / "seq", shippedOptions("mono"));
+  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
+  ASSERT_GE(r.odometry.size(), static_cast<std::size_t>(0.8 * static_cast<double>(r.frames_in)));
+  const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
+  // Initialization: over the first second of estimates, the scale (of a 7-DoF alignment) is
+  // within 5 % and gravity within 1 degree (issue 4's targets).
+  io::Trajectory first_second;
+  for (std::size_t k = 0; k < r.odometry.size() && r.odometry.stamps[k] - r.odometry.stamps[0] <= 1'000'000'000; ++k) {
+    first_second.stamps.push_back(r.odometry.stamps[k]);
+    first_second.poses.push_back(r.odometry.poses[k]);
+  }
+  eval::AteOptions sim3;
+  sim3.align = eval::AlignMode::Sim3;
+  const eval::AteResult early = eval::computeAte(gt, first_second, sim3);
+  ASSERT_FALSE(early.failed) << early.failure_reason;
+  EXPECT_NEAR(early.scale, 1.0, 0.05);
+  const double gravity_deg = gravityDirectionErrorDeg(gt, r.odometry, 1.0);
+  EXPECT_LT(gravity_deg, 1.0);
+  const eval::AteResult ate = eval::computeAte(gt, r.odometry);
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  EXPECT_LT(ate.stats.rmse, 0.01 * ate.gt_length_m) << "rmse " << ate.stats.rmse << " path " << ate.gt_length_m;
+  ::testing::Test::RecordProperty("init_scale_error", std::to_string(std::abs(early.scale - 1.0)));
+  ::testing::Test::RecordProperty("init_gravity_error_deg", std::to_string(gravity_deg));
+  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+}
+
+TEST(MonoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
+  DLVINS_REQUIRE_SHARED();
+  const RunResult r = runPipeline(t::sharedDir() / "data/euroc_MH_01_easy_clip", shippedOptions("mono"));
+  EXPECT_EQ(r.frames_in, 400u);
+  EXPECT_GE(r.odometry.size(), 300u);
+  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
+  eval::AteOptions ao;
+  ao.association.max_diff_s = 0.05;
+  const eval::AteResult ate =
+      eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, ao);
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  // VINS-Fusion mono reaches 0.0063 m here (issue 4's table).
+  EXPECT_LT(ate.stats.rmse, 0.012);
+  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
 }
 
 }  // namespace

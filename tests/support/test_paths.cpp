@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <functional>
+#include <string>
 
 namespace dlvins::testing {
 
@@ -21,7 +23,9 @@ std::filesystem::path makeTempDir(const std::string& tag) {
   if (info) name += std::string("_") + info->test_suite_name() + "_" + info->name();
   for (char& c : name)
     if (c == '/') c = '_';
-  const auto dir = std::filesystem::temp_directory_path() / "dlvins_tests" / name;
+  // One folder per checkout: test runs of two checkouts on one machine must not share files.
+  const auto checkout = std::to_string(std::hash<std::string>{}(sourceDir().string()) % 1000000007u);
+  const auto dir = std::filesystem::temp_directory_path() / ("dlvins_tests_" + checkout) / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;

@@ -1,5 +1,6 @@
 #include "dlvins/estimator/estimator.h"
 #include "dlvins/estimator/estimator_frame.h"
+#include "dlvins/estimator/factors/bias_prior_factor.h"
 #include "dlvins/estimator/pose_manifold.h"
 
 #include <algorithm>
@@ -27,10 +28,11 @@ ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
 Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise,
                      const EstimatorOptions& options)
     : cameras_(std::move(cameras)), options_(options), features_(options.features) {
-  if (cameras_.size() < 2) throw InputError("this estimator version needs a stereo pair", {"", 0, "mode"});
+  if (cameras_.empty()) throw InputError("the estimator needs at least one camera", {"", 0, "mode"});
   options_.imu.noise = noise;
   for (int c = 0; c < 2; ++c) {
-    const SE3& T = cameras_[static_cast<std::size_t>(c)].T_B_C;
+    // Mono: the second block mirrors cam0 and stays out of the problem.
+    const SE3& T = cameras_[std::min<std::size_t>(static_cast<std::size_t>(c), cameras_.size() - 1)].T_B_C;
     writePoseBlock(ex_[c], T.quaternion(), T.translation());
   }
 }
@@ -78,6 +80,7 @@ void Estimator::reset(const std::string& why) {
   window_.clear();
   features_ = FeatureManager(options_.features);
   prior_.reset();
+  ba_prior_.reset();
   initialized_ = false;
 }
 
@@ -114,9 +117,23 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   // States live at the image stamps, so every observation is taken at td = 0 and the factor
   // moves it by -td * velocity (first order, fine for offsets of tens of milliseconds).
   const bool keyframe = features_.addFrame(index, ff, 0.0);
-  const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[1].T_B_C;
+  const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[stereo() ? 1 : 0].T_B_C;
 
-  if (!initialized_) {
+  if (!initialized_ && !stereo()) {
+    // Mono: no metric structure before the initialization; it runs on every full window.
+    if (index < options_.window_size) return std::nullopt;
+    if (!tryInitializeMono()) {
+      // Keep keyframes with parallax in the window, as after initialization.
+      if (keyframe) {
+        features_.removeOldestWithoutDepth();
+        window_.pop_front();
+        window_.front()->pre.reset();
+      } else {
+        marginalizeAndSlide(false);
+      }
+      return std::nullopt;
+    }
+  } else if (!initialized_) {
     if (index > 0) pnp(*window_.back());
     features_.triangulate(cameraPoses(), T_C0_C1);
     if (index == options_.window_size && !tryInitialize()) {
@@ -230,7 +247,7 @@ bool Estimator::tryInitialize() {
   if (!bg.allFinite() || bg.norm() > 0.3) return false;
   for (auto& f : window_)
     if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
-  init::AlignmentOptions ao;
+  init::AlignmentOptions ao = options_.alignment;
   ao.gravity_magnitude = options_.gravity.norm();
   std::optional<init::AlignmentResult> aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
   if (!aligned || std::abs(aligned->scale - 1.0) > 0.2) aligned = staticAlignment(bg);
@@ -248,6 +265,69 @@ bool Estimator::tryInitialize() {
     f.bg() = bg;
     if (f.pre) f.pre->repropagate(aligned->accel_bias, bg);
   }
+  startBiasPrior();
+  initialized_ = true;
+  optimize();
+  removeOutliers();
+  return true;
+}
+
+void Estimator::startBiasPrior() {
+  if (options_.accel_bias_prior_sigma > 0.0)
+    ba_prior_ = std::make_shared<AccelBiasPriorFactor>(Eigen::Vector3d::Zero(), options_.accel_bias_prior_sigma);
+}
+
+bool Estimator::tryInitializeMono() {
+  // Up-to-scale structure from the window's tracks, then gyro bias, then velocities, gravity,
+  // scale and accelerometer bias by alignment; the window is then scaled and rotated to a
+  // gravity-aligned world and every landmark is triangulated again with the metric poses.
+  std::vector<init::SfmTrack> tracks;
+  for (const auto& [id, l] : features_.landmarks()) {
+    if (l.observations.size() < 2) continue;
+    init::SfmTrack t;
+    t.id = id;
+    for (std::size_t k = 0; k < l.observations.size(); ++k)
+      t.observations.emplace_back(l.start_frame + static_cast<int>(k), l.observations[k].cam0.point.head<2>());
+    tracks.push_back(std::move(t));
+  }
+  const auto sfm = init::solveMonoSfm(tracks, static_cast<int>(window_.size()), options_.sfm);
+  if (!sfm) return false;
+  const SE3& T_B_C = cameras_[0].T_B_C;
+  std::vector<init::VisualFrame> vf;
+  for (std::size_t k = 0; k < window_.size(); ++k)
+    vf.push_back({sfm->T_r_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
+  const Eigen::Vector3d bg = init::estimateGyroBias(vf, T_B_C);
+  if (!bg.allFinite() || bg.norm() > 0.3) return false;
+  for (auto& f : window_)
+    if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
+  init::AlignmentOptions ao = options_.alignment;
+  ao.gravity_magnitude = options_.gravity.norm();
+  const std::optional<init::AlignmentResult> aligned = init::alignVisualInertial(vf, T_B_C, ao);
+  if (!aligned) return false;
+  const double s = aligned->scale;
+  const Eigen::Matrix3d R = init::gravityAlignedRotation(aligned->gravity_r);
+  const Eigen::Quaterniond qR(R);
+  const Eigen::Quaterniond q_C_B = T_B_C.quaternion().conjugate();
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < window_.size(); ++k) {
+    Frame& f = *window_[k];
+    const Eigen::Quaterniond q_r_B = sfm->T_r_C[k].quaternion() * q_C_B;
+    const Eigen::Vector3d p_r_B = s * sfm->T_r_C[k].translation() - (q_r_B * T_B_C.translation());
+    if (k == 0) origin = R * p_r_B;
+    f.p() = R * p_r_B - origin;
+    f.q() = (qR * q_r_B).normalized();
+    f.v() = R * aligned->velocities_r[k];
+    f.ba() = aligned->accel_bias;
+    f.bg() = bg;
+    if (f.pre) f.pre->repropagate(aligned->accel_bias, bg);
+  }
+  for (auto& [id, l] : features_.landmarks()) l.inverse_depth = -1.0;
+  features_.triangulate(cameraPoses(), SE3());
+  std::size_t with_depth = 0;
+  for (const auto& [id, l] : features_.landmarks()) with_depth += l.inverse_depth > 0.0;
+  if (with_depth < 30) return false;
+  init_scale_ = s;
+  startBiasPrior();
   initialized_ = true;
   optimize();
   removeOutliers();

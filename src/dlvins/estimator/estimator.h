@@ -5,7 +5,8 @@
 /// window's landmarks (inverse depth in their anchor frame); a marginalization prior; stereo
 /// initialization (gravity from the accelerometer, PnP on stereo landmarks, gyro bias);
 /// marginalization of the oldest frame after a keyframe, of the second-newest otherwise.
-/// This first version estimates in stereo mode with fixed extrinsics and time offset.
+/// Stereo (cam0 + cam1) or mono (cam0 only: initialization by monocular SfM and visual-inertial
+/// alignment with scale).
 
 #include <deque>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "dlvins/estimator/marginalization/marginalization.h"
 #include "dlvins/frontend/feature_frame.h"
 #include "dlvins/imu/preintegration.h"
+#include "dlvins/init/mono_sfm.h"
 #include "dlvins/init/visual_inertial_alignment.h"
 
 namespace dlvins::estimator {
@@ -36,11 +38,17 @@ struct EstimatorOptions {
   imu::PreintegrationOptions imu;
   FeatureManagerOptions features;
   int min_pnp_points = 15;
+  /// Landmarks without a stereo observation enter the optimization once seen in this many frames.
+  int min_track_observations = 2;
+  init::SfmOptions sfm;  ///< mono initialization
+  init::AlignmentOptions alignment;  ///< visual-inertial alignment (gravity magnitude from `gravity`)
   /// Estimate the camera-IMU extrinsics T_B_C (both cameras) online.
   bool estimate_extrinsics = false;
   /// Estimate the camera-IMU time offset online. Experimental: it does not yet recover a 10 ms
   /// shift of the image stamps on the simulator (see issue 4's notes).
   bool estimate_td = false;
+  /// Prior on the accelerometer bias of the first window after initialization [m/s^2], 0 = none.
+  double accel_bias_prior_sigma = 0.0;
   /// Failure detection: these trigger a reset and a new initialization.
   double max_accel_bias = 2.5, max_gyro_bias = 1.0;  ///< [m/s^2], [rad/s]
 };
@@ -68,6 +76,8 @@ class Estimator {
   /// Current camera-IMU time offset estimate [s] (image time + td = IMU time).
   double timeOffset() const { return td_; }
   int resets() const { return resets_; }
+  /// Metric scale of the visual structure at the last mono initialization (1 in stereo).
+  double initializationScale() const { return init_scale_; }
   const std::string& lastFailure() const { return last_failure_; }
 
   /// A window frame (defined in estimator_frame.h; internal to the estimator module).
@@ -78,6 +88,9 @@ class Estimator {
   void optimize();
   void marginalizeAndSlide(bool keyframe);
   bool tryInitialize();
+  bool tryInitializeMono();
+  void startBiasPrior();
+  bool stereo() const { return cameras_.size() > 1; }
   std::optional<init::AlignmentResult> staticAlignment(const Eigen::Vector3d& bg) const;
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
@@ -91,8 +104,10 @@ class Estimator {
   FeatureManager features_;
   std::vector<ImuSample> imu_buffer_;
   std::shared_ptr<Marginalization> prior_;
+  std::shared_ptr<ceres::CostFunction> ba_prior_;  ///< on window_.front()'s b_a until it is marginalized
   double ex_[2][7];  ///< T_B_C of cam0 and cam1 as parameter blocks
   double td_ = 0.0;
+  double init_scale_ = 1.0;
   bool initialized_ = false;
   int resets_ = 0;
   std::string last_failure_;

@@ -24,8 +24,9 @@ struct VisualTerm {
   std::vector<int> anchor_blocks;  ///< indices of the anchor pose and the inverse depth
 };
 
-bool inOptimization(const Landmark& l) {
-  return l.inverse_depth > 0.0 && (l.observations.size() >= 2 || l.observations.front().stereo);
+bool inOptimization(const Landmark& l, int min_observations) {
+  return l.inverse_depth > 0.0 &&
+         (static_cast<int>(l.observations.size()) >= min_observations || l.observations.front().stereo);
 }
 
 }  // namespace
@@ -71,9 +72,9 @@ void Estimator::optimize() {
     problem.AddParameterBlock(f->pose, 7, manifold);
     problem.AddParameterBlock(f->sb, 9);
   }
-  for (auto& e : ex_) {
-    problem.AddParameterBlock(e, 7, manifold);
-    if (!options_.estimate_extrinsics) problem.SetParameterBlockConstant(e);
+  for (int c = 0; c < (stereo() ? 2 : 1); ++c) {
+    problem.AddParameterBlock(ex_[c], 7, manifold);
+    if (!options_.estimate_extrinsics) problem.SetParameterBlockConstant(ex_[c]);
   }
   problem.AddParameterBlock(&td_, 1);
   if (!options_.estimate_td) problem.SetParameterBlockConstant(&td_);
@@ -85,6 +86,7 @@ void Estimator::optimize() {
   } else {
     problem.SetParameterBlockConstant(window_.front()->pose);  // fix the gauge until a prior exists
   }
+  if (ba_prior_) problem.AddResidualBlock(ba_prior_.get(), nullptr, window_.front()->sb);
   for (std::size_t k = 1; k < window_.size(); ++k) {
     const auto* pre = window_[k]->pre.get();
     if (!pre || pre->dt() > 10.0) continue;
@@ -95,7 +97,7 @@ void Estimator::optimize() {
   auto* huber = new ceres::HuberLoss(options_.huber_threshold);  // owned by the problem
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
   for (auto& [id, l] : features_.landmarks()) {
-    if (!inOptimization(l)) continue;
+    if (!inOptimization(l, options_.min_track_observations)) continue;
     for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info)) {
       keep.push_back(t.cost);
       problem.AddResidualBlock(t.cost.get(), huber, t.blocks);
@@ -147,10 +149,14 @@ void Estimator::marginalizeAndSlide(bool keyframe) {
         if (t.parameters[k] == f0.pose || t.parameters[k] == f0.sb) t.dropped.push_back(static_cast<int>(k));
       marg->add(std::move(t));
     }
+    if (ba_prior_) {
+      marg->add({ba_prior_, nullptr, {f0.sb}, {0}});
+      ba_prior_.reset();
+    }
     if (f1.pre && f1.pre->dt() <= 10.0)
       marg->add({std::make_shared<ImuFactor>(f1.pre.get(), options_.gravity), nullptr, {f0.pose, f0.sb, f1.pose, f1.sb}, {0, 1}});
     for (auto& [id, l] : features_.landmarks()) {
-      if (l.start_frame != 0 || !inOptimization(l)) continue;
+      if (l.start_frame != 0 || !inOptimization(l, options_.min_track_observations)) continue;
       for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info))
         marg->add({t.cost, huber, t.blocks, t.anchor_blocks});
     }

@@ -26,17 +26,28 @@ struct Event {
 }  // namespace
 
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
-  if (o.mode != "stereo")
-    throw InputError(fmt::format("mode '{}' is not available yet (this version runs stereo)", o.mode), {"", 0, "--mode"});
+  if (o.mode != "stereo" && o.mode != "mono")
+    throw InputError(fmt::format("unknown mode '{}' (known: mono, stereo)", o.mode), {"", 0, "--mode"});
+  const bool mono = o.mode == "mono";
   const std::string suffix = "_lk";
   if (o.frontend.size() <= suffix.size() || o.frontend.compare(o.frontend.size() - suffix.size(), suffix.size(), suffix) != 0)
     throw InputError(fmt::format("unknown front-end '{}' (known: gftt_lk)", o.frontend), {"", 0, "--frontend"});
   const auto t0 = std::chrono::steady_clock::now();
-  io::EurocReader reader(dataset, o.reader);
-  if (reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
+  io::EurocReaderOptions reader_options = o.reader;
+  if (mono) reader_options.max_cameras = 1;
+  io::EurocReader reader(dataset, reader_options);
+  if (!mono && reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
   frontend::LkTracker tracker(reader.cameras(), frontend::makeExtractor(o.frontend.substr(0, o.frontend.size() - 3), o.extractor),
                               o.tracker);
-  estimator::Estimator estimator(reader.cameras(), reader.imu().noise, o.estimator);
+  ImuNoise noise = reader.imu().noise;
+  const auto override_with = [](double& value, double given) {
+    if (given > 0.0) value = given;
+  };
+  override_with(noise.gyro_noise_density, o.imu_noise.gyro_noise_density);
+  override_with(noise.gyro_random_walk, o.imu_noise.gyro_random_walk);
+  override_with(noise.accel_noise_density, o.imu_noise.accel_noise_density);
+  override_with(noise.accel_random_walk, o.imu_noise.accel_random_walk);
+  estimator::Estimator estimator(reader.cameras(), noise, o.estimator);
   RunResult r;
   TimingRecorder timing;
   r.odometry.source = "dlvins";
@@ -52,7 +63,9 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
       const auto& frame = std::get<ImageFrame>(*m);
       ScopedTimer ft(timing, "frontend");
       Event e;
-      e.features = tracker.process(frame.t_ns, frame.seq, {&frame.images[0].get(), &frame.images[1].get()});
+      std::vector<const Image8U*> images;
+      for (const auto& im : frame.images) images.push_back(&im.get());
+      e.features = tracker.process(frame.t_ns, frame.seq, images);
       e.frontend_ms = ft.stop();
       if (!emit(std::move(e))) return;
     }
@@ -115,7 +128,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     if (producer_error) std::rethrow_exception(producer_error);
   }
   r.timing = timing.allStats();
-  for (int c = 0; c < 2; ++c) r.extrinsics.push_back(estimator.extrinsics(c));
+  for (int c = 0; c < (mono ? 1 : 2); ++c) r.extrinsics.push_back(estimator.extrinsics(c));
   r.time_offset_s = estimator.timeOffset();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
@@ -123,7 +136,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
 
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk)");
-  r.add("mode", &o.mode, "stereo (mono to come)");
+  r.add("mode", &o.mode, "mono or stereo");
   r.add("sequential", &o.sequential, "all stages on one thread");
   r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
   r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
@@ -143,12 +156,20 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("tracker.ransac_threshold_px", &o.tracker.ransac_threshold_px, "RANSAC threshold [px]");
   r.add("tracker.stereo_epipolar_px", &o.tracker.stereo_epipolar_px, "stereo epipolar gate [px], 0 = off");
   r.add("tracker.stereo_depth_guess_m", &o.tracker.stereo_depth_guess_m, "depth of the stereo search start [m]");
+  r.add("imu.gyro_noise_density", &o.imu_noise.gyro_noise_density, "[rad/s/sqrt(Hz)], 0 = the dataset's");
+  r.add("imu.gyro_random_walk", &o.imu_noise.gyro_random_walk, "[rad/s^2/sqrt(Hz)], 0 = the dataset's");
+  r.add("imu.accel_noise_density", &o.imu_noise.accel_noise_density, "[m/s^2/sqrt(Hz)], 0 = the dataset's");
+  r.add("imu.accel_random_walk", &o.imu_noise.accel_random_walk, "[m/s^3/sqrt(Hz)], 0 = the dataset's");
   r.add("estimator.window_size", &o.estimator.window_size, "keyframes in the window");
   r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
   r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none (deterministic)");
   r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
   r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "Huber threshold (whitened)");
   r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");
+  r.add("estimator.min_track_observations", &o.estimator.min_track_observations, "frames a mono landmark needs");
+  r.add("estimator.init_accel_bias", &o.estimator.alignment.estimate_accel_bias, "estimate b_a in the initial alignment");
+  r.add("estimator.init_accel_bias_sigma", &o.estimator.alignment.accel_bias_prior_sigma, "prior on that b_a [m/s^2]");
+  r.add("estimator.accel_bias_prior_sigma", &o.estimator.accel_bias_prior_sigma, "b_a prior after initialization [m/s^2], 0 = none");
   r.add("estimator.min_parallax_px", &o.estimator.features.min_parallax_px, "keyframe parallax [px]");
   r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
   r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");

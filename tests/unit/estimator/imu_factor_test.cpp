@@ -1,5 +1,6 @@
 // IMU factor: analytic Jacobians against numeric differentiation (Ceres GradientChecker) on the
 // pose manifold, and a residual that vanishes at the simulator's truth.
+#include "dlvins/estimator/factors/bias_prior_factor.h"
 #include "dlvins/estimator/factors/imu_factor.h"
 
 #include <random>
@@ -103,6 +104,18 @@ TEST(ImuFactor, JacobiansMatchNumericDifferentiation) {
     const auto params = b.pointers();
     testing::expectJacobiansMatch(factor, manifolds, params.data(), 1e-5, 1e-8, "imu trial " + std::to_string(trial));
   }
+}
+
+TEST(AccelBiasPriorFactor, ResidualIsTheWhitenedBiasOffsetAndJacobiansMatchNumeric) {
+  const AccelBiasPriorFactor factor(Eigen::Vector3d(0.1, -0.2, 0.05), 0.1);
+  double sb[9] = {0.3, -0.1, 0.2, 0.15, -0.1, 0.0, 0.01, 0.02, -0.01};
+  const double* params[] = {sb};
+  double r[3];
+  ASSERT_TRUE(factor.Evaluate(params, r, nullptr));
+  EXPECT_NEAR(r[0], (0.15 - 0.1) / 0.1, 1e-12);
+  EXPECT_NEAR(r[1], (-0.1 + 0.2) / 0.1, 1e-12);
+  EXPECT_NEAR(r[2], (0.0 - 0.05) / 0.1, 1e-12);
+  testing::expectJacobiansMatch(factor, {nullptr}, params, 1e-6, 1e-9, "bias prior");
 }
 
 }  // namespace
