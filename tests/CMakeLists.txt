@@ -70,3 +70,7 @@ endif()
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
   DEPS dlvins::config dlvins::pipeline)
+
+dlvins_test(dnn_superpoint_test
+  SOURCES unit/dnn/superpoint_test.cpp
+  DEPS dlvins::dnn)
