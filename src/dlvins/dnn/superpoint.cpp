@@ -57,6 +57,9 @@ SuperPoint::SuperPoint(const StateDict& weights, const std::filesystem::path& ch
     throw InputError("SuperPoint nms_radius and remove_borders must be >= 0", {"", 0, "superpoint"});
   torch::NoGradGuard no_grad;
   mkldnn_ = device_.is_cpu() && at::hasMKLDNN();
+#if defined(__x86_64__) && defined(__GNUC__)
+  bf16_ = options_.bfloat16 && mkldnn_ && __builtin_cpu_supports("avx512bf16");
+#endif
   convs_.reserve(kLayers.size());
   for (const auto& l : kLayers) {
     const std::string name = l.name;
@@ -68,8 +71,11 @@ SuperPoint::SuperPoint(const StateDict& weights, const std::filesystem::path& ch
     c.padding = l.kernel / 2;
     // Reordering once into oneDNN's blocked layout saves a weight reorder per layer and frame; the
     // whole encoder then stays in oneDNN tensors (no NCHW <-> blocked reorders between layers).
-    if (mkldnn_)
-      c.packed = at::mkldnn_reorder_conv2d_weight(c.weight.to_mkldnn(), {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
+    if (mkldnn_) {
+      const auto type = bf16_ ? torch::kBFloat16 : torch::kFloat;
+      c.packed = at::mkldnn_reorder_conv2d_weight(c.weight.to_mkldnn(type), {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
+      c.packed_bias = c.bias.to(type);
+    }
     convs_.push_back(std::move(c));
   }
 }
@@ -81,7 +87,7 @@ int64_t SuperPoint::parameterCount() const {
 }
 
 torch::Tensor SuperPoint::conv(const Conv& c, const torch::Tensor& x, bool relu) const {
-  torch::Tensor y = mkldnn_ ? torch::mkldnn_convolution(x, c.packed, c.bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1)
+  torch::Tensor y = mkldnn_ ? torch::mkldnn_convolution(x, c.packed, c.packed_bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1)
                             : torch::conv2d(x, c.weight, c.bias, 1, c.padding);
   return relu ? y.relu_() : y;
 }
@@ -90,7 +96,7 @@ SuperPointRaw SuperPoint::forwardRaw(const torch::Tensor& images, bool descripto
   checkImages(images);
   c10::InferenceMode guard;
   torch::Tensor x = images.to(device_, torch::kFloat).contiguous();
-  if (mkldnn_) x = x.to_mkldnn();
+  if (mkldnn_) x = x.to_mkldnn(bf16_ ? torch::kBFloat16 : torch::kFloat);
   const auto& L = convs_;
   x = conv(L[k1a], x, true);
   x = torch::max_pool2d(conv(L[k1b], x, true), 2, 2);
@@ -102,10 +108,10 @@ SuperPointRaw SuperPoint::forwardRaw(const torch::Tensor& images, bool descripto
   x = conv(L[k4b], x, true);
   SuperPointRaw raw;
   raw.logits = conv(L[kPb], conv(L[kPa], x, true), false);
-  if (mkldnn_) raw.logits = raw.logits.to_dense();
+  if (mkldnn_) raw.logits = raw.logits.to_dense().to(torch::kFloat);
   if (descriptors) {
     raw.descriptors = conv(L[kDb], conv(L[kDa], x, true), false);
-    if (mkldnn_) raw.descriptors = raw.descriptors.to_dense();
+    if (mkldnn_) raw.descriptors = raw.descriptors.to_dense().to(torch::kFloat);
   }
   return raw;
 }

@@ -39,6 +39,9 @@ struct SuperPointOptions {
   float detection_threshold = 0.015f;  ///< minimum heatmap score, kept when >= [0, 1]
   int nms_radius = 4;                  ///< NMS box half-size (infinity norm) [px], 0 = no NMS
   int remove_borders = 4;              ///< keypoints closer than this to the tensor edge are dropped [px]
+  /// Run the convolutions in bfloat16 through oneDNN (fp32 accumulation): about 2x faster on CPUs with
+  /// AVX-512 BF16; logits differ from fp32 by ~1e-2. Ignored (fp32) where unsupported, see usesBfloat16().
+  bool bfloat16 = false;
 };
 
 /// Keypoints of one image, best first. Coordinates are in the pixel frame of the input tensor,
@@ -81,11 +84,14 @@ class SuperPoint {
 
   int64_t parameterCount() const;
   const SuperPointOptions& options() const { return options_; }
+  /// Whether the bfloat16 path is active (requested, CPU, oneDNN, AVX-512 BF16).
+  bool usesBfloat16() const { return bf16_; }
 
  private:
   struct Conv {
     torch::Tensor weight, bias;  // dense [out, in, k, k] / [out]
     torch::Tensor packed;        // the weight reordered for oneDNN (CPU with MKL-DNN), else undefined
+    torch::Tensor packed_bias;   // the bias in the oneDNN path's type
     int64_t padding = 0;
   };
   torch::Tensor conv(const Conv& c, const torch::Tensor& x, bool relu) const;
@@ -93,6 +99,7 @@ class SuperPoint {
   SuperPointOptions options_;
   torch::Device device_;
   bool mkldnn_ = false;
+  bool bf16_ = false;
   std::vector<Conv> convs_;  // conv1a .. conv4b, convPa, convPb, convDa, convDb
   std::vector<uint8_t> suppressed_;  // NMS scratch, reused across frames
 };

@@ -5,6 +5,7 @@
 #include "dlvins/dnn/superpoint.h"
 
 #include <cmath>
+#include <iostream>
 #include <string>
 #include <tuple>
 #include <vector>
@@ -53,6 +54,8 @@ torch::Tensor testImage(int64_t h, int64_t w, uint64_t seed) {
   auto small = torch::rand({1, 1, h / 4 + 1, w / 4 + 1});
   return torch::upsample_bilinear2d(small, {h, w}, false).clamp(0, 1);
 }
+
+torch::Tensor l2n(const torch::Tensor& x) { return x / x.norm(2, 1, true); }
 
 void expectValidFeatures(const SuperPointFeatures& f, int64_t h, int64_t w, int cap, bool descriptors) {
   const int64_t n = f.keypoints.size(0);
@@ -227,6 +230,28 @@ TEST(SuperPoint, MaskRestrictsKeypoints) {
   const auto f = net.forward(img, 200, true, {mask})[0];
   ASSERT_GT(f.keypoints.size(0), 0);
   EXPECT_GE(f.keypoints.select(1, 0).min().item<float>(), 64.0f);
+}
+
+TEST(SuperPoint, Bfloat16PathAgreesWithFp32) {
+  const auto file = writeCheckpoint(randomWeights(7), "sp_bf16");
+  const StateDict d = loadCheckpoint(file);
+  SuperPointOptions o;
+  o.bfloat16 = true;
+  SuperPoint fast(d, file, o);
+  if (!fast.usesBfloat16()) GTEST_SKIP() << "no AVX-512 BF16 / oneDNN on this CPU";
+  SuperPoint ref(d, file);
+  EXPECT_FALSE(ref.usesBfloat16());
+  const torch::Tensor img = testImage(120, 160, 12);
+  const auto a = ref.forwardRaw(img), b = fast.forwardRaw(img);
+  const double scale = a.logits.abs().max().item<double>();
+  const double err = (a.logits - b.logits).abs().max().item<double>();
+  std::cout << "bf16: max |logit error| " << err << " of max |logit| " << scale << "\n";
+  EXPECT_LT(err, 0.05 * scale);
+  EXPECT_GT(err, 0.0);  // it really ran in bfloat16
+  // Per-cell descriptor directions agree.
+  const auto cos = (l2n(a.descriptors) * l2n(b.descriptors)).sum(1);
+  std::cout << "bf16: min descriptor cosine " << cos.min().item<double>() << "\n";
+  EXPECT_GT(cos.min().item<double>(), 0.99);
 }
 
 // --- Post-processing against its published definition, without the network -----------------------
