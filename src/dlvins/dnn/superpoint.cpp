@@ -41,7 +41,8 @@ torch::Tensor l2Normalise(const torch::Tensor& x, int64_t dim) {
 void checkImages(const torch::Tensor& images) {
   if (!images.defined() || images.dim() != 4 || images.size(1) != 1 || images.size(0) < 1)
     throw InputError("SuperPoint expects a float batch [B, 1, H, W]", {"", 0, "image"});
-  if (!images.is_floating_point()) throw InputError("SuperPoint expects float pixel values in [0, 1]", {"", 0, "image"});
+  if (!images.is_floating_point())
+    throw InputError("SuperPoint expects float pixel values in [0, 1]", {"", 0, "image"});
   const int64_t h = images.size(2), w = images.size(3);
   if (h < SuperPoint::kCell || w < SuperPoint::kCell || h % SuperPoint::kCell != 0 || w % SuperPoint::kCell != 0)
     throw InputError(fmt::format("SuperPoint needs H and W positive multiples of 8, got {}x{} (letterbox first)", w, h),
@@ -87,8 +88,9 @@ int64_t SuperPoint::parameterCount() const {
 }
 
 torch::Tensor SuperPoint::conv(const Conv& c, const torch::Tensor& x, bool relu) const {
-  torch::Tensor y = mkldnn_ ? torch::mkldnn_convolution(x, c.packed, c.packed_bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1)
-                            : torch::conv2d(x, c.weight, c.bias, 1, c.padding);
+  torch::Tensor y =
+      mkldnn_ ? torch::mkldnn_convolution(x, c.packed, c.packed_bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1)
+              : torch::conv2d(x, c.weight, c.bias, 1, c.padding);
   return relu ? y.relu_() : y;
 }
 
@@ -208,7 +210,8 @@ SuperPointFeatures selectSuperPointKeypoints(const torch::Tensor& heatmap, const
 }
 
 torch::Tensor sampleSuperPointDescriptors(const torch::Tensor& coarse, const torch::Tensor& keypoints, int64_t cell) {
-  if (!coarse.defined() || coarse.dim() != 3) throw InputError("coarse descriptors must be [C, Hc, Wc]", {"", 0, "descriptors"});
+  if (!coarse.defined() || coarse.dim() != 3)
+    throw InputError("coarse descriptors must be [C, Hc, Wc]", {"", 0, "descriptors"});
   if (!keypoints.defined() || keypoints.dim() != 2 || keypoints.size(1) != 2)
     throw InputError("keypoints must be [N, 2]", {"", 0, "keypoints"});
   const int64_t c = coarse.size(0), hc = coarse.size(1), wc = coarse.size(2), n = keypoints.size(0);

@@ -100,7 +100,7 @@ class SuperPoint {
   torch::Device device_;
   bool mkldnn_ = false;
   bool bf16_ = false;
-  std::vector<Conv> convs_;  // conv1a .. conv4b, convPa, convPb, convDa, convDb
+  std::vector<Conv> convs_;          // conv1a .. conv4b, convPa, convPb, convDa, convDb
   std::vector<uint8_t> suppressed_;  // NMS scratch, reused across frames
 };
 

@@ -287,13 +287,15 @@ TEST(SuperPointPost, HeatmapIsSoftmaxWithDustbinDroppedAndDepthToSpace) {
 
 TEST(SuperPointPost, PeaksPlacedByDepthToSpaceAreFound) {
   // Cells far apart (> NMS radius) with one dominant channel each; (row, col) = (8i + c/8, 8j + c%8).
-  const std::vector<std::tuple<int64_t, int64_t, int64_t>> peaks = {{1, 1, 0}, {1, 3, 63}, {2, 2, 8 * 3 + 5}, {3, 4, 7}};
+  const std::vector<std::tuple<int64_t, int64_t, int64_t>> peaks = {
+      {1, 1, 0}, {1, 3, 63}, {2, 2, 8 * 3 + 5}, {3, 4, 7}};
   const torch::Tensor heat = superPointHeatmap(peakLogits(5, 6, peaks))[0];
   const auto f = selectSuperPointKeypoints(heat, SuperPointOptions{}, 0);
   ASSERT_EQ(f.keypoints.size(0), 4);
   std::vector<std::pair<float, float>> got, want;
   for (int64_t k = 0; k < 4; ++k) got.emplace_back(f.keypoints[k][0].item<float>(), f.keypoints[k][1].item<float>());
-  for (const auto& [i, j, c] : peaks) want.emplace_back(static_cast<float>(8 * j + c % 8), static_cast<float>(8 * i + c / 8));
+  for (const auto& [i, j, c] : peaks)
+    want.emplace_back(static_cast<float>(8 * j + c % 8), static_cast<float>(8 * i + c / 8));
   std::sort(got.begin(), got.end());
   std::sort(want.begin(), want.end());
   EXPECT_EQ(got, want);
@@ -335,10 +337,15 @@ TEST(SuperPointPost, ThresholdIsInclusive) {
 TEST(SuperPointPost, BorderRemovalAfterNms) {
   const SuperPointOptions o;  // border 4: keep 4 <= x <= W-5
   const int64_t w = 40, h = 32;
-  EXPECT_EQ(asList(selectSuperPointKeypoints(
-                heatWith(h, w, {{3, 16, 0.5f}, {4, 26, 0.5f}, {w - 5, 8, 0.4f}, {w - 4, 20, 0.9f}, {20, 3, 0.9f},
-                                {20, h - 4, 0.9f}, {10, h - 5, 0.3f}}),
-                o, 0)),
+  EXPECT_EQ(asList(selectSuperPointKeypoints(heatWith(h, w,
+                                                      {{3, 16, 0.5f},
+                                                       {4, 26, 0.5f},
+                                                       {w - 5, 8, 0.4f},
+                                                       {w - 4, 20, 0.9f},
+                                                       {20, 3, 0.9f},
+                                                       {20, h - 4, 0.9f},
+                                                       {10, h - 5, 0.3f}}),
+                                             o, 0)),
             (std::vector<std::tuple<float, float, float>>{{4, 26, 0.5f}, {w - 5, 8, 0.4f}, {10, h - 5, 0.3f}}));
   // A border point still suppresses its interior neighbour (both official codes remove borders after NMS).
   EXPECT_TRUE(asList(selectSuperPointKeypoints(heatWith(h, w, {{2, 16, 0.9f}, {5, 16, 0.5f}}), o, 0)).empty());
@@ -386,7 +393,8 @@ TEST(SuperPointPost, DescriptorSamplingFollowsThePublishedNormalisation) {
   const torch::Tensor coarse = torch::randn({c, hc, wc}) * 5;
   // First cell centre (3.5, 3.5) and the last pixel (8 Wc - 1, 8 Hc - 1) land exactly on cells (0, 0) and
   // (Hc-1, Wc-1): there the descriptor is that cell's normalised vector.
-  const torch::Tensor kp = torch::tensor({3.5f, 3.5f, 31.0f, 23.0f, 12.0f, 9.0f, 4.0f, 19.0f, 27.0f, 5.0f}).view({5, 2});
+  const torch::Tensor kp =
+      torch::tensor({3.5f, 3.5f, 31.0f, 23.0f, 12.0f, 9.0f, 4.0f, 19.0f, 27.0f, 5.0f}).view({5, 2});
   const torch::Tensor d = sampleSuperPointDescriptors(coarse, kp);
   ASSERT_EQ(d.sizes(), (std::vector<int64_t>{5, c}));
   const auto cell00 = coarse.select(2, 0).select(1, 0);
