@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <string>
 #include <utility>
 
@@ -32,11 +33,6 @@ constexpr std::array<ConvSpec, 12> kLayers{{{"conv1a", 1, 64, 3},
                                             {"convDa", 128, 256, 3},
                                             {"convDb", 256, SuperPoint::kDescriptorDim, 1}}};
 enum Layer { k1a, k1b, k2a, k2b, k3a, k3b, k4a, k4b, kPa, kPb, kDa, kDb };
-
-torch::Tensor l2Normalise(const torch::Tensor& x, int64_t dim) {
-  // torch.nn.functional.normalize's definition (eps 1e-12), as both official codes use.
-  return x / x.norm(2, dim, /*keepdim=*/true).clamp_min(1e-12);
-}
 
 void checkImages(const torch::Tensor& images) {
   if (!images.defined() || images.dim() != 4 || images.size(1) != 1 || images.size(0) < 1)
@@ -137,7 +133,7 @@ std::vector<SuperPointFeatures> SuperPoint::forward(const torch::Tensor& images,
     const torch::Tensor mask = masks.empty() ? torch::Tensor() : masks[static_cast<std::size_t>(b)];
     SuperPointFeatures f = selectSuperPointKeypoints(heat[b], options_, max_keypoints, mask, &suppressed_);
     if (descriptors)
-      f.descriptors = sampleSuperPointDescriptors(raw.descriptors[b], f.keypoints.to(device_)).to(torch::kCPU);
+      f.descriptors = sampleSuperPointDescriptors(raw.descriptors[b], f.keypoints);
     else
       f.descriptors = torch::empty({f.keypoints.size(0), 0}, torch::kFloat);
     out.push_back(std::move(f));
@@ -215,16 +211,40 @@ torch::Tensor sampleSuperPointDescriptors(const torch::Tensor& coarse, const tor
   if (!keypoints.defined() || keypoints.dim() != 2 || keypoints.size(1) != 2)
     throw InputError("keypoints must be [N, 2]", {"", 0, "keypoints"});
   const int64_t c = coarse.size(0), hc = coarse.size(1), wc = coarse.size(2), n = keypoints.size(0);
-  const torch::Tensor map = coarse.to(torch::kFloat);
-  if (n == 0) return torch::empty({0, c}, map.options());
+  // A plain loop over the <= 4 cells each keypoint touches: it normalises only those cells (not the
+  // whole map) and runs no parallel region (small ops on a loaded 2-core machine wait for time slices).
+  const torch::Tensor map = coarse.to(torch::kCPU, torch::kFloat).contiguous();
+  const torch::Tensor kp = keypoints.to(torch::kCPU, torch::kFloat).contiguous();
+  torch::Tensor out = torch::zeros({n, c}, torch::kFloat);
+  const float* m = map.data_ptr<float>();
+  const float* k = kp.data_ptr<float>();
+  float* o = out.data_ptr<float>();
   const auto s = static_cast<double>(cell);
-  const torch::Tensor kp = keypoints.to(map.device(), torch::kFloat);
-  const torch::Tensor scale =
-      torch::tensor({static_cast<float>(wc * s - s / 2 - 0.5), static_cast<float>(hc * s - s / 2 - 0.5)}, kp.options());
-  const torch::Tensor grid = ((kp - (s / 2 - 0.5)) / scale * 2 - 1).view({1, 1, n, 2});
-  const torch::Tensor sampled = torch::grid_sampler(l2Normalise(map, 0).unsqueeze(0), grid, /*bilinear*/ 0,
-                                                    /*zeros*/ 0, /*align_corners=*/true);  // [1, C, 1, N]
-  return l2Normalise(sampled.view({c, n}).t(), 1).contiguous();
+  // grid_sample with align_corners = true maps the normalised [-1, 1] onto cell centres 0 .. Wc-1, so
+  // LightGlue's x' = (x - (s/2 - 0.5)) / (Wc s - s/2 - 0.5) * 2 - 1 is the cell coordinate below.
+  const double fx = static_cast<double>(wc - 1) / (static_cast<double>(wc) * s - s / 2 - 0.5);
+  const double fy = static_cast<double>(hc - 1) / (static_cast<double>(hc) * s - s / 2 - 0.5);
+  const int64_t plane = hc * wc;
+  for (int64_t i = 0; i < n; ++i) {
+    const double u = (k[2 * i] - (s / 2 - 0.5)) * fx, v = (k[2 * i + 1] - (s / 2 - 0.5)) * fy;
+    const double x0 = std::floor(u), y0 = std::floor(v), ax = u - x0, ay = v - y0;
+    float* row = o + i * c;
+    for (int corner = 0; corner < 4; ++corner) {
+      const int64_t xi = static_cast<int64_t>(x0) + (corner & 1), yi = static_cast<int64_t>(y0) + (corner >> 1);
+      const double weight = ((corner & 1) ? ax : 1 - ax) * ((corner >> 1) ? ay : 1 - ay);
+      if (xi < 0 || yi < 0 || xi >= wc || yi >= hc || weight == 0) continue;  // zero padding
+      const float* src = m + yi * wc + xi;
+      double norm2 = 0;
+      for (int64_t ch = 0; ch < c; ++ch) norm2 += static_cast<double>(src[ch * plane]) * src[ch * plane];
+      const auto wn = static_cast<float>(weight / std::max(std::sqrt(norm2), 1e-12));
+      for (int64_t ch = 0; ch < c; ++ch) row[ch] += wn * src[ch * plane];
+    }
+    double norm2 = 0;
+    for (int64_t ch = 0; ch < c; ++ch) norm2 += static_cast<double>(row[ch]) * row[ch];
+    const auto inv = static_cast<float>(1.0 / std::max(std::sqrt(norm2), 1e-12));
+    for (int64_t ch = 0; ch < c; ++ch) row[ch] *= inv;
+  }
+  return out;
 }
 
 }  // namespace dlvins::dnn

@@ -394,14 +394,14 @@ TEST(SuperPointPost, DescriptorSamplingFollowsThePublishedNormalisation) {
   // First cell centre (3.5, 3.5) and the last pixel (8 Wc - 1, 8 Hc - 1) land exactly on cells (0, 0) and
   // (Hc-1, Wc-1): there the descriptor is that cell's normalised vector.
   const torch::Tensor kp =
-      torch::tensor({3.5f, 3.5f, 31.0f, 23.0f, 12.0f, 9.0f, 4.0f, 19.0f, 27.0f, 5.0f}).view({5, 2});
+      torch::tensor({3.5f, 3.5f, 31.0f, 23.0f, 12.0f, 9.0f, 4.0f, 19.0f, 27.0f, 5.0f, 1.0f, 2.0f}).view({6, 2});
   const torch::Tensor d = sampleSuperPointDescriptors(coarse, kp);
-  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{5, c}));
+  ASSERT_EQ(d.sizes(), (std::vector<int64_t>{6, c}));
   const auto cell00 = coarse.select(2, 0).select(1, 0);
   const auto cellLast = coarse.select(2, wc - 1).select(1, hc - 1);
   EXPECT_TRUE(torch::allclose(d[0], cell00 / cell00.norm(), 1e-5, 1e-5));
   EXPECT_TRUE(torch::allclose(d[1], cellLast / cellLast.norm(), 1e-5, 1e-5));
-  for (int64_t k = 0; k < 5; ++k) {
+  for (int64_t k = 0; k < 6; ++k) {  // the last one is outside the cell centres: zero padding
     const auto want = handSample(coarse, kp[k][0].item<double>(), kp[k][1].item<double>());
     for (int64_t j = 0; j < c; ++j) EXPECT_NEAR(d[k][j].item<float>(), want[static_cast<std::size_t>(j)], 1e-5) << k;
   }
