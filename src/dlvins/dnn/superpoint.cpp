@@ -144,10 +144,37 @@ std::vector<SuperPointFeatures> SuperPoint::forward(const torch::Tensor& images,
 torch::Tensor superPointHeatmap(const torch::Tensor& logits) {
   if (!logits.defined() || logits.dim() != 4 || logits.size(1) != 65)
     throw InputError("SuperPoint detector logits must be [B, 65, Hc, Wc]", {"", 0, "logits"});
-  const torch::Tensor prob = torch::softmax(logits.to(torch::kFloat), 1).narrow(1, 0, 64);
-  // pixel_shuffle puts channel c of cell (i, j) at pixel (8i + c / 8, 8j + c % 8): the official
-  // reshape/transpose of the 64 channels into an 8x8 block.
-  return torch::pixel_shuffle(prob, SuperPoint::kCell).squeeze(1);
+  const torch::Tensor l = logits.to(torch::kCPU, torch::kFloat).contiguous();
+  const int64_t batch = l.size(0), hc = l.size(2), wc = l.size(3), cell = SuperPoint::kCell, w = wc * cell;
+  torch::Tensor heat = torch::empty({batch, hc * cell, w}, torch::kFloat);
+  // Softmax over the 65 channels (stable: exp(l - max) / sum), dustbin dropped, and channel c of cell
+  // (i, j) written to pixel (8i + c / 8, 8j + c % 8): the official reshape/transpose. A sequential
+  // loop over one row of cells at a time (the 65 x Wc exponentials stay in cache), no parallel region.
+  const float* src = l.data_ptr<float>();
+  float* dst = heat.data_ptr<float>();
+  const int64_t plane = hc * wc;
+  std::vector<float> e(static_cast<std::size_t>(65 * wc)), mx(static_cast<std::size_t>(wc)), inv(mx.size());
+  for (int64_t b = 0; b < batch; ++b)
+    for (int64_t i = 0; i < hc; ++i) {
+      const float* row = src + b * 65 * plane + i * wc;
+      std::copy_n(row, wc, mx.begin());
+      for (int64_t ch = 1; ch < 65; ++ch)
+        for (int64_t j = 0; j < wc; ++j) mx[j] = std::max(mx[j], row[ch * plane + j]);
+      std::fill(inv.begin(), inv.end(), 0.0f);
+      for (int64_t ch = 0; ch < 65; ++ch)
+        for (int64_t j = 0; j < wc; ++j) {
+          const float v = std::exp(row[ch * plane + j] - mx[j]);
+          e[ch * wc + j] = v;
+          inv[j] += v;
+        }
+      for (auto& v : inv) v = 1.0f / v;
+      float* out = dst + (b * hc + i) * cell * w;
+      for (int64_t ch = 0; ch < 64; ++ch) {
+        float* line = out + (ch / cell) * w + ch % cell;
+        for (int64_t j = 0; j < wc; ++j) line[j * cell] = e[ch * wc + j] * inv[j];
+      }
+    }
+  return heat;
 }
 
 SuperPointFeatures selectSuperPointKeypoints(const torch::Tensor& heatmap, const SuperPointOptions& options,
