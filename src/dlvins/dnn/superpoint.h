@@ -59,7 +59,10 @@ struct SuperPointRaw {
 };
 
 /// The SuperPoint v1 network with its weights; `forward` runs network and post-processing.
-/// Not thread-safe (one instance per thread); CPU unless `device` says otherwise.
+/// Not thread-safe (one instance per thread); CPU unless `device` says otherwise (the post-processing
+/// always runs on the CPU and returns CPU tensors). Outputs are made under c10::InferenceMode (read
+/// them, or clone() before modifying them in place outside it). Intra-op threads are the caller's
+/// (torch::set_num_threads). On CPU the convolutions run through oneDNN with weights reordered once.
 class SuperPoint {
  public:
   /// Published parameter count of SuperPoint v1.
