@@ -70,3 +70,7 @@ endif()
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
   DEPS dlvins::config dlvins::pipeline)
+
+dlvins_test(dnn_aliked_test
+  SOURCES unit/dnn/aliked_test.cpp
+  DEPS dlvins::dnn dlvins::camera dlvins::io)

@@ -1,0 +1,93 @@
+#include "dlvins/dnn/aliked_ops.h"
+
+#include <algorithm>
+
+#include <ATen/ATen.h>
+
+namespace dlvins::dnn {
+
+torch::Tensor TensorReader::get(const std::string& key, const std::vector<int64_t>& shape) const {
+  return requireTensor(dict_, prefix_ + key, shape, file_).to(torch::kFloat32).contiguous();
+}
+
+ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, int64_t k, bool bias,
+                            const std::string& bn_key, int64_t padding) const {
+  ConvUnit c;
+  c.padding = padding;
+  auto w = get(conv_key + ".weight", {o, i, k, k});
+  auto b = bias ? get(conv_key + ".bias", {o}) : torch::zeros({o});
+  if (!bn_key.empty()) {
+    const auto gamma = get(bn_key + ".weight", {o});
+    const auto beta = get(bn_key + ".bias", {o});
+    const auto mean = get(bn_key + ".running_mean", {o});
+    const auto var = get(bn_key + ".running_var", {o});
+    const auto scale = gamma / at::sqrt(var + 1e-5);  // BatchNorm2d's default eps
+    w = w * scale.view({o, 1, 1, 1});
+    b = (b - mean) * scale + beta;
+  }
+  c.weight = w.contiguous();
+  c.bias = b.contiguous();
+  return c;
+}
+
+torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
+  return at::conv2d(x, c.weight, c.bias, {1, 1}, {c.padding, c.padding});
+}
+
+torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
+                            const torch::Tensor& bias) {
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
+  const int64_t O = weight.size(0);
+  const auto opts = x.options();
+  // Base sampling positions of the 9 taps: (y + row - 1, x + col - 1).
+  const auto ys = at::arange(H, opts).view({1, 1, H, 1});
+  const auto xs = at::arange(W, opts).view({1, 1, 1, W});
+  const auto taps = at::arange(9, opts);
+  const auto tap_row = (at::floor(taps / 3) - 1).view({1, 9, 1, 1});
+  const auto tap_col = (at::remainder(taps, 3) - 1).view({1, 9, 1, 1});
+  const auto off = offset.view({B, 9, 2, H, W});
+  const auto py = ys + tap_row + off.select(2, 0);  // [B, 9, H, W]
+  const auto px = xs + tap_col + off.select(2, 1);
+  // grid_sample with align_corners=True maps -1..1 onto pixel centres 0..size-1; zero padding
+  // per out-of-range corner is exactly torchvision's bilinear_interpolate.
+  const double sx = W > 1 ? 2.0 / static_cast<double>(W - 1) : 0.0;
+  const double sy = H > 1 ? 2.0 / static_cast<double>(H - 1) : 0.0;
+  const auto grid = at::stack({px * sx - 1.0, py * sy - 1.0}, -1).view({B, 9 * H, W, 2});
+  const auto sampled = at::grid_sampler(x, grid, /*bilinear*/ 0, /*zeros*/ 0, /*align_corners*/ true);
+  // [B, C, 9H, W] -> columns [B, C*9, H*W] in the weight's (c, row, col) order.
+  const auto cols = sampled.view({B, C * 9, H * W});
+  auto out = at::matmul(weight.view({O, C * 9}), cols);  // [B, O, HW]
+  out.add_(bias.view({1, O, 1}));
+  return out.view({B, O, H, W});
+}
+
+torch::Tensor DeformUnit::forward(const torch::Tensor& x) const {
+  const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
+  const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
+  return deformConv3x3(x, off, main.weight, main.bias);
+}
+
+torch::Tensor simpleNms(const torch::Tensor& scores, int radius) {
+  const int64_t k = 2 * radius + 1;
+  const auto pool = [&](const torch::Tensor& t) { return at::max_pool2d(t, {k, k}, {1, 1}, {radius, radius}); };
+  const auto zeros = at::zeros_like(scores);
+  auto max_mask = scores == pool(scores);
+  for (int i = 0; i < 2; ++i) {
+    const auto supp_mask = pool(max_mask.to(scores.scalar_type())) > 0;
+    const auto supp_scores = at::where(supp_mask, zeros, scores);
+    const auto new_max_mask = supp_scores == pool(supp_scores);
+    max_mask = max_mask.logical_or(new_max_mask.logical_and(supp_mask.logical_not()));
+  }
+  return at::where(max_mask, scores, zeros);
+}
+
+torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy) {
+  const int64_t H = map.size(1), W = map.size(2), P = xy.size(0);
+  const double sx = W > 1 ? 2.0 / static_cast<double>(W - 1) : 0.0;
+  const double sy = H > 1 ? 2.0 / static_cast<double>(H - 1) : 0.0;
+  const auto g = at::stack({xy.select(1, 0) * sx - 1.0, xy.select(1, 1) * sy - 1.0}, -1).view({1, 1, P, 2});
+  const auto out = at::grid_sampler(map.unsqueeze(0), g.to(map.scalar_type()), 0, 0, true);  // [1, C, 1, P]
+  return out.view({map.size(0), P}).t();
+}
+
+}  // namespace dlvins::dnn

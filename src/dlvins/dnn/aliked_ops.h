@@ -1,0 +1,89 @@
+#pragma once
+/// \file
+/// Building blocks shared by the ALIKED and RaCo networks (internal to dnn/, includes torch):
+/// convolutions with BatchNorm folded in, the deformable 3x3 convolution (torchvision's
+/// deform_conv2d semantics, written with grid_sample), SuperPoint-style iterated NMS, and the
+/// per-image result type.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <torch/types.h>
+
+#include "dlvins/dnn/checkpoint.h"
+
+namespace dlvins::dnn {
+
+/// What a detector/descriptor network returns for one image of a batch. Coordinates are in the
+/// pixel frame of the network's input tensor ((0,0) = centre of its top-left pixel).
+struct NetFeatures {
+  torch::Tensor keypoints;    ///< [N, 2] float (x, y), best first
+  torch::Tensor scores;       ///< [N] float in [0, 1]
+  torch::Tensor descriptors;  ///< [N, D] float, rows L2-normalised; undefined when not computed
+  torch::Tensor covariances;  ///< [N, 2, 2] float pixel^2 covariances; undefined unless predicted
+};
+
+/// The part of an input tensor that holds the image (the rest is padding): keypoints are only
+/// detected inside it and features outside it read as zero, as if the network had run on the
+/// unpadded image (what the official code's InputPadder.unpad achieves).
+struct ImageRegion {
+  int x0 = 0;
+  int y0 = 0;
+  int width = 0;  ///< 0 = the whole tensor
+  int height = 0;
+};
+
+/// A convolution with its BatchNorm (if any) folded in: y = conv(x, weight) + bias.
+struct ConvUnit {
+  torch::Tensor weight;  ///< [O, I, k, k]
+  torch::Tensor bias;    ///< [O] (zeros when the layer has none)
+  int64_t padding = 0;
+};
+
+/// Reads checkpoint tensors, each checked by name and shape (InputError naming the key).
+class TensorReader {
+ public:
+  TensorReader(const StateDict& dict, std::filesystem::path file, std::string prefix = {})
+      : dict_(dict), file_(std::move(file)), prefix_(std::move(prefix)) {}
+  torch::Tensor get(const std::string& key, const std::vector<int64_t>& shape) const;
+  /// conv `conv_key`.weight [o, i, k, k] (+ .bias when `bias`), followed by BatchNorm `bn_key`
+  /// (weight, bias, running_mean, running_var [o]; "" = none), folded.
+  ConvUnit conv(const std::string& conv_key, int64_t o, int64_t i, int64_t k, bool bias, const std::string& bn_key,
+                int64_t padding) const;
+  const std::filesystem::path& file() const { return file_; }
+
+ private:
+  const StateDict& dict_;
+  std::filesystem::path file_;
+  std::string prefix_;
+};
+
+/// conv2d of `x` with the folded layer.
+torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c);
+
+/// Deformable 3x3 convolution, stride 1, padding 1, no modulation mask, as torchvision's
+/// deform_conv2d: output(p) = sum_k w_k * x(p + p_k + offset_k(p)) with bilinear sampling and zero
+/// outside. `offset` is [B, 18, H, W] with (dy, dx) for kernel tap k = 3 * row + col in channels
+/// 2k, 2k+1. `weight` is [O, C, 3, 3], `bias` [O].
+torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
+                            const torch::Tensor& bias);
+
+/// ALIKED's DCN layer: offsets from a regular 3x3 conv, clamped to +-max(H, W)/4, then
+/// deformConv3x3 with the (BN-folded) main weights.
+struct DeformUnit {
+  ConvUnit offset;  ///< 3x3 conv C -> 18, bias
+  ConvUnit main;    ///< [O, C, 3, 3] + folded BN
+  torch::Tensor forward(const torch::Tensor& x) const;
+};
+
+/// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
+/// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
+torch::Tensor simpleNms(const torch::Tensor& scores, int radius);
+
+/// Bilinear lookup of a [C, H, W] map at pixel positions `xy` [P, 2] (align_corners=True pixel
+/// frame, zero outside): [P, C].
+torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy);
+
+}  // namespace dlvins::dnn
