@@ -4,3 +4,10 @@ target_link_libraries(render_bench PRIVATE dlvins::sim benchmark::benchmark dlvi
 add_executable(frontend_bench frontend_bench.cpp)
 target_link_libraries(frontend_bench PRIVATE dlvins::frontend dlvins::io benchmark::benchmark dlvins_warnings)
 target_compile_definitions(frontend_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(aliked_bench aliked_bench.cpp)
+target_link_libraries(aliked_bench PRIVATE dlvins::dnn dlvins::io benchmark::benchmark dlvins_warnings)
+target_compile_definitions(aliked_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+if(DLVINS_JEMALLOC)
+  target_link_libraries(aliked_bench PRIVATE ${DLVINS_JEMALLOC})
+endif()

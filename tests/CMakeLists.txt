@@ -72,5 +72,5 @@ dlvins_test(config_test
   DEPS dlvins::config dlvins::pipeline)
 
 dlvins_test(dnn_aliked_test
-  SOURCES unit/dnn/aliked_test.cpp
+  SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp
   DEPS dlvins::dnn dlvins::camera dlvins::io)

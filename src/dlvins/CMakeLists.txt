@@ -52,6 +52,6 @@ dlvins_module(pipeline
 # The only module that includes torch. Its public headers (used by frontend adapters, the CLI) are
 # torch-free; torch headers are included as SYSTEM so our warnings do not apply to them.
 dlvins_module(dnn
-  SOURCES dnn/checkpoint.cpp dnn/aliked_ops.cpp dnn/aliked.cpp
+  SOURCES dnn/checkpoint.cpp dnn/aliked_ops.cpp dnn/aliked.cpp dnn/raco.cpp
   DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})

@@ -205,26 +205,7 @@ torch::Tensor Aliked::pixelFeatures(const AlikedDense& d, int64_t b, const torch
   const auto x = xy.select(1, 0), y = xy.select(1, 1);
   const auto inside = (x >= region.x0) & (x < region.x0 + region.width) & (y >= region.y0) &
                       (y < region.y0 + region.height);
-  const auto xc = x.clamp(0, d.width - 1), yc = y.clamp(0, d.height - 1);
-  const auto idx = yc * d.width + xc;
-  const int64_t q = cfg_.dim / 4;
-  const auto x1b = d.x1[b];  // [q, H, W]
-  torch::Tensor f1;
-  if (x1b.is_contiguous(at::MemoryFormat::ChannelsLast) || x1b.permute({1, 2, 0}).is_contiguous())
-    f1 = x1b.permute({1, 2, 0}).reshape({d.height * d.width, q}).index_select(0, idx);
-  else
-    f1 = x1b.reshape({q, d.height * d.width}).index_select(1, idx).t();
-  const auto pos = at::stack({xc, yc}, 1).to(torch::kFloat32);
-  std::vector<torch::Tensor> parts = {f1};
-  for (const auto* level : {&d.x2, &d.x3, &d.x4}) {
-    const auto& m = (*level)[b];  // [q, h, w]
-    // Upsampling with align_corners=True reads the level at dst * (in - 1) / (out - 1).
-    const double sx = static_cast<double>(m.size(2) - 1) / static_cast<double>(d.width - 1);
-    const double sy = static_cast<double>(m.size(1) - 1) / static_cast<double>(d.height - 1);
-    const auto src = at::stack({pos.select(1, 0) * sx, pos.select(1, 1) * sy}, 1);
-    parts.push_back(sampleBilinear(m, src));
-  }
-  auto f = normalizeRows(at::cat(parts, 1));
+  auto f = normalizeRows(pyramidFeatures(d.x1[b], {d.x2[b], d.x3[b], d.x4[b]}, xy));
   return f * inside.unsqueeze(1).to(f.scalar_type());
 }
 

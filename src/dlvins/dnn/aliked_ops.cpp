@@ -90,4 +90,25 @@ torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy) 
   return out.view({map.size(0), P}).t();
 }
 
+torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels, const torch::Tensor& xy) {
+  const int64_t q = x1.size(0), H = x1.size(1), W = x1.size(2);
+  const auto xc = xy.select(1, 0).clamp(0, W - 1), yc = xy.select(1, 1).clamp(0, H - 1);
+  const auto idx = yc * W + xc;
+  torch::Tensor f1;
+  if (x1.permute({1, 2, 0}).is_contiguous())
+    f1 = x1.permute({1, 2, 0}).reshape({H * W, q}).index_select(0, idx);
+  else
+    f1 = x1.reshape({q, H * W}).index_select(1, idx).t();
+  const auto pos = at::stack({xc, yc}, 1).to(torch::kFloat32);
+  std::vector<torch::Tensor> parts = {f1};
+  for (const auto& m : levels) {
+    // Upsampling with align_corners=True reads the level at dst * (in - 1) / (out - 1).
+    const double sx = W > 1 ? static_cast<double>(m.size(2) - 1) / static_cast<double>(W - 1) : 0.0;
+    const double sy = H > 1 ? static_cast<double>(m.size(1) - 1) / static_cast<double>(H - 1) : 0.0;
+    const auto src = at::stack({pos.select(1, 0) * sx, pos.select(1, 1) * sy}, 1);
+    parts.push_back(sampleBilinear(m, src));
+  }
+  return at::cat(parts, 1);
+}
+
 }  // namespace dlvins::dnn

@@ -86,4 +86,9 @@ torch::Tensor simpleNms(const torch::Tensor& scores, int radius);
 /// frame, zero outside): [P, C].
 torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy);
 
+/// The multi-scale concatenation [x1, up(x2), up(x3), up(x4)] (bilinear, align_corners=True, to
+/// x1's size) read at integer pixels `xy` [P, 2] (long, clamped into the map) without building it:
+/// [P, 4 * q]. x1 is [q, H, W], the others [q, h_l, w_l].
+torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels, const torch::Tensor& xy);
+
 }  // namespace dlvins::dnn

@@ -1,0 +1,114 @@
+// ALIKED per-frame latency at EuRoC's 752x480 (edge-padded to 768x480 as the official demo does),
+// per model, with and without the SDDH descriptor head, on 2 intra-op threads:
+//   build/rel/bench/aliked_bench [--benchmark_filter=...]
+// Stage timings (encoder, DKD, SDDH) are printed once before the benchmarks.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <benchmark/benchmark.h>
+#include <c10/core/InferenceMode.h>
+
+#include "dlvins/dnn/aliked.h"
+#include "dlvins/io/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using dlvins::dnn::Aliked;
+
+fs::path shared() { return fs::path(DLVINS_SOURCE_DIR).parent_path() / "shared"; }
+
+struct Input {
+  torch::Tensor batch;
+  dlvins::dnn::ImageRegion region;
+};
+
+const Input& input() {
+  static const Input in = [] {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(shared() / "data/euroc_MH_01_easy_clip/mav0/cam0/data")) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    const auto img = dlvins::io::readGrayImage(files[100]);
+    auto t = torch::from_blob(const_cast<std::uint8_t*>(img.pixels.data()), {1, 1, img.height, img.width}, torch::kUInt8)
+                 .to(torch::kFloat32)
+                 .div(255.0);
+    t = at::replication_pad2d(t, {8, 8, 0, 0}).expand({1, 3, -1, -1}).contiguous();
+    return Input{t, {8, 0, img.width, img.height}};
+  }();
+  return in;
+}
+
+const Aliked& model(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<Aliked>> cache;
+  auto& m = cache[name];
+  const auto file = shared() / "models/aliked/libtorch_plain" / (name + ".plain.pth");
+  if (!m) m = std::make_unique<Aliked>(name, dlvins::dnn::loadCheckpoint(file), file);
+  return *m;
+}
+
+const std::vector<std::string> kModels = {"aliked-t16", "aliked-n16", "aliked-n16rot", "aliked-n32"};
+
+void BM_Aliked(benchmark::State& state) {
+  at::set_num_threads(2);
+  const auto& net = model(kModels[static_cast<std::size_t>(state.range(0))]);
+  dlvins::dnn::AlikedRunOptions opt;
+  opt.descriptors = state.range(1) != 0;
+  opt.dkd.top_k = static_cast<int>(state.range(2));
+  opt.regions = {input().region};
+  std::size_t n = 0;
+  for (auto _ : state) {
+    const auto out = net.forward(input().batch, opt);
+    n = static_cast<std::size_t>(out[0].keypoints.size(0));
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["keypoints"] = static_cast<double>(n);
+  state.SetLabel(net.config().name + (opt.descriptors ? " +desc" : " nodesc"));
+}
+BENCHMARK(BM_Aliked)
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1}, {1000}})
+    ->Args({1, 1, -1})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+
+double ms(std::chrono::steady_clock::time_point a) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+}
+
+void printStages() {
+  at::set_num_threads(2);
+  c10::InferenceMode guard;
+  for (const auto& name : kModels) {
+    const auto& net = model(name);
+    dlvins::dnn::DkdOptions dkd;
+    dkd.top_k = 1000;
+    double te = 0, td = 0, ts = 0;
+    const int reps = 5;
+    for (int i = 0; i < reps + 1; ++i) {
+      auto t0 = std::chrono::steady_clock::now();
+      const auto dense = net.encode(input().batch);
+      const double e = ms(t0);
+      t0 = std::chrono::steady_clock::now();
+      const auto [kp, sc] = net.detect(dense, 0, dkd, input().region, {});
+      const double d = ms(t0);
+      t0 = std::chrono::steady_clock::now();
+      const auto desc = net.describe(dense, 0, kp, input().region);
+      const double s = ms(t0);
+      if (i > 0) te += e, td += d, ts += s;
+    }
+    std::printf("%-14s encoder %6.1f ms  DKD %5.1f ms  SDDH(1000) %5.1f ms\n", name.c_str(), te / reps, td / reps, ts / reps);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  printStages();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}
