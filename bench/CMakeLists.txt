@@ -10,4 +10,5 @@ target_link_libraries(aliked_bench PRIVATE dlvins::dnn dlvins::io benchmark::ben
 target_compile_definitions(aliked_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(DLVINS_JEMALLOC)
   target_link_libraries(aliked_bench PRIVATE ${DLVINS_JEMALLOC})
+  target_compile_definitions(aliked_bench PRIVATE DLVINS_WITH_JEMALLOC=1)
 endif()

@@ -2,7 +2,11 @@
 // per model, with and without the SDDH descriptor head, on 2 intra-op threads:
 //   build/rel/bench/aliked_bench [--benchmark_filter=...]
 // Stage timings (encoder, DKD, SDDH) are printed once before the benchmarks.
+#include <algorithm>
 #include <chrono>
+#include <cstdlib>
+#include <map>
+#include <memory>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -15,6 +19,13 @@
 
 #include "dlvins/dnn/aliked.h"
 #include "dlvins/io/image_io.h"
+
+#ifdef DLVINS_WITH_JEMALLOC
+// jemalloc's options (as the CLI sets them): keep freed pages instead of returning them.
+extern "C" {
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
+}
+#endif
 
 namespace {
 
@@ -80,13 +91,13 @@ double ms(std::chrono::steady_clock::time_point a) {
 }
 
 void printStages() {
-  at::set_num_threads(2);
+  at::set_num_threads(std::getenv("DLVINS_THREADS") ? std::atoi(std::getenv("DLVINS_THREADS")) : 2);
   c10::InferenceMode guard;
   for (const auto& name : kModels) {
     const auto& net = model(name);
     dlvins::dnn::DkdOptions dkd;
     dkd.top_k = 1000;
-    double te = 0, td = 0, ts = 0;
+    double te = 1e9, td = 1e9, ts = 1e9;
     const int reps = 5;
     for (int i = 0; i < reps + 1; ++i) {
       auto t0 = std::chrono::steady_clock::now();
@@ -98,9 +109,9 @@ void printStages() {
       t0 = std::chrono::steady_clock::now();
       const auto desc = net.describe(dense, 0, kp, input().region);
       const double s = ms(t0);
-      if (i > 0) te += e, td += d, ts += s;
+      if (i > 0) te = std::min(te, e), td = std::min(td, d), ts = std::min(ts, s);
     }
-    std::printf("%-14s encoder %6.1f ms  DKD %5.1f ms  SDDH(1000) %5.1f ms\n", name.c_str(), te / reps, td / reps, ts / reps);
+    std::printf("%-14s (min of %d) encoder %6.1f ms  DKD %5.1f ms  SDDH(1000) %5.1f ms\n", name.c_str(), reps, te, td, ts);
   }
 }
 

@@ -74,3 +74,8 @@ dlvins_test(config_test
 dlvins_test(dnn_aliked_test
   SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp
   DEPS dlvins::dnn dlvins::camera dlvins::io)
+# Full-resolution networks allocate large maps per pass: keep freed pages, as the CLI does.
+if(DLVINS_JEMALLOC)
+  target_link_libraries(dnn_aliked_test PRIVATE ${DLVINS_JEMALLOC})
+  target_compile_definitions(dnn_aliked_test PRIVATE DLVINS_WITH_JEMALLOC=1)
+endif()

@@ -111,6 +111,7 @@ Aliked::Aliked(const std::string& model_name, const StateDict& dict, const std::
     DeformUnit d;
     d.offset = r.conv(key + ".offset_conv", 18, in, 3, true, "", 1);
     d.main = r.conv(key + ".regular_conv", out, in, 3, false, bn, 1);
+    d.prepare();
     return d;
   };
   b3c1_ = dcn("block3.conv1", c.c3, c.c2, "block3.bn1");
@@ -145,7 +146,9 @@ AlikedDense Aliked::encode(const torch::Tensor& batch) const {
     throw InputError(fmt::format("ALIKED needs a [B, 3, H, W] batch with H, W multiples of 32, got {}",
                                  fmt::format("{}", fmt::join(batch.sizes().vec(), "x"))),
                      {"", 0, "input"});
-  const auto x = batch.to(torch::kFloat32);
+  // Channels-last throughout: oneDNN's convolutions, pooling and the deformable im2col are
+  // fastest on pixel-major data.
+  const auto x = batch.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
   // Encoder.
   auto x1 = at::selu(applyConv(at::selu(applyConv(x, b1c1_)), b1c2_));
   auto x2in = at::avg_pool2d(x1, {2, 2}, {2, 2});

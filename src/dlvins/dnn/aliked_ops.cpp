@@ -3,6 +3,8 @@
 #include <algorithm>
 
 #include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <cmath>
 
 namespace dlvins::dnn {
 
@@ -61,13 +63,112 @@ torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset,
   return out.view({B, O, H, W});
 }
 
+torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias) {
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = bias.size(0);
+  const auto xin = x.permute({0, 2, 3, 1}).contiguous();    // [B, H, W, C]
+  const auto off = offset.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, 18]
+  auto cols = torch::empty({B, H * W, 9 * C});
+  const float* xp = xin.data_ptr<float>();
+  const float* op = off.data_ptr<float>();
+  float* cp = cols.data_ptr<float>();
+  at::parallel_for(0, B * H, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t by = begin; by < end; ++by) {
+      const int64_t b = by / H, y = by % H;
+      const float* img = xp + b * H * W * C;
+      for (int64_t x0 = 0; x0 < W; ++x0) {
+        const float* o = op + ((b * H + y) * W + x0) * 18;
+        float* col = cp + ((b * H + y) * W + x0) * 9 * C;
+        for (int64_t k = 0; k < 9; ++k, col += C) {
+          const float py = static_cast<float>(y - 1 + k / 3) + o[2 * k];
+          const float px = static_cast<float>(x0 - 1 + k % 3) + o[2 * k + 1];
+          std::fill(col, col + C, 0.f);
+          if (!(py > -1.f && py < static_cast<float>(H) && px > -1.f && px < static_cast<float>(W))) continue;
+          const float fy = std::floor(py), fx = std::floor(px);
+          const auto yl = static_cast<int64_t>(fy), xl = static_cast<int64_t>(fx);
+          const float ly = py - fy, lx = px - fx;
+          const float w00 = (1 - ly) * (1 - lx), w01 = (1 - ly) * lx, w10 = ly * (1 - lx), w11 = ly * lx;
+          const auto add = [&](int64_t yy, int64_t xx, float wgt) {
+            if (yy < 0 || yy >= H || xx < 0 || xx >= W || wgt == 0.f) return;
+            const float* v = img + (yy * W + xx) * C;
+            for (int64_t c = 0; c < C; ++c) col[c] += wgt * v[c];
+          };
+          add(yl, xl, w00);
+          add(yl, xl + 1, w01);
+          add(yl + 1, xl, w10);
+          add(yl + 1, xl + 1, w11);
+        }
+      }
+    }
+  });
+  auto out = at::addmm(bias, cols.view({B * H * W, 9 * C}), weight_cols);  // [BHW, O]
+  return out.view({B, H, W, O}).permute({0, 3, 1, 2});  // channels-last [B, O, H, W]
+}
+
+void DeformUnit::prepare() {
+  const int64_t O = main.weight.size(0), C = main.weight.size(1);
+  weight_cols = main.weight.permute({2, 3, 1, 0}).reshape({9 * C, O}).contiguous();  // (tap, c) x O
+}
+
 torch::Tensor DeformUnit::forward(const torch::Tensor& x) const {
   const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
   const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
-  return deformConv3x3(x, off, main.weight, main.bias);
+  return deformConv3x3ChannelsLast(x, off, weight_cols, main.bias);
 }
 
-torch::Tensor simpleNms(const torch::Tensor& scores, int radius) {
+namespace {
+
+/// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
+/// padding), separable: rows then columns. `tmp` has the map's size.
+void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+  for (int64_t y = 0; y < h; ++y) {
+    const float* row = in + y * w;
+    float* t = tmp + y * w;
+    for (int64_t x = 0; x < w; ++x) {
+      const int64_t a = std::max<int64_t>(0, x - r), b = std::min<int64_t>(w - 1, x + r);
+      float m = row[a];
+      for (int64_t i = a + 1; i <= b; ++i) m = std::max(m, row[i]);
+      t[x] = m;
+    }
+  }
+  for (int64_t y = 0; y < h; ++y) {
+    const int64_t a = std::max<int64_t>(0, y - r), b = std::min<int64_t>(h - 1, y + r);
+    float* o = out + y * w;
+    std::copy(tmp + a * w, tmp + a * w + w, o);
+    for (int64_t i = a + 1; i <= b; ++i) {
+      const float* t = tmp + i * w;
+      for (int64_t x = 0; x < w; ++x) o[x] = std::max(o[x], t[x]);
+    }
+  }
+}
+
+}  // namespace
+
+torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
+  const auto scores = scores_in.to(torch::kFloat32).contiguous();
+  const int64_t h = scores.size(-2), w = scores.size(-1), planes = scores.numel() / std::max<int64_t>(h * w, 1);
+  auto result = torch::zeros_like(scores);
+  std::vector<float> mx(static_cast<std::size_t>(h * w)), tmp(mx.size()), mask(mx.size()), dil(mx.size()),
+      supp(mx.size());
+  for (int64_t p = 0; p < planes; ++p) {
+    const float* s = scores.data_ptr<float>() + p * h * w;
+    float* res = result.data_ptr<float>() + p * h * w;
+    const auto n = static_cast<std::size_t>(h * w);
+    maxFilter(s, mx.data(), tmp.data(), h, w, radius);
+    for (std::size_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+    for (int it = 0; it < 2; ++it) {
+      maxFilter(mask.data(), dil.data(), tmp.data(), h, w, radius);
+      for (std::size_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+      maxFilter(supp.data(), mx.data(), tmp.data(), h, w, radius);
+      for (std::size_t i = 0; i < n; ++i)
+        if (dil[i] <= 0 && supp[i] == mx[i]) mask[i] = 1.f;
+    }
+    for (std::size_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+  }
+  return result;
+}
+
+torch::Tensor simpleNmsReference(const torch::Tensor& scores, int radius) {
   const int64_t k = 2 * radius + 1;
   const auto pool = [&](const torch::Tensor& t) { return at::max_pool2d(t, {k, k}, {1, 1}, {radius, radius}); };
   const auto zeros = at::zeros_like(scores);

@@ -75,12 +75,21 @@ torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset,
 struct DeformUnit {
   ConvUnit offset;  ///< 3x3 conv C -> 18, bias
   ConvUnit main;    ///< [O, C, 3, 3] + folded BN
+  torch::Tensor weight_cols;  ///< main.weight as [(tap, c), O] for the channels-last path
+  void prepare();
   torch::Tensor forward(const torch::Tensor& x) const;
 };
 
+/// deformConv3x3 as a bilinear im2col over channels-last pixels followed by one matrix product
+/// (the fast path; `weight_cols` from DeformUnit::prepare). Returns a channels-last tensor.
+torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias);
+
 /// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
 /// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
+/// Plain loops with separable max filters; simpleNmsReference is the official op sequence.
 torch::Tensor simpleNms(const torch::Tensor& scores, int radius);
+torch::Tensor simpleNmsReference(const torch::Tensor& scores, int radius);
 
 /// Bilinear lookup of a [C, H, W] map at pixel positions `xy` [P, 2] (align_corners=True pixel
 /// frame, zero outside): [P, C].

@@ -21,6 +21,13 @@
 #include "dlvins/io/image_io.h"
 #include "support/test_paths.h"
 
+#ifdef DLVINS_WITH_JEMALLOC
+// jemalloc's options (as the CLI sets them): keep freed pages instead of returning them.
+extern "C" {
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
+}
+#endif
+
 namespace dlvins::dnn {
 namespace {
 
@@ -159,11 +166,27 @@ TEST(AlikedOps, DeformableConvWithZeroOrIntegerOffsetsIsAShiftedConvolution) {
   off.select(2, 0).fill_(1.0);
   off.select(2, 1).fill_(-2.0);
   EXPECT_TRUE(at::allclose(deformConv3x3(x, off.view({2, 18, 9, 11}), w, b), at::conv2d(window(1, -2), w, b), 1e-4, 1e-4));
+  // The channels-last im2col path equals the grid_sample one on random offsets.
+  DeformUnit u;
+  u.main = {w, b, 1};
+  u.prepare();
+  const auto rnd = torch::randn({2, 18, 9, 11}) * 3;
+  EXPECT_TRUE(at::allclose(deformConv3x3ChannelsLast(x, rnd, u.weight_cols, b), deformConv3x3(x, rnd, w, b), 1e-4, 1e-4));
   // A half-pixel offset to the right averages the two neighbouring samples (bilinear).
   auto half = torch::zeros({2, 9, 2, 9, 11});
   half.select(2, 1).fill_(0.5);
   EXPECT_TRUE(at::allclose(deformConv3x3(x, half.view({2, 18, 9, 11}), w, b),
                            at::conv2d((window(0, 0) + window(0, 1)) / 2, w, b), 1e-4, 1e-4));
+}
+
+TEST(AlikedOps, LoopNmsEqualsTheOfficialOpSequence) {
+  c10::InferenceMode guard;
+  torch::manual_seed(8);
+  // Quantised random scores make ties (plateaus) common, the case the iterations exist for.
+  const auto s = at::round(torch::rand({2, 1, 37, 53}) * 12) / 12;
+  for (int r : {1, 2, 3}) EXPECT_TRUE(at::equal(simpleNms(s, r), simpleNmsReference(s, r))) << r;
+  const auto smooth = torch::rand({1, 1, 64, 80});
+  EXPECT_TRUE(at::equal(simpleNms(smooth, 2), simpleNmsReference(smooth, 2)));
 }
 
 TEST(AlikedOps, BilinearSamplingAtIntegerPositionsIsADirectLookup) {
