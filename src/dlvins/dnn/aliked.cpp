@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+
+#include <ATen/Parallel.h>
 
 #include <ATen/ATen.h>
 #include <c10/core/InferenceMode.h>
@@ -212,6 +215,68 @@ torch::Tensor Aliked::pixelFeatures(const AlikedDense& d, int64_t b, const torch
   return f * inside.unsqueeze(1).to(f.scalar_type());
 }
 
+torch::Tensor Aliked::sampleFeatures(const AlikedDense& d, int64_t b, const torch::Tensor& xy_in,
+                                     const ImageRegion& region_in) const {
+  const auto region = wholeIfEmpty(region_in, d.height, d.width);
+  const int64_t q = cfg_.dim / 4, dim = cfg_.dim, H = d.height, W = d.width, P = xy_in.size(0);
+  const auto xy = xy_in.to(torch::kFloat32).contiguous();
+  const auto x1 = d.x1[b].permute({1, 2, 0}).contiguous();  // [H, W, q] (a view when channels-last)
+  struct Level {
+    torch::Tensor map;  // [h, w, q]
+    int64_t h, w;
+    float sx, sy;
+  };
+  std::vector<Level> levels;
+  for (const auto* m : {&d.x2, &d.x3, &d.x4}) {
+    const auto t = (*m)[b].permute({1, 2, 0}).contiguous();
+    const int64_t h = t.size(0), w = t.size(1);
+    levels.push_back({t, h, w, static_cast<float>(w - 1) / static_cast<float>(W - 1),
+                      static_cast<float>(h - 1) / static_cast<float>(H - 1)});
+  }
+  auto out = torch::zeros({P, dim});
+  const float* pp = xy.data_ptr<float>();
+  const float* x1p = x1.data_ptr<float>();
+  float* op = out.data_ptr<float>();
+  const int64_t rx0 = region.x0, ry0 = region.y0, rx1 = region.x0 + region.width, ry1 = region.y0 + region.height;
+  at::parallel_for(0, P, 64, [&](int64_t begin, int64_t end) {
+    std::vector<float> f(static_cast<std::size_t>(dim));
+    for (int64_t i = begin; i < end; ++i) {
+      const float px = pp[2 * i], py = pp[2 * i + 1];
+      const float fx = std::floor(px), fy = std::floor(py);
+      const auto xl = static_cast<int64_t>(fx), yl = static_cast<int64_t>(fy);
+      const float lx = px - fx, ly = py - fy;
+      float* o = op + i * dim;
+      for (int corner = 0; corner < 4; ++corner) {
+        const int64_t cx = xl + (corner & 1), cy = yl + (corner >> 1);
+        const float wgt = ((corner & 1) ? lx : 1 - lx) * ((corner >> 1) ? ly : 1 - ly);
+        if (wgt == 0.f || cx < rx0 || cx >= rx1 || cy < ry0 || cy >= ry1) continue;
+        // The concatenated feature at pixel (cx, cy), then its L2 normalisation.
+        std::copy(x1p + (cy * W + cx) * q, x1p + (cy * W + cx) * q + q, f.begin());
+        for (std::size_t l = 0; l < levels.size(); ++l) {
+          const auto& L = levels[l];
+          const float sx = static_cast<float>(cx) * L.sx, sy = static_cast<float>(cy) * L.sy;
+          const auto ax = static_cast<int64_t>(std::floor(sx)), ay = static_cast<int64_t>(std::floor(sy));
+          const float bx = sx - static_cast<float>(ax), by = sy - static_cast<float>(ay);
+          const int64_t ax1 = std::min(ax + 1, L.w - 1), ay1 = std::min(ay + 1, L.h - 1);
+          const float* m = L.map.data_ptr<float>();
+          const float* v00 = m + (ay * L.w + ax) * q;
+          const float* v01 = m + (ay * L.w + ax1) * q;
+          const float* v10 = m + (ay1 * L.w + ax) * q;
+          const float* v11 = m + (ay1 * L.w + ax1) * q;
+          const float w00 = (1 - bx) * (1 - by), w01 = bx * (1 - by), w10 = (1 - bx) * by, w11 = bx * by;
+          float* dst = f.data() + (l + 1) * q;
+          for (int64_t c = 0; c < q; ++c) dst[c] = w00 * v00[c] + w01 * v01[c] + w10 * v10[c] + w11 * v11[c];
+        }
+        float n2 = 0;
+        for (int64_t c = 0; c < dim; ++c) n2 += f[static_cast<std::size_t>(c)] * f[static_cast<std::size_t>(c)];
+        const float s = wgt / std::max(std::sqrt(n2), 1e-12f);
+        for (int64_t c = 0; c < dim; ++c) o[c] += s * f[static_cast<std::size_t>(c)];
+      }
+    }
+  });
+  return out;
+}
+
 torch::Tensor Aliked::sddh(const torch::Tensor& patches, const torch::Tensor& kpts_rel,
                            const std::function<torch::Tensor(const torch::Tensor&)>& features_at,
                            double max_offset) const {
@@ -232,7 +297,6 @@ torch::Tensor Aliked::describe(const AlikedDense& d, int64_t b, const torch::Ten
   if (n == 0) return torch::zeros({0, c});
   const auto origin = torch::tensor({static_cast<float>(region.x0), static_cast<float>(region.y0)});
   const auto rel = keypoints.to(torch::kFloat32) - origin;
-  const auto origin_l = origin.to(torch::kLong);
   // KxK patch of integer pixels around trunc(keypoint), zero outside the image (official get_patches).
   const int64_t lt = (k - 1) / 2;
   const auto d1 = at::arange(k, torch::kLong) - lt;
@@ -241,23 +305,9 @@ torch::Tensor Aliked::describe(const AlikedDense& d, int64_t b, const torch::Ten
   const auto ci = rel.to(torch::kLong);  // trunc, as .long()
   const auto px = ci.select(1, 0).unsqueeze(1) + dx + region.x0;
   const auto py = ci.select(1, 1).unsqueeze(1) + dy + region.y0;
-  const auto patch_xy = at::stack({px.reshape({-1}), py.reshape({-1})}, 1);
-  const auto patches = pixelFeatures(d, b, patch_xy, region).reshape({n, k * k * c});
-  const auto features_at = [&](const torch::Tensor& pos) {
-    // Bilinear (align_corners=True, zero padding) on the normalised map, from its 4 corner pixels.
-    const auto fl = pos.floor();
-    const auto w = pos - fl;
-    const auto il = fl.to(torch::kLong) + origin_l;
-    const auto wx = w.select(1, 0).unsqueeze(1), wy = w.select(1, 1).unsqueeze(1);
-    const int64_t q = pos.size(0);
-    const auto xs = il.select(1, 0), ys = il.select(1, 1);
-    const auto corners = at::stack({at::stack({xs, ys}, 1), at::stack({xs + 1, ys}, 1), at::stack({xs, ys + 1}, 1),
-                                    at::stack({xs + 1, ys + 1}, 1)},
-                                   0)
-                             .reshape({4 * q, 2});
-    const auto f = pixelFeatures(d, b, corners, region).view({4, q, c});
-    return f[0] * ((1 - wx) * (1 - wy)) + f[1] * (wx * (1 - wy)) + f[2] * ((1 - wx) * wy) + f[3] * (wx * wy);
-  };
+  const auto patch_xy = at::stack({px.reshape({-1}), py.reshape({-1})}, 1).to(torch::kFloat32);
+  const auto patches = sampleFeatures(d, b, patch_xy, region).reshape({n, k * k * c});
+  const auto features_at = [&](const torch::Tensor& pos) { return sampleFeatures(d, b, pos + origin, region); };
   const double max_offset = static_cast<double>(std::max(region.width, region.height)) / 4.0;
   return sddh(patches, rel, features_at, max_offset);
 }

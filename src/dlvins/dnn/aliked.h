@@ -97,6 +97,11 @@ class Aliked {
   /// `region`.
   torch::Tensor pixelFeatures(const AlikedDense& dense, int64_t b, const torch::Tensor& xy,
                               const ImageRegion& region) const;
+  /// Bilinear samples [P, dim] of the normalised feature map at positions `xy` [P, 2] (float,
+  /// tensor frame), zero outside `region` (what grid_sample reads on the unpadded map): plain
+  /// loops over the per-scale maps, the fast path of `describe`.
+  torch::Tensor sampleFeatures(const AlikedDense& dense, int64_t b, const torch::Tensor& xy,
+                               const ImageRegion& region) const;
   /// The official dense feature map [B, dim, H, W] (L2-normalised concat of the upsampled scales).
   torch::Tensor denseFeatureMap(const AlikedDense& dense) const;
   /// The official score map computed from the dense concatenation (for tests).

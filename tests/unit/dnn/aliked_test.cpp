@@ -288,6 +288,18 @@ TEST_F(RealFrames, FastPathsEqualTheOfficialDenseComputation) {
     const auto ref = net.describeDense(fmap.contiguous(), kp - origin);
     EXPECT_LT((fast - ref).abs().max().item<float>(), 1e-4) << name;
     EXPECT_NEAR(fast.norm(2, 1).min().item<float>(), 1.f, 1e-5);
+    // SDDH's sampler at integer positions is a direct lookup of the normalised concatenation;
+    // positions off the image read zero.
+    auto pix = at::stack({at::randint(region.x0 - 3, region.x0 + region.width + 3, {500}, torch::kLong),
+                          at::randint(0, region.height, {500}, torch::kLong)},
+                         1);
+    const auto direct = net.pixelFeatures(dense, 0, pix, region);
+    EXPECT_LT((net.sampleFeatures(dense, 0, pix.to(torch::kFloat32), region) - direct).abs().max().item<float>(), 1e-5);
+    const auto full = net.denseFeatureMap(dense)[0];
+    const auto inside = pix.select(1, 0).clamp(region.x0, region.x0 + region.width - 1);
+    const auto lookup = full.index({torch::indexing::Slice(), pix.select(1, 1), inside}).t();
+    const auto in = ((pix.select(1, 0) >= region.x0) & (pix.select(1, 0) < region.x0 + region.width)).unsqueeze(1);
+    EXPECT_LT((direct - lookup * in).abs().max().item<float>(), 1e-5);
   }
 }
 
