@@ -18,6 +18,7 @@
 #include <c10/core/InferenceMode.h>
 
 #include "dlvins/dnn/aliked.h"
+#include "dlvins/dnn/raco.h"
 #include "dlvins/io/image_io.h"
 
 #ifdef DLVINS_WITH_JEMALLOC
@@ -85,6 +86,32 @@ BENCHMARK(BM_Aliked)
     ->Args({1, 1, -1})
     ->Unit(benchmark::kMillisecond)
     ->MinTime(2.0);
+
+// RaCo's official weights are not available offline: seeded random weights of the official
+// layout (latency does not depend on the values).
+const dlvins::dnn::Raco& raco() {
+  static const dlvins::dnn::Raco net = [] {
+    torch::manual_seed(1);
+    dlvins::dnn::StateDict d;
+    for (const auto& s : dlvins::dnn::racoTensorSpecs(true))
+      d["model." + s.key] = s.key.find("running_var") != std::string::npos ? torch::ones(s.shape) : torch::randn(s.shape) * 0.1;
+    return dlvins::dnn::Raco(d, "random", true);
+  }();
+  return net;
+}
+
+void BM_Raco(benchmark::State& state) {
+  at::set_num_threads(2);
+  dlvins::dnn::RacoRunOptions opt;
+  opt.max_keypoints = 1000;
+  opt.descriptors = state.range(0) != 0;
+  opt.ranker = state.range(1) != 0;
+  opt.regions = {input().region};
+  const auto& describer = model("aliked-n16");
+  for (auto _ : state) benchmark::DoNotOptimize(raco().forward(input().batch, opt, &describer));
+  state.SetLabel(std::string("raco+cov") + (opt.descriptors ? " +n16 desc" : "") + (opt.ranker ? " +ranker" : ""));
+}
+BENCHMARK(BM_Raco)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 double ms(std::chrono::steady_clock::time_point a) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();

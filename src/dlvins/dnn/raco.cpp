@@ -137,7 +137,8 @@ Raco::Dense Raco::encode(const torch::Tensor& batch) const {
   Dense d;
   const auto mean = torch::tensor({0.485f, 0.456f, 0.406f}).view({1, 3, 1, 1});
   const auto stdev = torch::tensor({0.229f, 0.224f, 0.225f}).view({1, 3, 1, 1});
-  d.image = (batch.to(torch::kFloat32) - mean) / stdev;  // ImageNet normalisation (official)
+  // ImageNet normalisation (official); channels-last for oneDNN's convolutions.
+  d.image = ((batch.to(torch::kFloat32) - mean) / stdev).contiguous(at::MemoryFormat::ChannelsLast);
   const auto x1 = at::selu(applyConv(at::selu(applyConv(d.image, b1c1_)), b1c2_));
   const auto x2 = res(b2_, at::avg_pool2d(x1, {2, 2}, {2, 2}));
   const auto x3 = res(b3_, at::avg_pool2d(x2, {4, 4}, {4, 4}));
