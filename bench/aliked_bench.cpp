@@ -1,0 +1,152 @@
+// ALIKED per-frame latency at EuRoC's 752x480 (edge-padded to 768x480 as the official demo does),
+// per model, with and without the SDDH descriptor head, on 2 intra-op threads:
+//   build/rel/bench/aliked_bench [--benchmark_filter=...]
+// Stage timings (encoder, DKD, SDDH) are printed once before the benchmarks.
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <benchmark/benchmark.h>
+#include <c10/core/InferenceMode.h>
+
+#include "dlvins/dnn/aliked.h"
+#include "dlvins/dnn/raco.h"
+#include "dlvins/io/image_io.h"
+
+#ifdef DLVINS_WITH_JEMALLOC
+// jemalloc's options (as the CLI sets them): keep freed pages instead of returning them.
+extern "C" {
+const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
+}
+#endif
+
+namespace {
+
+namespace fs = std::filesystem;
+using dlvins::dnn::Aliked;
+
+fs::path shared() { return fs::path(DLVINS_SOURCE_DIR).parent_path() / "shared"; }
+
+struct Input {
+  torch::Tensor batch;
+  dlvins::dnn::ImageRegion region;
+};
+
+const Input& input() {
+  static const Input in = [] {
+    std::vector<fs::path> files;
+    for (const auto& e : fs::directory_iterator(shared() / "data/euroc_MH_01_easy_clip/mav0/cam0/data")) files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    const auto img = dlvins::io::readGrayImage(files[100]);
+    auto t = torch::from_blob(const_cast<std::uint8_t*>(img.pixels.data()), {1, 1, img.height, img.width}, torch::kUInt8)
+                 .to(torch::kFloat32)
+                 .div(255.0);
+    t = at::replication_pad2d(t, {8, 8, 0, 0}).expand({1, 3, -1, -1}).contiguous();
+    return Input{t, {8, 0, img.width, img.height}};
+  }();
+  return in;
+}
+
+const Aliked& model(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<Aliked>> cache;
+  auto& m = cache[name];
+  const auto file = shared() / "models/aliked/libtorch_plain" / (name + ".plain.pth");
+  if (!m) m = std::make_unique<Aliked>(name, dlvins::dnn::loadCheckpoint(file), file);
+  return *m;
+}
+
+const std::vector<std::string> kModels = {"aliked-t16", "aliked-n16", "aliked-n16rot", "aliked-n32"};
+
+void BM_Aliked(benchmark::State& state) {
+  at::set_num_threads(2);
+  const auto& net = model(kModels[static_cast<std::size_t>(state.range(0))]);
+  dlvins::dnn::AlikedRunOptions opt;
+  opt.descriptors = state.range(1) != 0;
+  opt.dkd.top_k = static_cast<int>(state.range(2));
+  opt.regions = {input().region};
+  std::size_t n = 0;
+  for (auto _ : state) {
+    const auto out = net.forward(input().batch, opt);
+    n = static_cast<std::size_t>(out[0].keypoints.size(0));
+    benchmark::DoNotOptimize(out);
+  }
+  state.counters["keypoints"] = static_cast<double>(n);
+  state.SetLabel(net.config().name + (opt.descriptors ? " +desc" : " nodesc"));
+}
+BENCHMARK(BM_Aliked)
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1}, {1000}})
+    ->Args({1, 1, -1})
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(2.0);
+
+// RaCo's official weights are not available offline: seeded random weights of the official
+// layout (latency does not depend on the values).
+const dlvins::dnn::Raco& raco() {
+  static const dlvins::dnn::Raco net = [] {
+    torch::manual_seed(1);
+    dlvins::dnn::StateDict d;
+    for (const auto& s : dlvins::dnn::racoTensorSpecs(true))
+      d["model." + s.key] = s.key.find("running_var") != std::string::npos ? torch::ones(s.shape) : torch::randn(s.shape) * 0.1;
+    return dlvins::dnn::Raco(d, "random", true);
+  }();
+  return net;
+}
+
+void BM_Raco(benchmark::State& state) {
+  at::set_num_threads(2);
+  dlvins::dnn::RacoRunOptions opt;
+  opt.max_keypoints = 1000;
+  opt.descriptors = state.range(0) != 0;
+  opt.ranker = state.range(1) != 0;
+  opt.regions = {input().region};
+  const auto& describer = model("aliked-n16");
+  for (auto _ : state) benchmark::DoNotOptimize(raco().forward(input().batch, opt, &describer));
+  state.SetLabel(std::string("raco+cov") + (opt.descriptors ? " +n16 desc" : "") + (opt.ranker ? " +ranker" : ""));
+}
+BENCHMARK(BM_Raco)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
+double ms(std::chrono::steady_clock::time_point a) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+}
+
+void printStages() {
+  at::set_num_threads(std::getenv("DLVINS_THREADS") ? std::atoi(std::getenv("DLVINS_THREADS")) : 2);
+  c10::InferenceMode guard;
+  for (const auto& name : kModels) {
+    const auto& net = model(name);
+    dlvins::dnn::DkdOptions dkd;
+    dkd.top_k = 1000;
+    double te = 1e9, td = 1e9, ts = 1e9;
+    const int reps = 5;
+    for (int i = 0; i < reps + 1; ++i) {
+      auto t0 = std::chrono::steady_clock::now();
+      const auto dense = net.encode(input().batch);
+      const double e = ms(t0);
+      t0 = std::chrono::steady_clock::now();
+      const auto [kp, sc] = net.detect(dense, 0, dkd, input().region, {});
+      const double d = ms(t0);
+      t0 = std::chrono::steady_clock::now();
+      const auto desc = net.describe(dense, 0, kp, input().region);
+      const double s = ms(t0);
+      if (i > 0) te = std::min(te, e), td = std::min(td, d), ts = std::min(ts, s);
+    }
+    std::printf("%-14s (min of %d) encoder %6.1f ms  DKD %5.1f ms  SDDH(1000) %5.1f ms\n", name.c_str(), reps, te, td, ts);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  printStages();
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}

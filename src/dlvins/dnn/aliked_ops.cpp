@@ -1,0 +1,215 @@
+#include "dlvins/dnn/aliked_ops.h"
+
+#include <algorithm>
+
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <cmath>
+
+namespace dlvins::dnn {
+
+torch::Tensor TensorReader::get(const std::string& key, const std::vector<int64_t>& shape) const {
+  return requireTensor(dict_, prefix_ + key, shape, file_).to(torch::kFloat32).contiguous();
+}
+
+ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, int64_t k, bool bias,
+                            const std::string& bn_key, int64_t padding) const {
+  ConvUnit c;
+  c.padding = padding;
+  auto w = get(conv_key + ".weight", {o, i, k, k});
+  auto b = bias ? get(conv_key + ".bias", {o}) : torch::zeros({o});
+  if (!bn_key.empty()) {
+    const auto gamma = get(bn_key + ".weight", {o});
+    const auto beta = get(bn_key + ".bias", {o});
+    const auto mean = get(bn_key + ".running_mean", {o});
+    const auto var = get(bn_key + ".running_var", {o});
+    const auto scale = gamma / at::sqrt(var + 1e-5);  // BatchNorm2d's default eps
+    w = w * scale.view({o, 1, 1, 1});
+    b = (b - mean) * scale + beta;
+  }
+  c.weight = w.contiguous();
+  c.bias = b.contiguous();
+  return c;
+}
+
+torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
+  return at::conv2d(x, c.weight, c.bias, {1, 1}, {c.padding, c.padding});
+}
+
+torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
+                            const torch::Tensor& bias) {
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
+  const int64_t O = weight.size(0);
+  const auto opts = x.options();
+  // Base sampling positions of the 9 taps: (y + row - 1, x + col - 1).
+  const auto ys = at::arange(H, opts).view({1, 1, H, 1});
+  const auto xs = at::arange(W, opts).view({1, 1, 1, W});
+  const auto taps = at::arange(9, opts);
+  const auto tap_row = (at::floor(taps / 3) - 1).view({1, 9, 1, 1});
+  const auto tap_col = (at::remainder(taps, 3) - 1).view({1, 9, 1, 1});
+  const auto off = offset.view({B, 9, 2, H, W});
+  const auto py = ys + tap_row + off.select(2, 0);  // [B, 9, H, W]
+  const auto px = xs + tap_col + off.select(2, 1);
+  // grid_sample with align_corners=True maps -1..1 onto pixel centres 0..size-1; zero padding
+  // per out-of-range corner is exactly torchvision's bilinear_interpolate.
+  const double sx = W > 1 ? 2.0 / static_cast<double>(W - 1) : 0.0;
+  const double sy = H > 1 ? 2.0 / static_cast<double>(H - 1) : 0.0;
+  const auto grid = at::stack({px * sx - 1.0, py * sy - 1.0}, -1).view({B, 9 * H, W, 2});
+  const auto sampled = at::grid_sampler(x, grid, /*bilinear*/ 0, /*zeros*/ 0, /*align_corners*/ true);
+  // [B, C, 9H, W] -> columns [B, C*9, H*W] in the weight's (c, row, col) order.
+  const auto cols = sampled.view({B, C * 9, H * W});
+  auto out = at::matmul(weight.view({O, C * 9}), cols);  // [B, O, HW]
+  out.add_(bias.view({1, O, 1}));
+  return out.view({B, O, H, W});
+}
+
+torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias) {
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = bias.size(0);
+  const auto xin = x.permute({0, 2, 3, 1}).contiguous();    // [B, H, W, C]
+  const auto off = offset.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, 18]
+  auto cols = torch::empty({B, H * W, 9 * C});
+  const float* xp = xin.data_ptr<float>();
+  const float* op = off.data_ptr<float>();
+  float* cp = cols.data_ptr<float>();
+  at::parallel_for(0, B * H, 1, [&](int64_t begin, int64_t end) {
+    for (int64_t by = begin; by < end; ++by) {
+      const int64_t b = by / H, y = by % H;
+      const float* img = xp + b * H * W * C;
+      for (int64_t x0 = 0; x0 < W; ++x0) {
+        const float* o = op + ((b * H + y) * W + x0) * 18;
+        float* col = cp + ((b * H + y) * W + x0) * 9 * C;
+        for (int64_t k = 0; k < 9; ++k, col += C) {
+          const float py = static_cast<float>(y - 1 + k / 3) + o[2 * k];
+          const float px = static_cast<float>(x0 - 1 + k % 3) + o[2 * k + 1];
+          std::fill(col, col + C, 0.f);
+          if (!(py > -1.f && py < static_cast<float>(H) && px > -1.f && px < static_cast<float>(W))) continue;
+          const float fy = std::floor(py), fx = std::floor(px);
+          const auto yl = static_cast<int64_t>(fy), xl = static_cast<int64_t>(fx);
+          const float ly = py - fy, lx = px - fx;
+          const float w00 = (1 - ly) * (1 - lx), w01 = (1 - ly) * lx, w10 = ly * (1 - lx), w11 = ly * lx;
+          const auto add = [&](int64_t yy, int64_t xx, float wgt) {
+            if (yy < 0 || yy >= H || xx < 0 || xx >= W || wgt == 0.f) return;
+            const float* v = img + (yy * W + xx) * C;
+            for (int64_t c = 0; c < C; ++c) col[c] += wgt * v[c];
+          };
+          add(yl, xl, w00);
+          add(yl, xl + 1, w01);
+          add(yl + 1, xl, w10);
+          add(yl + 1, xl + 1, w11);
+        }
+      }
+    }
+  });
+  auto out = at::addmm(bias, cols.view({B * H * W, 9 * C}), weight_cols);  // [BHW, O]
+  return out.view({B, H, W, O}).permute({0, 3, 1, 2});  // channels-last [B, O, H, W]
+}
+
+void DeformUnit::prepare() {
+  const int64_t O = main.weight.size(0), C = main.weight.size(1);
+  weight_cols = main.weight.permute({2, 3, 1, 0}).reshape({9 * C, O}).contiguous();  // (tap, c) x O
+}
+
+torch::Tensor DeformUnit::forward(const torch::Tensor& x) const {
+  const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
+  const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
+  return deformConv3x3ChannelsLast(x, off, weight_cols, main.bias);
+}
+
+namespace {
+
+/// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
+/// padding), separable: rows then columns. `tmp` has the map's size.
+void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+  for (int64_t y = 0; y < h; ++y) {
+    const float* row = in + y * w;
+    float* t = tmp + y * w;
+    for (int64_t x = 0; x < w; ++x) {
+      const int64_t a = std::max<int64_t>(0, x - r), b = std::min<int64_t>(w - 1, x + r);
+      float m = row[a];
+      for (int64_t i = a + 1; i <= b; ++i) m = std::max(m, row[i]);
+      t[x] = m;
+    }
+  }
+  for (int64_t y = 0; y < h; ++y) {
+    const int64_t a = std::max<int64_t>(0, y - r), b = std::min<int64_t>(h - 1, y + r);
+    float* o = out + y * w;
+    std::copy(tmp + a * w, tmp + a * w + w, o);
+    for (int64_t i = a + 1; i <= b; ++i) {
+      const float* t = tmp + i * w;
+      for (int64_t x = 0; x < w; ++x) o[x] = std::max(o[x], t[x]);
+    }
+  }
+}
+
+}  // namespace
+
+torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
+  const auto scores = scores_in.to(torch::kFloat32).contiguous();
+  const int64_t h = scores.size(-2), w = scores.size(-1), planes = scores.numel() / std::max<int64_t>(h * w, 1);
+  auto result = torch::zeros_like(scores);
+  std::vector<float> mx(static_cast<std::size_t>(h * w)), tmp(mx.size()), mask(mx.size()), dil(mx.size()),
+      supp(mx.size());
+  for (int64_t p = 0; p < planes; ++p) {
+    const float* s = scores.data_ptr<float>() + p * h * w;
+    float* res = result.data_ptr<float>() + p * h * w;
+    const auto n = static_cast<std::size_t>(h * w);
+    maxFilter(s, mx.data(), tmp.data(), h, w, radius);
+    for (std::size_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+    for (int it = 0; it < 2; ++it) {
+      maxFilter(mask.data(), dil.data(), tmp.data(), h, w, radius);
+      for (std::size_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+      maxFilter(supp.data(), mx.data(), tmp.data(), h, w, radius);
+      for (std::size_t i = 0; i < n; ++i)
+        if (dil[i] <= 0 && supp[i] == mx[i]) mask[i] = 1.f;
+    }
+    for (std::size_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+  }
+  return result;
+}
+
+torch::Tensor simpleNmsReference(const torch::Tensor& scores, int radius) {
+  const int64_t k = 2 * radius + 1;
+  const auto pool = [&](const torch::Tensor& t) { return at::max_pool2d(t, {k, k}, {1, 1}, {radius, radius}); };
+  const auto zeros = at::zeros_like(scores);
+  auto max_mask = scores == pool(scores);
+  for (int i = 0; i < 2; ++i) {
+    const auto supp_mask = pool(max_mask.to(scores.scalar_type())) > 0;
+    const auto supp_scores = at::where(supp_mask, zeros, scores);
+    const auto new_max_mask = supp_scores == pool(supp_scores);
+    max_mask = max_mask.logical_or(new_max_mask.logical_and(supp_mask.logical_not()));
+  }
+  return at::where(max_mask, scores, zeros);
+}
+
+torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy) {
+  const int64_t H = map.size(1), W = map.size(2), P = xy.size(0);
+  const double sx = W > 1 ? 2.0 / static_cast<double>(W - 1) : 0.0;
+  const double sy = H > 1 ? 2.0 / static_cast<double>(H - 1) : 0.0;
+  const auto g = at::stack({xy.select(1, 0) * sx - 1.0, xy.select(1, 1) * sy - 1.0}, -1).view({1, 1, P, 2});
+  const auto out = at::grid_sampler(map.unsqueeze(0), g.to(map.scalar_type()), 0, 0, true);  // [1, C, 1, P]
+  return out.view({map.size(0), P}).t();
+}
+
+torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels, const torch::Tensor& xy) {
+  const int64_t q = x1.size(0), H = x1.size(1), W = x1.size(2);
+  const auto xc = xy.select(1, 0).clamp(0, W - 1), yc = xy.select(1, 1).clamp(0, H - 1);
+  const auto idx = yc * W + xc;
+  torch::Tensor f1;
+  if (x1.permute({1, 2, 0}).is_contiguous())
+    f1 = x1.permute({1, 2, 0}).reshape({H * W, q}).index_select(0, idx);
+  else
+    f1 = x1.reshape({q, H * W}).index_select(1, idx).t();
+  const auto pos = at::stack({xc, yc}, 1).to(torch::kFloat32);
+  std::vector<torch::Tensor> parts = {f1};
+  for (const auto& m : levels) {
+    // Upsampling with align_corners=True reads the level at dst * (in - 1) / (out - 1).
+    const double sx = W > 1 ? static_cast<double>(m.size(2) - 1) / static_cast<double>(W - 1) : 0.0;
+    const double sy = H > 1 ? static_cast<double>(m.size(1) - 1) / static_cast<double>(H - 1) : 0.0;
+    const auto src = at::stack({pos.select(1, 0) * sx, pos.select(1, 1) * sy}, 1);
+    parts.push_back(sampleBilinear(m, src));
+  }
+  return at::cat(parts, 1);
+}
+
+}  // namespace dlvins::dnn
