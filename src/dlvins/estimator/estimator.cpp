@@ -4,6 +4,8 @@
 #include "dlvins/estimator/pose_manifold.h"
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 
 #include <fmt/format.h>
 
@@ -81,10 +83,31 @@ void Estimator::reset(const std::string& why) {
   features_ = FeatureManager(options_.features);
   prior_.reset();
   ba_prior_.reset();
+  last_output_.reset();
   initialized_ = false;
 }
 
+std::string Estimator::failureReason() const {
+  const Frame& newest = *window_.back();
+  if (!newest.p().allFinite() || !newest.v().allFinite()) return "non-finite state";
+  if (newest.ba().norm() > options_.max_accel_bias || newest.bg().norm() > options_.max_gyro_bias)
+    return fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})", newest.ba().norm(), newest.bg().norm());
+  if (metrics_.tracked_landmarks < options_.min_tracked_landmarks)
+    return fmt::format("too few tracked landmarks ({})", metrics_.tracked_landmarks);
+  if (last_output_) {
+    const double dv = (Eigen::Vector3d(newest.v()) - last_output_->v_W).norm();
+    if (dv > options_.max_velocity_jump_mps) return fmt::format("velocity jump of {:.2f} m/s", dv);
+    const double dp = (Eigen::Vector3d(newest.p()) - last_output_->T_W_B.translation()).norm();
+    if (dp > options_.max_position_jump_m) return fmt::format("position jump of {:.2f} m", dp);
+    const double dq = so3::angle(last_output_->T_W_B.quaternion().conjugate() * Eigen::Quaterniond(newest.q())) * 180.0 / M_PI;
+    if (dq > options_.max_rotation_jump_deg) return fmt::format("attitude jump of {:.1f} deg", dq);
+  }
+  return "";
+}
+
 std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& ff) {
+  metrics_ = EstimatorMetrics{};
+  metrics_.t_ns = ff.t_ns;
   const std::vector<ImuSample> imu = takeImuUntil(ff.t_ns);
   auto frame = std::make_unique<Frame>();
   frame->t = ff.t_ns;
@@ -117,6 +140,8 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   // States live at the image stamps, so every observation is taken at td = 0 and the factor
   // moves it by -td * velocity (first order, fine for offsets of tens of milliseconds).
   const bool keyframe = features_.addFrame(index, ff, 0.0);
+  metrics_.keyframe = keyframe;
+  metrics_.parallax_px = features_.lastParallaxPx();
   const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[stereo() ? 1 : 0].T_B_C;
 
   if (!initialized_ && !stereo()) {
@@ -149,10 +174,8 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     features_.triangulate(cameraPoses(), T_C0_C1);
     optimize();
     removeOutliers();
-    Frame& newest = *window_.back();
-    if (newest.ba().norm() > options_.max_accel_bias || newest.bg().norm() > options_.max_gyro_bias ||
-        !newest.p().allFinite()) {
-      reset(fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})", newest.ba().norm(), newest.bg().norm()));
+    if (const std::string why = failureReason(); !why.empty()) {
+      reset(why);
       return std::nullopt;
     }
     if (!ff.failure.empty()) last_failure_ = ff.failure;
@@ -164,7 +187,18 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   out.v_W = newest.v();
   out.ba = newest.ba();
   out.bg = newest.bg();
-  if (static_cast<int>(window_.size()) == options_.window_size + 1) marginalizeAndSlide(keyframe);
+  metrics_.initialized = true;
+  metrics_.window_frames = static_cast<int>(window_.size());
+  metrics_.speed_mps = out.v_W.norm();
+  metrics_.ba = out.ba;
+  metrics_.bg = out.bg;
+  metrics_.td_s = td_;
+  last_output_ = out;
+  if (static_cast<int>(window_.size()) == options_.window_size + 1) {
+    const auto t0 = std::chrono::steady_clock::now();
+    marginalizeAndSlide(keyframe);
+    metrics_.marginalization_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   return out;
 }
 

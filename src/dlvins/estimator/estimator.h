@@ -51,6 +51,10 @@ struct EstimatorOptions {
   double accel_bias_prior_sigma = 0.0;
   /// Failure detection: these trigger a reset and a new initialization.
   double max_accel_bias = 2.5, max_gyro_bias = 1.0;  ///< [m/s^2], [rad/s]
+  double max_velocity_jump_mps = 5.0;   ///< change of the newest velocity between frames [m/s]
+  double max_position_jump_m = 5.0;     ///< change of the newest position between frames [m]
+  double max_rotation_jump_deg = 50.0;  ///< change of the newest attitude between frames [deg]
+  int min_tracked_landmarks = 5;        ///< landmarks with depth seen in the newest frame
 };
 
 /// The newest state after a frame.
@@ -59,6 +63,24 @@ struct StateEstimate {
   SE3 T_W_B;
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+};
+
+/// What the estimator did with one frame (estimator_metrics.csv).
+struct EstimatorMetrics {
+  Timestamp t_ns = 0;
+  bool initialized = false;
+  bool keyframe = false;         ///< the frame before the newest stays in the window
+  int window_frames = 0;
+  int landmarks = 0;             ///< in the optimization
+  int tracked_landmarks = 0;     ///< with depth, observed in the newest frame
+  int residual_blocks = 0;
+  int iterations = 0;
+  double initial_cost = 0.0, final_cost = 0.0;
+  double solve_ms = 0.0, marginalization_ms = 0.0;
+  double parallax_px = 0.0;      ///< average parallax of the keyframe decision
+  double speed_mps = 0.0;
+  Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+  double td_s = 0.0;
 };
 
 class Estimator {
@@ -79,6 +101,8 @@ class Estimator {
   /// Metric scale of the visual structure at the last mono initialization (1 in stereo).
   double initializationScale() const { return init_scale_; }
   const std::string& lastFailure() const { return last_failure_; }
+  /// Metrics of the last addFrame.
+  const EstimatorMetrics& lastMetrics() const { return metrics_; }
 
   /// A window frame (defined in estimator_frame.h; internal to the estimator module).
   struct Frame;
@@ -95,6 +119,8 @@ class Estimator {
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
   void removeOutliers();
+  /// Why the newest state is not trustworthy, or "" (bias range, jumps, too few tracks).
+  std::string failureReason() const;
   SE3 poseOf(const Frame& f) const;
   std::vector<ImuSample> takeImuUntil(Timestamp t);
 
@@ -111,6 +137,8 @@ class Estimator {
   bool initialized_ = false;
   int resets_ = 0;
   std::string last_failure_;
+  EstimatorMetrics metrics_;
+  std::optional<StateEstimate> last_output_;  ///< for the jump checks
 };
 
 }  // namespace dlvins::estimator

@@ -23,6 +23,11 @@ struct Estimator::Frame {
   Eigen::Map<Eigen::Vector3d> v() { return Eigen::Map<Eigen::Vector3d>(sb); }
   Eigen::Map<Eigen::Vector3d> ba() { return Eigen::Map<Eigen::Vector3d>(sb + 3); }
   Eigen::Map<Eigen::Vector3d> bg() { return Eigen::Map<Eigen::Vector3d>(sb + 6); }
+  Eigen::Map<const Eigen::Vector3d> p() const { return Eigen::Map<const Eigen::Vector3d>(pose); }
+  Eigen::Map<const Eigen::Quaterniond> q() const { return Eigen::Map<const Eigen::Quaterniond>(pose + 3); }
+  Eigen::Map<const Eigen::Vector3d> v() const { return Eigen::Map<const Eigen::Vector3d>(sb); }
+  Eigen::Map<const Eigen::Vector3d> ba() const { return Eigen::Map<const Eigen::Vector3d>(sb + 3); }
+  Eigen::Map<const Eigen::Vector3d> bg() const { return Eigen::Map<const Eigen::Vector3d>(sb + 6); }
 };
 
 }  // namespace dlvins::estimator

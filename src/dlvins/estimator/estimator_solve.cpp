@@ -111,6 +111,19 @@ void Estimator::optimize() {
   so.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
+  metrics_.landmarks = 0;
+  metrics_.tracked_landmarks = 0;
+  const int newest = static_cast<int>(window_.size()) - 1;
+  for (const auto& [id, l] : features_.landmarks()) {
+    if (!inOptimization(l, options_.min_track_observations)) continue;
+    ++metrics_.landmarks;
+    metrics_.tracked_landmarks += l.endFrame() == newest;
+  }
+  metrics_.residual_blocks = summary.num_residual_blocks;
+  metrics_.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  metrics_.initial_cost = summary.initial_cost;
+  metrics_.final_cost = summary.final_cost;
+  metrics_.solve_ms = 1e3 * summary.total_time_in_seconds;
 }
 
 void Estimator::removeOutliers() {

@@ -88,6 +88,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     const auto state = estimator.addFrame(features);
     log.estimator_ms = et.stop();
     log.initialized = state.has_value();
+    log.metrics = estimator.lastMetrics();
     log.failure = features.failure;
     if (estimator.resets() > r.failures) {
       r.failures = estimator.resets();
@@ -166,6 +167,10 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
   r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "Huber threshold (whitened)");
   r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");
+  r.add("estimator.max_velocity_jump_mps", &o.estimator.max_velocity_jump_mps, "reset above this velocity change per frame [m/s]");
+  r.add("estimator.max_position_jump_m", &o.estimator.max_position_jump_m, "reset above this position change per frame [m]");
+  r.add("estimator.max_rotation_jump_deg", &o.estimator.max_rotation_jump_deg, "reset above this attitude change per frame [deg]");
+  r.add("estimator.min_tracked_landmarks", &o.estimator.min_tracked_landmarks, "reset below this many tracked landmarks");
   r.add("estimator.min_track_observations", &o.estimator.min_track_observations, "frames a mono landmark needs");
   r.add("estimator.init_accel_bias", &o.estimator.alignment.estimate_accel_bias, "estimate b_a in the initial alignment");
   r.add("estimator.init_accel_bias_sigma", &o.estimator.alignment.accel_bias_prior_sigma, "prior on that b_a [m/s^2]");
@@ -203,6 +208,19 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
     fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{}\n", f.t_ns, f.features_cam0, f.features_cam1,
                    f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, f.failure);
   writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
+  fmt::memory_buffer m;
+  fmt::format_to(std::back_inserter(m),
+                 "t_ns,initialized,keyframe,window_frames,landmarks,tracked_landmarks,residual_blocks,iterations,"
+                 "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
+                 "td_s\n");
+  for (const auto& f : r.frames) {
+    const auto& e = f.metrics;
+    fmt::format_to(std::back_inserter(m), "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:.6f},{:.6f},{:.6f}\n",
+                   e.t_ns, e.initialized ? 1 : 0, e.keyframe ? 1 : 0, e.window_frames, e.landmarks, e.tracked_landmarks,
+                   e.residual_blocks, e.iterations, e.initial_cost, e.final_cost, e.solve_ms, e.marginalization_ms,
+                   e.parallax_px, e.speed_mps, e.ba.x(), e.ba.y(), e.ba.z(), e.bg.x(), e.bg.y(), e.bg.z(), e.td_s);
+  }
+  writeFileAtomically(out / "estimator_metrics.csv", std::string_view(m.data(), m.size()));
   nlohmann::json j;
   j["frames_in"] = r.frames_in;
   j["frames_processed"] = r.odometry.size();

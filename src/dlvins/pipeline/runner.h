@@ -38,6 +38,7 @@ struct FrameLog {
   double frontend_ms = 0.0, estimator_ms = 0.0;
   bool initialized = false;
   std::string failure;
+  estimator::EstimatorMetrics metrics;
 };
 
 struct RunResult {
@@ -65,7 +66,7 @@ void composeRunOptions(RunOptions& options, const std::filesystem::path& configs
 /// InputError for an unknown front-end or mode.
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options);
 
-/// Writes odometry.tum, feature_tracker.csv and summary.json into `out`.
+/// Writes odometry.tum, feature_tracker.csv, estimator_metrics.csv and summary.json into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
 
 }  // namespace dlvins::pipeline
