@@ -70,3 +70,7 @@ endif()
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
   DEPS dlvins::config dlvins::pipeline)
+
+dlvins_test(dnn_test
+  SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp
+  DEPS dlvins::dnn dlvins::io dlvins::camera opencv_core opencv_calib3d)

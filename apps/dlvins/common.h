@@ -49,6 +49,9 @@ void registerPlot(CLI::App& app);
 void registerDemo(CLI::App& app);
 void registerSimulate(CLI::App& app);
 void registerRun(CLI::App& app);
+void registerModels(CLI::App& app);
+void registerExtract(CLI::App& app);
+void registerBench(CLI::App& app);
 
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.

@@ -27,6 +27,9 @@ int main(int argc, char** argv) {
   dlvins::app::registerPlot(app);
   dlvins::app::registerSimulate(app);
   dlvins::app::registerDemo(app);
+  dlvins::app::registerModels(app);
+  dlvins::app::registerExtract(app);
+  dlvins::app::registerBench(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

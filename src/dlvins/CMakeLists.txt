@@ -45,13 +45,15 @@ dlvins_module(sim
           sim/bspline_se3.cpp sim/motion_profile.cpp sim/imu_synthesizer.cpp sim/sequence_writer.cpp
   DEPS dlvins::core dlvins::camera dlvins::io Threads::Threads)
 
-dlvins_module(pipeline
-  SOURCES pipeline/runner.cpp
-  DEPS dlvins::io dlvins::config dlvins::frontend dlvins::estimator nlohmann_json::nlohmann_json)
-
 # The only module that includes torch. Its public headers (used by frontend adapters, the CLI) are
 # torch-free; torch headers are included as SYSTEM so our warnings do not apply to them.
 dlvins_module(dnn
-  SOURCES dnn/checkpoint.cpp
+  SOURCES dnn/checkpoint.cpp dnn/sha256.cpp dnn/preprocess.cpp dnn/learned_extractor.cpp dnn/xfeat.cpp
+          dnn/model_catalog.cpp dnn/learned_extractors.cpp
   DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
+target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
+
+dlvins_module(pipeline
+  SOURCES pipeline/runner.cpp
+  DEPS dlvins::io dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)

@@ -9,6 +9,7 @@
 
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/bounded_queue.h"
 
@@ -28,9 +29,15 @@ struct Event {
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
   if (o.mode != "stereo")
     throw InputError(fmt::format("mode '{}' is not available yet (this version runs stereo)", o.mode), {"", 0, "--mode"});
+  dnn::registerLearnedExtractors();
   const std::string suffix = "_lk";
+  const auto known = [] {
+    std::string s;
+    for (const auto& name : frontend::extractorNames()) s += (s.empty() ? "" : ", ") + name + "_lk";
+    return s;
+  };
   if (o.frontend.size() <= suffix.size() || o.frontend.compare(o.frontend.size() - suffix.size(), suffix.size(), suffix) != 0)
-    throw InputError(fmt::format("unknown front-end '{}' (known: gftt_lk)", o.frontend), {"", 0, "--frontend"});
+    throw InputError(fmt::format("unknown front-end '{}' (known: {})", o.frontend, known()), {"", 0, "--frontend"});
   const auto t0 = std::chrono::steady_clock::now();
   io::EurocReader reader(dataset, o.reader);
   if (reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
@@ -122,7 +129,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
 }
 
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
-  r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk)");
+  r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk, xfeat_lk)");
   r.add("mode", &o.mode, "stereo (mono to come)");
   r.add("sequential", &o.sequential, "all stages on one thread");
   r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");

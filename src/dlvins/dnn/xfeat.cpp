@@ -1,0 +1,228 @@
+#include "dlvins/dnn/xfeat.h"
+
+#include <fmt/format.h>
+#include <torch/nn/functional.h>
+
+#include "dlvins/core/error.h"
+
+namespace dlvins::dnn {
+namespace {
+
+namespace F = torch::nn::functional;
+
+// One BasicLayer (conv without bias, BatchNorm2d(affine=False), ReLU) or a plain conv with bias.
+struct LayerSpec {
+  std::string prefix;  // e.g. "block1.0" (BasicLayer) or "block_fusion.2" (plain conv)
+  int in, out, kernel, stride, padding;
+  bool basic;
+};
+
+const std::vector<std::pair<std::string, std::vector<LayerSpec>>>& architecture() {
+  const auto basic = [](std::string block, int idx, int in, int out, int k, int stride) {
+    return LayerSpec{block + "." + std::to_string(idx), in, out, k, stride, k == 3 ? 1 : 0, true};
+  };
+  const auto plain = [](std::string block, int idx, int in, int out) {
+    return LayerSpec{block + "." + std::to_string(idx), in, out, 1, 1, 0, false};
+  };
+  static const std::vector<std::pair<std::string, std::vector<LayerSpec>>> arch = {
+      {"block1", {basic("block1", 0, 1, 4, 3, 1), basic("block1", 1, 4, 8, 3, 2), basic("block1", 2, 8, 8, 3, 1),
+                  basic("block1", 3, 8, 24, 3, 2)}},
+      {"block2", {basic("block2", 0, 24, 24, 3, 1), basic("block2", 1, 24, 24, 3, 1)}},
+      {"block3", {basic("block3", 0, 24, 64, 3, 2), basic("block3", 1, 64, 64, 3, 1), basic("block3", 2, 64, 64, 1, 1)}},
+      {"block4", {basic("block4", 0, 64, 64, 3, 2), basic("block4", 1, 64, 64, 3, 1), basic("block4", 2, 64, 64, 3, 1)}},
+      {"block5", {basic("block5", 0, 64, 128, 3, 2), basic("block5", 1, 128, 128, 3, 1),
+                  basic("block5", 2, 128, 128, 3, 1), basic("block5", 3, 128, 64, 1, 1)}},
+      {"block_fusion", {basic("block_fusion", 0, 64, 64, 3, 1), basic("block_fusion", 1, 64, 64, 3, 1),
+                        plain("block_fusion", 2, 64, 64)}},
+      {"heatmap_head", {basic("heatmap_head", 0, 64, 64, 1, 1), basic("heatmap_head", 1, 64, 64, 1, 1),
+                        plain("heatmap_head", 2, 64, 1)}},
+      {"keypoint_head", {basic("keypoint_head", 0, 64, 64, 1, 1), basic("keypoint_head", 1, 64, 64, 1, 1),
+                         basic("keypoint_head", 2, 64, 64, 1, 1), plain("keypoint_head", 3, 64, 65)}},
+      {"skip1", {plain("skip1", 1, 1, 24)}},
+  };
+  return arch;
+}
+
+constexpr double kBnEps = 1e-5;       // nn.BatchNorm2d default
+constexpr double kNormEps = 1e-5;     // nn.InstanceNorm2d default
+constexpr float kNmsThreshold = 0.05f;
+constexpr int kNmsKernel = 5;
+
+/// Sampling positions as InterpolateSparse2d builds them: 2 * x / (W - 1) - 1 ([1, N, 1, 2]).
+torch::Tensor officialGrid(const torch::Tensor& xy, int h, int w) {
+  const auto denom = torch::tensor({static_cast<float>(w - 1), static_cast<float>(h - 1)}, xy.options());
+  return (xy.to(torch::kFloat32) / denom * 2.0f - 1.0f).view({1, -1, 1, 2});
+}
+
+// F.grid_sample(..., mode, padding_mode="zeros", align_corners=False); modes as ATen numbers them.
+enum class Sampling : int64_t { Bilinear = 0, Nearest = 1, Bicubic = 2 };
+torch::Tensor sample(const torch::Tensor& map, const torch::Tensor& xy, int h, int w, Sampling mode) {
+  return torch::grid_sampler(map, officialGrid(xy, h, w), static_cast<int64_t>(mode), 0, false);
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, std::vector<int64_t>>> XFeat::parameterShapes() {
+  std::vector<std::pair<std::string, std::vector<int64_t>>> out;
+  for (const auto& [block, layers] : architecture())
+    for (const auto& l : layers) {
+      if (l.basic) {
+        out.push_back({l.prefix + ".layer.0.weight", {l.out, l.in, l.kernel, l.kernel}});
+        out.push_back({l.prefix + ".layer.1.running_mean", {l.out}});
+        out.push_back({l.prefix + ".layer.1.running_var", {l.out}});
+      } else {
+        out.push_back({l.prefix + ".weight", {l.out, l.in, l.kernel, l.kernel}});
+        out.push_back({l.prefix + ".bias", {l.out}});
+      }
+    }
+  return out;
+}
+
+XFeat::XFeat(const StateDict& weights, const std::filesystem::path& file) {
+  torch::NoGradGuard no_grad;
+  for (const auto& [block, layers] : architecture()) {
+    std::vector<Conv> convs;
+    for (const auto& l : layers) {
+      Conv c;
+      c.stride = l.stride;
+      c.padding = l.padding;
+      if (l.basic) {
+        const auto w = requireTensor(weights, l.prefix + ".layer.0.weight", {l.out, l.in, l.kernel, l.kernel}, file)
+                           .to(torch::kFloat32);
+        const auto mean = requireTensor(weights, l.prefix + ".layer.1.running_mean", {l.out}, file).to(torch::kFloat32);
+        const auto var = requireTensor(weights, l.prefix + ".layer.1.running_var", {l.out}, file).to(torch::kFloat32);
+        if ((var < 0).any().item<bool>())
+          throw InputError("negative BatchNorm variance", {file.string(), 0, l.prefix + ".layer.1.running_var"});
+        // BN(conv(x)) = (conv(x) - mean) / sqrt(var + eps): fold into the conv.
+        const auto inv = (var + kBnEps).rsqrt();
+        c.weight = (w * inv.view({-1, 1, 1, 1})).contiguous();
+        c.bias = (-mean * inv).contiguous();
+        c.relu = true;
+      } else {
+        c.weight = requireTensor(weights, l.prefix + ".weight", {l.out, l.in, l.kernel, l.kernel}, file)
+                       .to(torch::kFloat32)
+                       .contiguous();
+        c.bias = requireTensor(weights, l.prefix + ".bias", {l.out}, file).to(torch::kFloat32).contiguous();
+        c.relu = false;
+      }
+      if (!torch::isfinite(c.weight).all().item<bool>() || !torch::isfinite(c.bias).all().item<bool>())
+        throw InputError("non-finite weights", {file.string(), 0, l.prefix});
+      convs.push_back(std::move(c));
+    }
+    if (block == "block1") block1_ = std::move(convs);
+    else if (block == "block2") block2_ = std::move(convs);
+    else if (block == "block3") block3_ = std::move(convs);
+    else if (block == "block4") block4_ = std::move(convs);
+    else if (block == "block5") block5_ = std::move(convs);
+    else if (block == "block_fusion") fusion_ = std::move(convs);
+    else if (block == "heatmap_head") heat_head_ = std::move(convs);
+    else if (block == "keypoint_head") kp_head_ = std::move(convs);
+    else skip_ = std::move(convs.front());
+  }
+}
+
+std::unique_ptr<XFeat> XFeat::fromFile(const std::filesystem::path& file) {
+  return std::make_unique<XFeat>(loadCheckpoint(file), file);
+}
+
+void XFeat::to(const torch::Device& device) {
+  for (auto* block : {&block1_, &block2_, &block3_, &block4_, &block5_, &fusion_, &heat_head_, &kp_head_})
+    for (auto& c : *block) {
+      c.weight = c.weight.to(device);
+      c.bias = c.bias.to(device);
+    }
+  skip_.weight = skip_.weight.to(device);
+  skip_.bias = skip_.bias.to(device);
+  if (channels_last_ && device.is_cpu())
+    for (auto* block : {&block1_, &block2_, &block3_, &block4_, &block5_, &fusion_, &heat_head_, &kp_head_})
+      for (auto& c : *block) c.weight = c.weight.contiguous(torch::MemoryFormat::ChannelsLast);
+}
+
+torch::Tensor XFeat::run(const std::vector<Conv>& block, torch::Tensor x) const {
+  for (const auto& c : block) {
+    x = torch::conv2d(x, c.weight, c.bias, c.stride, c.padding);
+    if (c.relu) x = torch::relu_(x);
+  }
+  return x;
+}
+
+torch::Tensor XFeat::unfold8(const torch::Tensor& x) { return torch::pixel_unshuffle(x, 8); }
+
+torch::Tensor XFeat::keypointHeatmap(const torch::Tensor& logits) {
+  const auto p = torch::softmax(logits, 1).narrow(1, 0, 64);
+  return torch::pixel_shuffle(p, 8);
+}
+
+XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
+  if (input.dim() != 4 || input.size(2) % 8 || input.size(3) % 8)
+    throw InputError("XFeat input must be [B, C, H, W] with H, W multiples of 8", {"", 0, "image"});
+  torch::Tensor x = input.size(1) == 1 ? input : input.mean(1, true);
+  // InstanceNorm2d(1): per image, biased variance.
+  const auto mean = x.mean({2, 3}, true);
+  const auto var = x.var({2, 3}, /*unbiased=*/false, true);
+  x = (x - mean) * (var + kNormEps).rsqrt();
+  const auto fmt_ = channels_last_ && x.is_cpu() ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous;
+  const torch::Tensor xs = x.contiguous(fmt_);
+  const auto x1 = run(block1_, xs);
+  const auto skip = torch::conv2d(torch::avg_pool2d(x, 4, 4), skip_.weight, skip_.bias).contiguous(fmt_);
+  const auto x2 = run(block2_, x1 + skip);
+  const auto x3 = run(block3_, x2);
+  const auto x4 = run(block4_, x3);
+  const auto x5 = run(block5_, x4);
+  const std::vector<int64_t> size3 = {x3.size(2), x3.size(3)};
+  const auto up = [&](const torch::Tensor& t) {
+    return F::interpolate(t, F::InterpolateFuncOptions().size(size3).mode(torch::kBilinear).align_corners(false));
+  };
+  Outputs o;
+  o.feats = run(fusion_, x3 + up(x4) + up(x5));
+  o.heatmap = torch::sigmoid(run(heat_head_, o.feats));
+  o.logits = run(kp_head_, unfold8(x).contiguous(fmt_));
+  return o;
+}
+
+std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_descriptors) {
+  const Outputs o = forward(batch);
+  const int h = static_cast<int>(batch.size(2)), w = static_cast<int>(batch.size(3));
+  in_h_ = h;
+  in_w_ = w;
+  feats_ = with_descriptors ? F::normalize(o.feats.contiguous(), F::NormalizeFuncOptions().dim(1)) : torch::Tensor();
+  const auto heat = keypointHeatmap(o.logits.contiguous());  // [B,1,H,W]
+  const auto local_max = torch::max_pool2d(heat, kNmsKernel, 1, kNmsKernel / 2);
+  const auto peaks = (heat == local_max).logical_and_(heat > kNmsThreshold);
+  const auto reliability = o.heatmap.contiguous();
+  std::vector<Detections> out;
+  for (int64_t b = 0; b < batch.size(0); ++b) {
+    const auto yx = torch::nonzero(peaks[b][0]);  // row-major order, as the official code
+    const auto xy = yx.flip({1}).to(torch::kFloat32);
+    Detections d;
+    if (xy.size(0) == 0) {
+      d.keypoints = torch::zeros({0, 2}, batch.options());
+      d.scores = torch::zeros({0}, batch.options());
+      out.push_back(d);
+      continue;
+    }
+    const auto k_heat = sample(heat[b].unsqueeze(0), xy, h, w, Sampling::Nearest);
+    const auto rel = sample(reliability[b].unsqueeze(0), xy, h, w, Sampling::Bilinear);
+    auto scores = (k_heat * rel).view({-1});
+    // The official code marks the (0, 0) padding rows of its batched tensor with -1; a genuine
+    // peak at (0, 0) gets the same treatment to match it.
+    scores = torch::where(yx.select(1, 0).eq(0).logical_and(yx.select(1, 1).eq(0)), torch::full_like(scores, -1.0f), scores);
+    const auto order = std::get<1>(scores.sort(/*stable=*/true, 0, /*descending=*/true));
+    auto sorted = scores.index_select(0, order);
+    const auto valid = (sorted > 0).sum().item<int64_t>();
+    d.keypoints = xy.index_select(0, order).narrow(0, 0, valid).contiguous();
+    d.scores = sorted.narrow(0, 0, valid).contiguous();
+    out.push_back(d);
+  }
+  return out;
+}
+
+torch::Tensor XFeat::describe(int b, const torch::Tensor& keypoints) {
+  if (!feats_.defined()) throw std::logic_error("XFeat::describe without a detect(..., true)");
+  if (keypoints.size(0) == 0) return torch::zeros({0, 64}, feats_.options());
+  const auto d = sample(feats_[b].unsqueeze(0), keypoints, in_h_, in_w_, Sampling::Bicubic);
+  // [1, 64, N, 1] -> [N, 64]
+  return F::normalize(d.view({64, -1}).t().contiguous(), F::NormalizeFuncOptions().dim(1));
+}
+
+}  // namespace dlvins::dnn
