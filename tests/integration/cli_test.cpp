@@ -41,7 +41,7 @@ std::string peers() { return (t::sharedDir() / "data/peer_trajectories").string(
 TEST(Cli, HelpExplainsEveryCommand) {
   const CliRun top = dlvins("--help");
   EXPECT_EQ(top.rc, 0);
-  for (const char* cmd : {"run", "eval", "plot", "simulate", "demo"}) EXPECT_THAT(top.out, HasSubstr(cmd));
+  for (const char* cmd : {"run", "eval", "plot", "simulate", "demo", "models", "extract", "bench"}) EXPECT_THAT(top.out, HasSubstr(cmd));
   const CliRun run = dlvins("run --help");
   EXPECT_EQ(run.rc, 0);
   for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential"})
@@ -170,6 +170,90 @@ TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {
   const auto j = nlohmann::json::parse(in);
   EXPECT_TRUE(j["failed"].get<bool>());
   EXPECT_EQ(j["pairs"], 0);
+}
+
+}  // namespace
+
+namespace {
+
+// ---- learned models: dlvins models / extract / bench extract ----
+
+TEST(CliModels, ListsKnownModelsWithUrlsAndVerifiesPresentOnes) {
+  const auto dir = t::makeTempDir("cli_models");
+  const CliRun r = dlvins("models --models-dir " + dir.string());
+  for (const char* name : {"superpoint", "aliked-t16", "aliked-n16", "aliked-n16rot", "aliked-n32", "xfeat", "raco",
+                           "lighterglue", "anyloc-vlad"})
+    EXPECT_THAT(r.out, HasSubstr(name));
+  EXPECT_THAT(r.out, HasSubstr("https://github.com/cvg/RaCo"));
+  EXPECT_THAT(r.out, HasSubstr(dir.string())) << "the roots searched are listed";
+  if (!t::sharedDir().empty()) {
+    EXPECT_EQ(r.rc, 0) << r.out;
+    EXPECT_THAT(r.out, HasSubstr("(match)"));
+  }
+  // A corrupt file where xfeat is looked for first: reported, exit 1.
+  t::writeFile(dir / "xfeat/xfeat.pt", "garbage");
+  const CliRun bad = dlvins("models --models-dir " + dir.string());
+  EXPECT_EQ(bad.rc, 1) << bad.out;
+  EXPECT_THAT(bad.out, HasSubstr((dir / "xfeat/xfeat.pt").string()));
+}
+
+TEST(CliExtract, BadCheckpointExitsOneNamingTheFile) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli_extract_bad");
+  t::writeFile(dir / "xfeat/xfeat.pt", "PK\x03\x04 truncated zip");
+  const std::string image = (t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data/1403636584763555584.png").string();
+  const CliRun r = dlvins("extract --extractor xfeat --image " + image + " --models-dir " + dir.string());
+  EXPECT_EQ(r.rc, 1) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("error:"));
+  EXPECT_THAT(r.out, HasSubstr((dir / "xfeat/xfeat.pt").string()));
+  const CliRun unknown = dlvins("extract --extractor nosuch --image " + image);
+  EXPECT_EQ(unknown.rc, 1);
+  EXPECT_THAT(unknown.out, HasSubstr("xfeat")) << "known names are listed";
+  const CliRun missing = dlvins("extract --extractor xfeat --image " + (dir / "none.png").string());
+  EXPECT_EQ(missing.rc, 1);
+  EXPECT_THAT(missing.out, HasSubstr("none.png"));
+}
+
+TEST(CliExtract, WritesOneRowPerKeypointInImagePixels) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli_extract");
+  const std::string image = (t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data/1403636584763555584.png").string();
+  EXPECT_THAT(dlvins("extract --help").out, HasSubstr("centre of the top-left pixel"));
+  for (const std::string extra : {"", " --official-preprocessing"}) {
+    const CliRun r = dlvins("extract --extractor xfeat --max-keypoints 160 --image " + image + " --out " +
+                            (dir / "k.csv").string() + extra);
+    ASSERT_EQ(r.rc, 0) << r.out;
+    std::ifstream in(dir / "k.csv");
+    std::string header, line;
+    std::getline(in, header);
+    EXPECT_EQ(header.substr(0, 15), "x,y,score,d0,d1");
+    EXPECT_THAT(header, HasSubstr(",d63"));
+    int rows = 0;
+    while (std::getline(in, line)) {
+      ++rows;
+      double x = -1, y = -1;
+      ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf", &x, &y), 2);
+      EXPECT_TRUE(x >= 0 && x <= 751 && y >= 0 && y <= 479) << line;
+      EXPECT_EQ(std::count(line.begin(), line.end(), ','), 2 + 64);
+    }
+    EXPECT_EQ(rows, 160);
+  }
+}
+
+TEST(CliBench, ExtractWritesJson) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli_bench");
+  const std::string images = (t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data").string();
+  const CliRun r = dlvins("bench extract --extractor gftt --images " + images + " --frames 3 --json " +
+                          (dir / "b.json").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("median"));
+  std::ifstream in(dir / "b.json");
+  const auto j = nlohmann::json::parse(in);
+  for (const char* key : {"median_ms", "p90_ms", "peak_rss_mb", "frames"}) EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["frames"], 3);
+  EXPECT_LE(j["median_ms"].get<double>(), j["p90_ms"].get<double>());
+  EXPECT_NE(dlvins("bench extract --extractor gftt --images " + (dir / "nope").string()).rc, 0);
 }
 
 }  // namespace

@@ -1,5 +1,8 @@
 #include "dlvins/dnn/xfeat.h"
 
+#include <chrono>
+#include <cstdlib>
+
 #include <fmt/format.h>
 #include <torch/nn/functional.h>
 
@@ -80,6 +83,7 @@ std::vector<std::pair<std::string, std::vector<int64_t>>> XFeat::parameterShapes
 
 XFeat::XFeat(const StateDict& weights, const std::filesystem::path& file) {
   torch::NoGradGuard no_grad;
+  if (const char* e = std::getenv("XFEAT_CL")) channels_last_ = std::string(e) == "1";
   for (const auto& [block, layers] : architecture()) {
     std::vector<Conv> convs;
     for (const auto& l : layers) {
@@ -181,7 +185,10 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
 }
 
 std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_descriptors) {
+  static const bool prof = std::getenv("XFEAT_PROF") != nullptr;
+  auto t0 = std::chrono::steady_clock::now();
   const Outputs o = forward(batch);
+  if (prof) fmt::print("forward {:.2f} ms\n", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   const int h = static_cast<int>(batch.size(2)), w = static_cast<int>(batch.size(3));
   in_h_ = h;
   in_w_ = w;
