@@ -4,3 +4,7 @@ target_link_libraries(render_bench PRIVATE dlvins::sim benchmark::benchmark dlvi
 add_executable(frontend_bench frontend_bench.cpp)
 target_link_libraries(frontend_bench PRIVATE dlvins::frontend dlvins::io benchmark::benchmark dlvins_warnings)
 target_compile_definitions(frontend_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+add_executable(xfeat_bench xfeat_bench.cpp)
+target_link_libraries(xfeat_bench PRIVATE dlvins::dnn dlvins::io dlvins_warnings)
+target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,7 +1,6 @@
 #include "dlvins/dnn/xfeat.h"
 
-#include <chrono>
-#include <cstdlib>
+#include <cmath>
 
 #include <fmt/format.h>
 #include <torch/nn/functional.h>
@@ -83,7 +82,6 @@ std::vector<std::pair<std::string, std::vector<int64_t>>> XFeat::parameterShapes
 
 XFeat::XFeat(const StateDict& weights, const std::filesystem::path& file) {
   torch::NoGradGuard no_grad;
-  if (const char* e = std::getenv("XFEAT_CL")) channels_last_ = std::string(e) == "1";
   for (const auto& [block, layers] : architecture()) {
     std::vector<Conv> convs;
     for (const auto& l : layers) {
@@ -184,31 +182,81 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   return o;
 }
 
+void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::vector<int64_t>& yx) {
+  // get_kpts_heatmap + NMS of the official code, fused in one pass over the cells: per cell a
+  // softmax over the 65 logits (dustbin last) written to pixel (8i + c/8, 8j + c%8), then pixels
+  // with heat > 0.05 that equal the maximum of their 5 x 5 window (clipped at the border, as
+  // MaxPool2d's -inf padding) in row-major order (as nonzero()).
+  const int hc = h / 8, wc = w / 8;
+  const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous();  // [Hc, Wc, 65]
+  const float* lp = cells.data_ptr<float>();
+  heat_buffer_.resize(static_cast<size_t>(h) * static_cast<size_t>(w));
+  float* heat = heat_buffer_.data();
+  for (int i = 0; i < hc; ++i)
+    for (int j = 0; j < wc; ++j) {
+      const float* l = lp + (static_cast<int64_t>(i) * wc + j) * 65;
+      float m = l[0];
+      for (int c = 1; c < 65; ++c) m = std::max(m, l[c]);
+      float e[65];
+      float sum = 0.0f;
+      for (int c = 0; c < 65; ++c) {
+        e[c] = std::exp(l[c] - m);
+        sum += e[c];
+      }
+      const float inv = 1.0f / sum;
+      for (int r = 0; r < 8; ++r) {
+        float* row = heat + static_cast<int64_t>(8 * i + r) * w + 8 * j;
+        for (int c = 0; c < 8; ++c) row[c] = e[8 * r + c] * inv;
+      }
+    }
+  yx.clear();
+  const int rad = kNmsKernel / 2;
+  for (int y = 0; y < h; ++y) {
+    const float* row = heat + static_cast<int64_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      const float v = row[x];
+      if (!(v > kNmsThreshold)) continue;
+      bool peak = true;
+      for (int yy = std::max(0, y - rad); yy <= std::min(h - 1, y + rad) && peak; ++yy) {
+        const float* r2 = heat + static_cast<int64_t>(yy) * w;
+        for (int xx = std::max(0, x - rad); xx <= std::min(w - 1, x + rad); ++xx)
+          if (r2[xx] > v) {
+            peak = false;
+            break;
+          }
+      }
+      if (peak) {
+        yx.push_back(y);
+        yx.push_back(x);
+      }
+    }
+  }
+}
+
 std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_descriptors) {
-  static const bool prof = std::getenv("XFEAT_PROF") != nullptr;
-  auto t0 = std::chrono::steady_clock::now();
   const Outputs o = forward(batch);
-  if (prof) fmt::print("forward {:.2f} ms\n", std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   const int h = static_cast<int>(batch.size(2)), w = static_cast<int>(batch.size(3));
   in_h_ = h;
   in_w_ = w;
   feats_ = with_descriptors ? F::normalize(o.feats.contiguous(), F::NormalizeFuncOptions().dim(1)) : torch::Tensor();
-  const auto heat = keypointHeatmap(o.logits.contiguous());  // [B,1,H,W]
-  const auto local_max = torch::max_pool2d(heat, kNmsKernel, 1, kNmsKernel / 2);
-  const auto peaks = (heat == local_max).logical_and_(heat > kNmsThreshold);
+  const torch::Tensor logits = o.logits.to(torch::kCPU);
   const auto reliability = o.heatmap.contiguous();
   std::vector<Detections> out;
+  std::vector<int64_t> yx_buf;
   for (int64_t b = 0; b < batch.size(0); ++b) {
-    const auto yx = torch::nonzero(peaks[b][0]);  // row-major order, as the official code
-    const auto xy = yx.flip({1}).to(torch::kFloat32);
+    selectCandidates(logits[b], h, w, yx_buf);
+    const int64_t n = static_cast<int64_t>(yx_buf.size() / 2);
     Detections d;
-    if (xy.size(0) == 0) {
+    if (n == 0) {
       d.keypoints = torch::zeros({0, 2}, batch.options());
       d.scores = torch::zeros({0}, batch.options());
       out.push_back(d);
       continue;
     }
-    const auto k_heat = sample(heat[b].unsqueeze(0), xy, h, w, Sampling::Nearest);
+    const auto yx = torch::from_blob(yx_buf.data(), {n, 2}, torch::kInt64).to(batch.device());
+    const auto xy = yx.flip({1}).to(torch::kFloat32);
+    const auto heat = torch::from_blob(heat_buffer_.data(), {1, 1, h, w}, torch::kFloat32).to(batch.device());
+    const auto k_heat = sample(heat, xy, h, w, Sampling::Nearest);
     const auto rel = sample(reliability[b].unsqueeze(0), xy, h, w, Sampling::Bilinear);
     auto scores = (k_heat * rel).view({-1});
     // The official code marks the (0, 0) padding rows of its batched tensor with -1; a genuine

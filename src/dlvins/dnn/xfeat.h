@@ -49,6 +49,10 @@ class XFeat final : public KeypointNetwork {
   static torch::Tensor keypointHeatmap(const torch::Tensor& logits);
   /// The official _unfold2d(x, 8): [B,1,H,W] -> [B,64,H/8,W/8], channel 8*r+s = pixel (8i+r, 8j+s).
   static torch::Tensor unfold8(const torch::Tensor& x);
+  /// keypointHeatmap + NMS fused (what detect uses): the heat of one image's logits ([65, H/8, W/8],
+  /// CPU) into `heat()` and its peaks as (y, x) pairs, in row-major order.
+  void selectCandidates(const torch::Tensor& logits_b, int h, int w, std::vector<int64_t>& yx);
+  const std::vector<float>& heat() const { return heat_buffer_; }
   /// Uses channels-last memory format in the backbone (default on; measured faster on CPU).
   void setChannelsLast(bool on) { channels_last_ = on; }
 
@@ -65,6 +69,7 @@ class XFeat final : public KeypointNetwork {
   bool channels_last_ = true;
   // Last detect(): the normalised feature map and the input size (for the sampling grid).
   torch::Tensor feats_;
+  std::vector<float> heat_buffer_;  // full-resolution keypoint heat, reused across frames
   int in_h_ = 0, in_w_ = 0;
 };
 

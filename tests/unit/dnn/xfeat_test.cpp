@@ -5,6 +5,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <c10/core/InferenceMode.h>
 #include <opencv2/calib3d.hpp>
 #include <torch/cuda.h>
 
@@ -265,6 +266,28 @@ double repeatability(const Keypoints& a, const Keypoints& b, double px) {
         break;
       }
   return a.size() ? static_cast<double>(n) / static_cast<double>(a.size()) : 0.0;
+}
+
+// The fused heatmap + NMS loop equals the official tensor formulation (softmax, pixel shuffle,
+// MaxPool2d(5, 1, 2), x == max & x > 0.05, nonzero) on a real frame.
+TEST(XFeatReal, FusedSelectionEqualsTensorFormulation) {
+  DLVINS_REQUIRE_SHARED();
+  auto net = XFeat::fromFile(t::sharedDir() / "models/xfeat/xfeat_bnfused_from_onnx.pt");
+  const Image8U im = dlvins::io::readGrayImage(frames("cam0")[50]);
+  InputGeometry g;
+  c10::InferenceMode guard;
+  const auto x = dlvins::dnn::preprocess({&im}, net->preprocessing(), false, torch::kCPU, g);
+  const auto o = net->forward(x);
+  const auto heat = XFeat::keypointHeatmap(o.logits.contiguous());
+  const auto peaks = torch::nonzero((heat == torch::max_pool2d(heat, 5, 1, 2)).logical_and(heat > 0.05f)[0][0]);
+  std::vector<int64_t> yx;
+  net->selectCandidates(o.logits[0], 480, 752, yx);
+  ASSERT_EQ(static_cast<int64_t>(yx.size()), peaks.numel());
+  EXPECT_GT(peaks.size(0), 1000);
+  const auto ours = torch::from_blob(yx.data(), {peaks.size(0), 2}, torch::kInt64);
+  EXPECT_TRUE(torch::equal(ours, peaks));
+  const auto mine = torch::from_blob(const_cast<float*>(net->heat().data()), {480, 752}, torch::kFloat32);
+  EXPECT_LT((mine - heat[0][0]).abs().max().item<float>(), 1e-6f);
 }
 
 TEST(XFeatReal, DeterministicCappedScoredAndNormalised) {

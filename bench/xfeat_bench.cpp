@@ -1,0 +1,63 @@
+// XFeat stage timings at 752x480 (EuRoC): forward pass variants (channels-last, threads) and the
+// keypoint selection. Prints per-configuration medians; the end-to-end figure is `dlvins bench extract`.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <vector>
+
+#include <ATen/Parallel.h>
+#include <c10/core/InferenceMode.h>
+
+#include "dlvins/dnn/learned_extractor.h"
+#include "dlvins/dnn/xfeat.h"
+#include "dlvins/io/image_io.h"
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+template <class F>
+double timeMs(F&& f, int reps) {
+  std::vector<double> t;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    f();
+    t.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return median(t);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(DLVINS_SOURCE_DIR) / "../shared";
+  const fs::path weights = root / "models/xfeat/xfeat_bnfused_from_onnx.pt";
+  const fs::path image = root / "data/euroc_MH_01_easy_clip/mav0/cam0/data/1403636584763555584.png";
+  if (!fs::exists(weights) || !fs::exists(image)) {
+    std::printf("skipping: ../shared models or data not found\n");
+    return 0;
+  }
+  const int reps = argc > 1 ? std::atoi(argv[1]) : 20;
+  const dlvins::Image8U im = dlvins::io::readGrayImage(image);
+  for (int threads : {1, 2}) {
+    at::set_num_threads(threads);
+    for (bool cl : {false, true}) {
+      auto net = dlvins::dnn::XFeat::fromFile(weights);
+      net->setChannelsLast(cl);
+      net->to(torch::kCPU);
+      c10::InferenceMode guard;
+      dlvins::dnn::InputGeometry g;
+      const auto x = dlvins::dnn::preprocess({&im}, net->preprocessing(), false, torch::kCPU, g);
+      for (int i = 0; i < 3; ++i) net->forward(x);
+      const double fwd = timeMs([&] { net->forward(x); }, reps);
+      const double det = timeMs([&] { net->detect(x, false); }, reps);
+      std::printf("threads %d channels-last %d: forward %.2f ms, forward + selection %.2f ms\n", threads, cl, fwd, det);
+    }
+  }
+  return 0;
+}
