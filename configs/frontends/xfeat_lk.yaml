@@ -1,9 +1,12 @@
 # XFeat keypoints (Potje et al., CVPR 2024) tracked by pyramidal Lucas-Kanade; the descriptor head
 # is skipped (LK needs none). Weights: models/xfeat/xfeat.pt or ../shared/models/xfeat (see
 # `dlvins models`).
+# One intra-op thread: the estimator runs on the other core, and LibTorch's OpenMP workers spin
+# badly when the cores are busy (measured: 2 threads 4-10x slower than 1 on a loaded 2-core box).
 extractor:
   preprocess: letterbox
   descriptors: false
+  threads: 1
 tracker:
   max_features: 256
   min_distance_px: 30
