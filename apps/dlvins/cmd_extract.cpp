@@ -1,6 +1,8 @@
 // dlvins extract / dlvins bench extract: run one extractor on an image or a folder of images.
 #include <sys/resource.h>
 
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <memory>
@@ -81,6 +83,13 @@ double peakRssMb() {
   return static_cast<double>(u.ru_maxrss) / 1024.0;  // ru_maxrss is in KiB on Linux
 }
 
+/// CPU time of the whole process (user + system) [ms]: with busy cores it tells what the work costs.
+double processCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
 void runBench(ExtractArgs a) {
   std::vector<fs::path> files;
   std::error_code ec;
@@ -93,24 +102,26 @@ void runBench(ExtractArgs a) {
   if (files.empty()) throw InputError("no images (.png, .jpg, .pgm) in this directory", {a.images, 0, "--images"});
   if (a.frames > 0 && files.size() > static_cast<size_t>(a.frames)) files.resize(static_cast<size_t>(a.frames));
   auto ex = makeFromArgs(a);  // includes the warm-up pass
-  std::vector<double> ms;
+  std::vector<double> ms, cpu_ms;
   size_t keypoints = 0;
   for (const auto& f : files) {
     const Image8U im = io::readGrayImage(f);
+    const double c0 = processCpuMs();
     const auto t0 = std::chrono::steady_clock::now();
     const auto k = ex->extract(im, a.max_keypoints, nullptr);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    cpu_ms.push_back(processCpuMs() - c0);
     keypoints += k.size();
   }
-  std::vector<double> sorted = ms;
-  std::sort(sorted.begin(), sorted.end());
-  const auto pct = [&](double q) {
-    const size_t i = std::min(sorted.size() - 1, static_cast<size_t>(q * static_cast<double>(sorted.size() - 1) + 0.5));
-    return sorted[i];
+  const auto pct = [](std::vector<double> v, double q) {
+    std::sort(v.begin(), v.end());
+    const size_t i = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size() - 1) + 0.5));
+    return v[i];
   };
-  const double median = pct(0.5), p90 = pct(0.9), rss = peakRssMb();
-  fmt::print("{} on {} frames: median {:.2f} ms, p90 {:.2f} ms, peak RSS {:.0f} MB, {:.0f} keypoints/frame\n",
-             a.extractor, ms.size(), median, p90, rss, static_cast<double>(keypoints) / static_cast<double>(ms.size()));
+  const double median = pct(ms, 0.5), p90 = pct(ms, 0.9), rss = peakRssMb(), cpu = pct(cpu_ms, 0.5);
+  fmt::print("{} on {} frames: median {:.2f} ms, p90 {:.2f} ms (median CPU time {:.2f} ms, all threads), peak RSS {:.0f} "
+             "MB, {:.0f} keypoints/frame\n",
+             a.extractor, ms.size(), median, p90, cpu, rss, static_cast<double>(keypoints) / static_cast<double>(ms.size()));
   if (!a.json.empty()) {
     nlohmann::json j;
     j["extractor"] = a.extractor;
@@ -118,6 +129,7 @@ void runBench(ExtractArgs a) {
     j["p90_ms"] = p90;
     j["peak_rss_mb"] = rss;
     j["frames"] = ms.size();
+    j["median_cpu_ms"] = cpu;
     writeJson(j, a.json);
   }
 }
