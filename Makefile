@@ -30,9 +30,9 @@ bench: build
 	$(BUILD_DIR)/bench/render_bench --benchmark_min_time=0.5
 	$(BUILD_DIR)/bench/frontend_bench
 	@if [ -d ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data ]; then \
-	  echo "== XFeat keypoints on EuRoC cam0 (752x480, 400 frames, 256 keypoints, no descriptors as in xfeat_lk)"; \
+	  echo "== XFeat keypoints on EuRoC cam0 (752x480, 400 frames, 256 keypoints, no descriptors, 1 thread as in xfeat_lk)"; \
 	  $(BUILD_DIR)/dlvins bench extract --extractor xfeat --images ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data \
-	    --frames 400 --max-keypoints 256 --no-descriptors --json build/bench/xfeat_extract.json; \
+	    --frames 400 --max-keypoints 256 --no-descriptors --threads 1 --json build/bench/xfeat_extract.json; \
 	else echo "== skipping the XFeat benchmark: ../shared/data/euroc_MH_01_easy_clip not found"; fi
 	@echo "== stereo VIO on the real EuRoC clip (400 frames); ATE with max-diff 0.05 s"
 	$(BUILD_DIR)/dlvins run --dataset ../shared/data/euroc_MH_01_easy_clip --out build/bench/run_mh01_clip

@@ -72,8 +72,8 @@ void runExtract(ExtractArgs a) {
     fmt::print("{}", std::string_view(csv.data(), csv.size()));
   } else {
     writeFileAtomically(a.out, std::string_view(csv.data(), csv.size()));
-    fmt::print("{} keypoints ({}-d descriptors) from {} ({}x{}) written to {}\n", k.size(), k.descriptors.cols(), a.image,
-               image.width, image.height, a.out);
+    fmt::print("{} keypoints ({}-d descriptors) from {} ({}x{}) written to {}\n", k.size(), k.descriptors.cols(),
+               a.image, image.width, image.height, a.out);
   }
 }
 
@@ -119,9 +119,10 @@ void runBench(ExtractArgs a) {
     return v[i];
   };
   const double median = pct(ms, 0.5), p90 = pct(ms, 0.9), rss = peakRssMb(), cpu = pct(cpu_ms, 0.5);
-  fmt::print("{} on {} frames: median {:.2f} ms, p90 {:.2f} ms (median CPU time {:.2f} ms, all threads), peak RSS {:.0f} "
-             "MB, {:.0f} keypoints/frame\n",
-             a.extractor, ms.size(), median, p90, cpu, rss, static_cast<double>(keypoints) / static_cast<double>(ms.size()));
+  fmt::print(
+      "{} on {} frames: median {:.2f} ms, p90 {:.2f} ms (median CPU time {:.2f} ms, all threads), peak RSS {:.0f} "
+      "MB, {:.0f} keypoints/frame\n",
+      a.extractor, ms.size(), median, p90, cpu, rss, static_cast<double>(keypoints) / static_cast<double>(ms.size()));
   if (!a.json.empty()) {
     nlohmann::json j;
     j["extractor"] = a.extractor;

@@ -19,8 +19,8 @@ int runModels(const std::string& models_dir) {
   for (const auto& m : dnn::knownModels()) {
     const dnn::ModelCheck c = dnn::verifyModel(m, models_dir);
     if (!c.found) {
-      fmt::print("{:<14} MISSING  {}\n               looked for: {}\n               download: {}\n", m.name, m.description,
-                 fmt::join(m.files, ", "), m.url);
+      fmt::print("{:<14} MISSING  {}\n               looked for: {}\n               download: {}\n", m.name,
+                 m.description, fmt::join(m.files, ", "), m.url);
       continue;
     }
     fmt::print("{:<14} {:<8} {}\n               file: {}\n               sha256 {} ({})", m.name, c.ok ? "OK" : "BAD",

@@ -2,9 +2,9 @@
 
 #include <array>
 #include <cstring>
-#include <sstream>
 #include <fstream>
 #include <memory>
+#include <sstream>
 #include <variant>
 
 #include <caffe2/serialize/inline_container.h>
@@ -37,9 +37,9 @@ struct Value {
   int64_t i = 0;
   double f = 0.0;
   std::string s;
-  std::vector<ValuePtr> items;                          // Tuple, List
+  std::vector<ValuePtr> items;                         // Tuple, List
   std::vector<std::pair<ValuePtr, ValuePtr>> entries;  // Dict
-  dnn::Global global;                                   // Global; Object: its class
+  dnn::Global global;                                  // Global; Object: its class
   torch::Tensor tensor;
 };
 
@@ -74,7 +74,10 @@ uint32_t crc32(const uint8_t* data, size_t n) {
 /// Empty when the directory cannot be parsed here (e.g. ZIP64); the zip reader then reports it.
 std::map<std::string, uint32_t> zipCrcs(const std::string& bytes) {
   std::map<std::string, uint32_t> out;
-  const auto u16 = [&](size_t o) { return static_cast<uint32_t>(static_cast<uint8_t>(bytes[o])) | (static_cast<uint32_t>(static_cast<uint8_t>(bytes[o + 1])) << 8); };
+  const auto u16 = [&](size_t o) {
+    return static_cast<uint32_t>(static_cast<uint8_t>(bytes[o])) |
+           (static_cast<uint32_t>(static_cast<uint8_t>(bytes[o + 1])) << 8);
+  };
   const auto u32 = [&](size_t o) { return u16(o) | (u16(o + 2) << 16); };
   if (bytes.size() < 22) return out;
   size_t eocd = std::string::npos;
@@ -117,8 +120,12 @@ class Unpickler {
     while (true) {
       const uint8_t op = u8();
       switch (op) {
-        case 0x80: u8(); break;  // PROTO
-        case 0x95: bytes(8); break;  // FRAME (protocol 4)
+        case 0x80:
+          u8();
+          break;  // PROTO
+        case 0x95:
+          bytes(8);
+          break;     // FRAME (protocol 4)
         case 'c': {  // GLOBAL module\nname\n
           auto g = make(Value::Kind::Global);
           g->global.module = line();
@@ -133,15 +140,33 @@ class Unpickler {
           push(g);
           break;
         }
-        case 'q': memo_[u8()] = top(); break;    // BINPUT
-        case 'r': memo_[u32()] = top(); break;   // LONG_BINPUT
-        case 0x94: memo_[memo_.size()] = top(); break;  // MEMOIZE
-        case 'h': push(memoGet(u8())); break;    // BINGET
-        case 'j': push(memoGet(u32())); break;   // LONG_BINGET
-        case '}': push(make(Value::Kind::Dict)); break;   // EMPTY_DICT
-        case ')': push(make(Value::Kind::Tuple)); break;  // EMPTY_TUPLE
-        case ']': push(make(Value::Kind::List)); break;   // EMPTY_LIST
-        case '(': push(make(Value::Kind::Mark)); break;   // MARK
+        case 'q':
+          memo_[u8()] = top();
+          break;  // BINPUT
+        case 'r':
+          memo_[u32()] = top();
+          break;  // LONG_BINPUT
+        case 0x94:
+          memo_[memo_.size()] = top();
+          break;  // MEMOIZE
+        case 'h':
+          push(memoGet(u8()));
+          break;  // BINGET
+        case 'j':
+          push(memoGet(u32()));
+          break;  // LONG_BINGET
+        case '}':
+          push(make(Value::Kind::Dict));
+          break;  // EMPTY_DICT
+        case ')':
+          push(make(Value::Kind::Tuple));
+          break;  // EMPTY_TUPLE
+        case ']':
+          push(make(Value::Kind::List));
+          break;  // EMPTY_LIST
+        case '(':
+          push(make(Value::Kind::Mark));
+          break;     // MARK
         case 'X': {  // BINUNICODE
           const uint32_t n = u32();
           push(str(n));
@@ -157,9 +182,15 @@ class Unpickler {
           push(str(n));
           break;
         }
-        case 'J': pushInt(static_cast<int32_t>(u32())); break;  // BININT
-        case 'K': pushInt(u8()); break;                          // BININT1
-        case 'M': pushInt(u16()); break;                         // BININT2
+        case 'J':
+          pushInt(static_cast<int32_t>(u32()));
+          break;  // BININT
+        case 'K':
+          pushInt(u8());
+          break;  // BININT1
+        case 'M':
+          pushInt(u16());
+          break;      // BININT2
         case 0x8a: {  // LONG1: little-endian two's complement
           const uint8_t n = u8();
           if (n > 8) throw BadPickle("LONG1 wider than 64 bits");
@@ -179,16 +210,24 @@ class Unpickler {
           push(x);
           break;
         }
-        case 0x88: pushBool(true); break;   // NEWTRUE
-        case 0x89: pushBool(false); break;  // NEWFALSE
-        case 'N': push(make(Value::Kind::None)); break;
+        case 0x88:
+          pushBool(true);
+          break;  // NEWTRUE
+        case 0x89:
+          pushBool(false);
+          break;  // NEWFALSE
+        case 'N':
+          push(make(Value::Kind::None));
+          break;
         case 't': {  // TUPLE
           auto t = make(Value::Kind::Tuple);
           t->items = popToMark();
           push(t);
           break;
         }
-        case 0x85: case 0x86: case 0x87: {  // TUPLE1..3
+        case 0x85:
+        case 0x86:
+        case 0x87: {  // TUPLE1..3
           auto t = make(Value::Kind::Tuple);
           const int n = op - 0x84;
           t->items.resize(static_cast<size_t>(n));
@@ -229,12 +268,16 @@ class Unpickler {
           break;
         }
         case 'b': {  // BUILD: only OrderedDict's _metadata (and objects we keep opaque) occur
-          pop();  // the state is not needed to read tensors
+          pop();     // the state is not needed to read tensors
           break;
         }
-        case '0': pop(); break;  // POP
-        case '.': return pop();  // STOP
-        default: throw BadPickle(fmt::format("unsupported pickle opcode 0x{:02x}", op));
+        case '0':
+          pop();
+          break;  // POP
+        case '.':
+          return pop();  // STOP
+        default:
+          throw BadPickle(fmt::format("unsupported pickle opcode 0x{:02x}", op));
       }
     }
   }
@@ -342,8 +385,8 @@ class Unpickler {
     if (f == "collections.OrderedDict") return make(Value::Kind::Dict);
     // TorchScript's pickler (torch::pickle_save) tags containers: restore_type_tag(value, type) and
     // build_{int,double,bool,tensor}list(list).
-    if (f == "torch.jit._pickle.restore_type_tag" || (callable->global.module == "torch.jit._pickle" &&
-                                                      callable->global.name.rfind("build_", 0) == 0)) {
+    if (f == "torch.jit._pickle.restore_type_tag" ||
+        (callable->global.module == "torch.jit._pickle" && callable->global.name.rfind("build_", 0) == 0)) {
       if (a.empty()) throw BadPickle("malformed " + f + " arguments");
       return a[0];
     }
@@ -380,9 +423,9 @@ class Unpickler {
 
   static torch::ScalarType storageType(const std::string& name) {
     static const std::map<std::string, torch::ScalarType> types = {
-        {"FloatStorage", torch::kFloat32}, {"DoubleStorage", torch::kFloat64}, {"HalfStorage", torch::kFloat16},
-        {"BFloat16Storage", torch::kBFloat16}, {"LongStorage", torch::kInt64}, {"IntStorage", torch::kInt32},
-        {"ShortStorage", torch::kInt16}, {"CharStorage", torch::kInt8}, {"ByteStorage", torch::kUInt8},
+        {"FloatStorage", torch::kFloat32},     {"DoubleStorage", torch::kFloat64}, {"HalfStorage", torch::kFloat16},
+        {"BFloat16Storage", torch::kBFloat16}, {"LongStorage", torch::kInt64},     {"IntStorage", torch::kInt32},
+        {"ShortStorage", torch::kInt16},       {"CharStorage", torch::kInt8},      {"ByteStorage", torch::kUInt8},
         {"BoolStorage", torch::kBool}};
     const auto it = types.find(name);
     if (it == types.end()) throw BadPickle("unsupported storage type " + name);
@@ -453,7 +496,8 @@ StateDict loadCheckpoint(const std::filesystem::path& file) {
   try {
     std::istringstream stream(bytes);
     caffe2::serialize::PyTorchStreamReader zip(&stream);
-    if (!zip.hasRecord("data.pkl")) throw checkpointError(file, "zip archive has no data.pkl: not a PyTorch checkpoint");
+    if (!zip.hasRecord("data.pkl"))
+      throw checkpointError(file, "zip archive has no data.pkl: not a PyTorch checkpoint");
     const auto crcs = zipCrcs(bytes);
     auto [data, size] = zip.getRecord("data.pkl");
     checkCrc(crcs, "data.pkl", data.get(), size);

@@ -62,7 +62,8 @@ std::vector<frontend::Keypoints> LearnedExtractor::extractBatch(const std::vecto
     const torch::Tensor kp = det[b].keypoints.to(torch::kCPU).to(torch::kFloat32).contiguous();
     const torch::Tensor sc = det[b].scores.to(torch::kCPU).to(torch::kFloat32).contiguous();
     const bool with_cov = det[b].covariances.defined();
-    const torch::Tensor cov = with_cov ? det[b].covariances.to(torch::kCPU).to(torch::kFloat32).contiguous() : torch::Tensor();
+    const torch::Tensor cov =
+        with_cov ? det[b].covariances.to(torch::kCPU).to(torch::kFloat32).contiguous() : torch::Tensor();
     const float* kp_p = kp.data_ptr<float>();
     const float* sc_p = sc.data_ptr<float>();
     const int64_t n = kp.size(0);
@@ -94,14 +95,17 @@ std::vector<frontend::Keypoints> LearnedExtractor::extractBatch(const std::vecto
     if (want_desc && !kept.empty()) {
       const torch::Tensor idx = torch::from_blob(kept.data(), {static_cast<int64_t>(kept.size())}, torch::kInt64)
                                     .to(det[b].keypoints.device());
-      const torch::Tensor d =
-          network_->describe(static_cast<int>(b), det[b].keypoints.index_select(0, idx)).to(torch::kCPU).to(torch::kFloat32).contiguous();
+      const torch::Tensor d = network_->describe(static_cast<int>(b), det[b].keypoints.index_select(0, idx))
+                                  .to(torch::kCPU)
+                                  .to(torch::kFloat32)
+                                  .contiguous();
       const int64_t dim = d.size(1);
       r.descriptors.resize(static_cast<Eigen::Index>(kept.size()), static_cast<Eigen::Index>(dim));
       const float* dp = d.data_ptr<float>();
       for (size_t i = 0; i < kept.size(); ++i)
         for (int64_t j = 0; j < dim; ++j)
-          r.descriptors(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = dp[static_cast<int64_t>(i) * dim + j];
+          r.descriptors(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) =
+              dp[static_cast<int64_t>(i) * dim + j];
     } else if (want_desc) {
       r.descriptors.resize(0, network_->descriptorDim());
     }

@@ -28,10 +28,11 @@ void registerLearnedExtractors() {
   static std::once_flag once;
   std::call_once(once, [] {
     // One line per model family.
-    frontend::registerExtractor("xfeat", [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
-      const auto file = requireModelFile(variant(o, "xfeat", "xfeat"), o.models_dir);
-      return std::make_unique<LearnedExtractor>(XFeat::fromFile(file), o);
-    });
+    frontend::registerExtractor("xfeat",
+                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+                                  const auto file = requireModelFile(variant(o, "xfeat", "xfeat"), o.models_dir);
+                                  return std::make_unique<LearnedExtractor>(XFeat::fromFile(file), o);
+                                });
     // superpoint: frontend::registerExtractor("superpoint", ...);   (SuperPoint helper)
     // aliked:     frontend::registerExtractor("aliked", ...);       (ALIKED helper; variants aliked-n16 ...)
     // raco:       frontend::registerExtractor("raco", ...);         (RaCo helper)

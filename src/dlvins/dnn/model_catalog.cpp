@@ -42,7 +42,8 @@ std::vector<ModelInfo> buildCatalog() {
     m.description = "SuperPoint v1 (DeTone et al. 2018), MagicLeap weights (non-commercial licence)";
     m.files = {"superpoint/superpoint_v1.pth", "superpoint_v1.pth"};
     m.url = "https://github.com/magicleap/SuperPointPretrainedNetwork/raw/master/weights/superpoint_v1.pth";
-    m.checks = {{"conv1a.weight", {64, 1, 3, 3}}, {"convPb.weight", {65, 256, 1, 1}}, {"convDb.weight", {256, 256, 1, 1}}};
+    m.checks = {
+        {"conv1a.weight", {64, 1, 3, 3}}, {"convPb.weight", {65, 256, 1, 1}}, {"convDb.weight", {256, 256, 1, 1}}};
     m.tensor_count = 24;
     m.element_count = 1300865;
     c.push_back(m);
@@ -59,7 +60,8 @@ std::vector<ModelInfo> buildCatalog() {
     m.files = {"xfeat/xfeat.pt", "xfeat.pt", "xfeat/xfeat_bnfused_from_onnx.pt"};
     m.url = "https://github.com/verlab/accelerated_features/raw/main/weights/xfeat.pt";
     m.checks = xfeatChecks();
-    m.sha256 = {{"xfeat/xfeat_bnfused_from_onnx.pt", "e2db5c867528e9f38bf5605b8400dc47132e94caf299db786ef38b9066cbafbe"}};
+    m.sha256 = {
+        {"xfeat/xfeat_bnfused_from_onnx.pt", "e2db5c867528e9f38bf5605b8400dc47132e94caf299db786ef38b9066cbafbe"}};
     c.push_back(m);
   }
   {
@@ -76,7 +78,8 @@ std::vector<ModelInfo> buildCatalog() {
     m.description = "LighterGlue for XFeat (verlab); the ONNX export holds only 3 of 6 layers";
     m.files = {"xfeat/xfeat-lighterglue.pt", "xfeat-lighterglue.pt", "xfeat/lighterglue_first3of6layers.onnx"};
     m.url = "https://github.com/verlab/accelerated_features/raw/main/weights/xfeat-lighterglue.pt";
-    m.sha256 = {{"xfeat/lighterglue_first3of6layers.onnx", "a721f366f54b20328fa98c799cc31478edb1c31f0c941528df3d363c3753760d"}};
+    m.sha256 = {
+        {"xfeat/lighterglue_first3of6layers.onnx", "a721f366f54b20328fa98c799cc31478edb1c31f0c941528df3d363c3753760d"}};
     c.push_back(m);
   }
   {
@@ -84,7 +87,8 @@ std::vector<ModelInfo> buildCatalog() {
     m.name = "anyloc-vlad";
     m.description = "AnyLoc VLAD vocabulary (DINOv2 ViT-G/14, layer 31 value, 32 clusters, urban)";
     m.files = {"anyloc_vlad/dinov2_vitg14_l31_value_c32/urban/c_centers.pt"};
-    m.url = "https://github.com/AnyLoc/Revisit-Anything (cache/vocabulary/dinov2_vitg14/l31_value_c32/urban/c_centers.pt)";
+    m.url =
+        "https://github.com/AnyLoc/Revisit-Anything (cache/vocabulary/dinov2_vitg14/l31_value_c32/urban/c_centers.pt)";
     m.format = "file";  // a bare tensor saved by a newer torch: sha256 only
     m.sha256 = {{"anyloc_vlad/dinov2_vitg14_l31_value_c32/urban/c_centers.pt",
                  "a684e571f05c85c804e7301547d8620c28ae759e824adb9ac88294b080feaba0"}};
@@ -197,8 +201,10 @@ ModelCheck verifyModel(const ModelInfo& model, const std::string& models_dir) {
   std::optional<std::string> expected;
   if (const auto it = model.sha256.find(normal(rel)); it != model.sha256.end()) expected = it->second;
   if (!expected) expected = listedSha256(root, rel);
-  if (!expected) r.sha256_status = "unknown";
-  else if (*expected == r.sha256) r.sha256_status = "match";
+  if (!expected)
+    r.sha256_status = "unknown";
+  else if (*expected == r.sha256)
+    r.sha256_status = "match";
   else {
     r.sha256_status = "MISMATCH";
     r.problems.push_back("sha256 differs from the known hash " + *expected);

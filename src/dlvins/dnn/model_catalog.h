@@ -24,14 +24,14 @@ struct TensorCheck {
 };
 
 struct ModelInfo {
-  std::string name;                ///< e.g. "xfeat", "aliked-n16"
-  std::string description;         ///< one line
-  std::vector<std::string> files;  ///< paths relative to a models root, tried in order
-  std::string url;                 ///< official download
-  std::string format = "torch";    ///< "torch" (zip checkpoint: keys are checked) or "onnx" (sha256 only)
-  std::vector<TensorCheck> checks; ///< tensors that must be present with these shapes
-  int tensor_count = 0;            ///< exact number of tensors, 0 = not checked
-  int64_t element_count = 0;       ///< total elements, 0 = not checked
+  std::string name;                           ///< e.g. "xfeat", "aliked-n16"
+  std::string description;                    ///< one line
+  std::vector<std::string> files;             ///< paths relative to a models root, tried in order
+  std::string url;                            ///< official download
+  std::string format = "torch";               ///< "torch" (zip checkpoint: keys are checked) or "onnx" (sha256 only)
+  std::vector<TensorCheck> checks;            ///< tensors that must be present with these shapes
+  int tensor_count = 0;                       ///< exact number of tensors, 0 = not checked
+  int64_t element_count = 0;                  ///< total elements, 0 = not checked
   std::map<std::string, std::string> sha256;  ///< known hashes by relative path (official or documented files)
 };
 
@@ -51,9 +51,9 @@ std::filesystem::path requireModelFile(const ModelInfo& model, const std::string
 struct ModelCheck {
   bool found = false;
   std::filesystem::path file;
-  bool ok = false;           ///< found and every check passed
-  std::string sha256;        ///< of the file
-  std::string sha256_status; ///< "match", "MISMATCH", or "unknown" (no known hash)
+  bool ok = false;            ///< found and every check passed
+  std::string sha256;         ///< of the file
+  std::string sha256_status;  ///< "match", "MISMATCH", or "unknown" (no known hash)
   int tensors = 0;
   int64_t elements = 0;
   std::vector<std::string> problems;  ///< human-readable failures

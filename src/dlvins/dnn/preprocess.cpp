@@ -49,10 +49,9 @@ torch::Tensor preprocess(const std::vector<const Image8U*>& images, const Prepro
     if (nw == 0 || nh == 0)
       throw InputError(fmt::format("image {}x{} is smaller than the model's {} px grid", w, h, grid), {"", 0, "image"});
     if (nw != w || nh != h)
-      x = F::interpolate(x, F::InterpolateFuncOptions()
-                                .size(std::vector<int64_t>{nh, nw})
-                                .mode(torch::kBilinear)
-                                .align_corners(false));
+      x = F::interpolate(
+          x,
+          F::InterpolateFuncOptions().size(std::vector<int64_t>{nh, nw}).mode(torch::kBilinear).align_corners(false));
     g.scale_x = static_cast<double>(w) / nw;
     g.scale_y = static_cast<double>(h) / nh;
   } else {  // ReplicatePadCentered

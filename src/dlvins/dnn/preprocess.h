@@ -16,8 +16,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
 #include <torch/types.h>
+#include <Eigen/Core>
 
 #include "dlvins/core/image.h"
 

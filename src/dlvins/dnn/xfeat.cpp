@@ -27,26 +27,33 @@ const std::vector<std::pair<std::string, std::vector<LayerSpec>>>& architecture(
     return LayerSpec{block + "." + std::to_string(idx), in, out, 1, 1, 0, false};
   };
   static const std::vector<std::pair<std::string, std::vector<LayerSpec>>> arch = {
-      {"block1", {basic("block1", 0, 1, 4, 3, 1), basic("block1", 1, 4, 8, 3, 2), basic("block1", 2, 8, 8, 3, 1),
-                  basic("block1", 3, 8, 24, 3, 2)}},
+      {"block1",
+       {basic("block1", 0, 1, 4, 3, 1), basic("block1", 1, 4, 8, 3, 2), basic("block1", 2, 8, 8, 3, 1),
+        basic("block1", 3, 8, 24, 3, 2)}},
       {"block2", {basic("block2", 0, 24, 24, 3, 1), basic("block2", 1, 24, 24, 3, 1)}},
-      {"block3", {basic("block3", 0, 24, 64, 3, 2), basic("block3", 1, 64, 64, 3, 1), basic("block3", 2, 64, 64, 1, 1)}},
-      {"block4", {basic("block4", 0, 64, 64, 3, 2), basic("block4", 1, 64, 64, 3, 1), basic("block4", 2, 64, 64, 3, 1)}},
-      {"block5", {basic("block5", 0, 64, 128, 3, 2), basic("block5", 1, 128, 128, 3, 1),
-                  basic("block5", 2, 128, 128, 3, 1), basic("block5", 3, 128, 64, 1, 1)}},
-      {"block_fusion", {basic("block_fusion", 0, 64, 64, 3, 1), basic("block_fusion", 1, 64, 64, 3, 1),
-                        plain("block_fusion", 2, 64, 64)}},
-      {"heatmap_head", {basic("heatmap_head", 0, 64, 64, 1, 1), basic("heatmap_head", 1, 64, 64, 1, 1),
-                        plain("heatmap_head", 2, 64, 1)}},
-      {"keypoint_head", {basic("keypoint_head", 0, 64, 64, 1, 1), basic("keypoint_head", 1, 64, 64, 1, 1),
-                         basic("keypoint_head", 2, 64, 64, 1, 1), plain("keypoint_head", 3, 64, 65)}},
+      {"block3",
+       {basic("block3", 0, 24, 64, 3, 2), basic("block3", 1, 64, 64, 3, 1), basic("block3", 2, 64, 64, 1, 1)}},
+      {"block4",
+       {basic("block4", 0, 64, 64, 3, 2), basic("block4", 1, 64, 64, 3, 1), basic("block4", 2, 64, 64, 3, 1)}},
+      {"block5",
+       {basic("block5", 0, 64, 128, 3, 2), basic("block5", 1, 128, 128, 3, 1), basic("block5", 2, 128, 128, 3, 1),
+        basic("block5", 3, 128, 64, 1, 1)}},
+      {"block_fusion",
+       {basic("block_fusion", 0, 64, 64, 3, 1), basic("block_fusion", 1, 64, 64, 3, 1),
+        plain("block_fusion", 2, 64, 64)}},
+      {"heatmap_head",
+       {basic("heatmap_head", 0, 64, 64, 1, 1), basic("heatmap_head", 1, 64, 64, 1, 1),
+        plain("heatmap_head", 2, 64, 1)}},
+      {"keypoint_head",
+       {basic("keypoint_head", 0, 64, 64, 1, 1), basic("keypoint_head", 1, 64, 64, 1, 1),
+        basic("keypoint_head", 2, 64, 64, 1, 1), plain("keypoint_head", 3, 64, 65)}},
       {"skip1", {plain("skip1", 1, 1, 24)}},
   };
   return arch;
 }
 
-constexpr double kBnEps = 1e-5;       // nn.BatchNorm2d default
-constexpr double kNormEps = 1e-5;     // nn.InstanceNorm2d default
+constexpr double kBnEps = 1e-5;    // nn.BatchNorm2d default
+constexpr double kNormEps = 1e-5;  // nn.InstanceNorm2d default
 constexpr float kNmsThreshold = 0.05f;
 constexpr int kNmsKernel = 5;
 
@@ -111,15 +118,24 @@ XFeat::XFeat(const StateDict& weights, const std::filesystem::path& file) {
         throw InputError("non-finite weights", {file.string(), 0, l.prefix});
       convs.push_back(std::move(c));
     }
-    if (block == "block1") block1_ = std::move(convs);
-    else if (block == "block2") block2_ = std::move(convs);
-    else if (block == "block3") block3_ = std::move(convs);
-    else if (block == "block4") block4_ = std::move(convs);
-    else if (block == "block5") block5_ = std::move(convs);
-    else if (block == "block_fusion") fusion_ = std::move(convs);
-    else if (block == "heatmap_head") heat_head_ = std::move(convs);
-    else if (block == "keypoint_head") kp_head_ = std::move(convs);
-    else skip_ = std::move(convs.front());
+    if (block == "block1")
+      block1_ = std::move(convs);
+    else if (block == "block2")
+      block2_ = std::move(convs);
+    else if (block == "block3")
+      block3_ = std::move(convs);
+    else if (block == "block4")
+      block4_ = std::move(convs);
+    else if (block == "block5")
+      block5_ = std::move(convs);
+    else if (block == "block_fusion")
+      fusion_ = std::move(convs);
+    else if (block == "heatmap_head")
+      heat_head_ = std::move(convs);
+    else if (block == "keypoint_head")
+      kp_head_ = std::move(convs);
+    else
+      skip_ = std::move(convs.front());
   }
 }
 
@@ -261,7 +277,8 @@ std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_desc
     auto scores = (k_heat * rel).view({-1});
     // The official code marks the (0, 0) padding rows of its batched tensor with -1; a genuine
     // peak at (0, 0) gets the same treatment to match it.
-    scores = torch::where(yx.select(1, 0).eq(0).logical_and(yx.select(1, 1).eq(0)), torch::full_like(scores, -1.0f), scores);
+    scores =
+        torch::where(yx.select(1, 0).eq(0).logical_and(yx.select(1, 1).eq(0)), torch::full_like(scores, -1.0f), scores);
     const auto order = std::get<1>(scores.sort(/*stable=*/true, 0, /*descending=*/true));
     auto sorted = scores.index_select(0, order);
     const auto valid = (sorted > 0).sum().item<int64_t>();

@@ -31,9 +31,7 @@ class XFeat final : public KeypointNetwork {
   static std::unique_ptr<XFeat> fromFile(const std::filesystem::path& file);
 
   std::string name() const override { return "xfeat"; }
-  PreprocessSpec preprocessing() const override {
-    return {1, 8, 32, OfficialPreprocess::ResizeToGrid};
-  }
+  PreprocessSpec preprocessing() const override { return {1, 8, 32, OfficialPreprocess::ResizeToGrid}; }
   int descriptorDim() const override { return 64; }
   void to(const torch::Device& device) override;
   std::vector<Detections> detect(const torch::Tensor& batch, bool with_descriptors) override;

@@ -79,7 +79,8 @@ TEST(Checkpoint, XFeatExportLoads) {
   for (const auto& [k, v] : d)
     if (v.dim() == 4) ++convs;
   EXPECT_EQ(convs, 27);
-  EXPECT_EQ(dlvins::dnn::requireTensor(d, "keypoint_head.3.weight", {65, 64, 1, 1}, "x").scalar_type(), torch::kFloat32);
+  EXPECT_EQ(dlvins::dnn::requireTensor(d, "keypoint_head.3.weight", {65, 64, 1, 1}, "x").scalar_type(),
+            torch::kFloat32);
 }
 
 TEST(Checkpoint, SaveLoadRoundTripKeepsDtypesShapesAndViews) {
@@ -87,7 +88,7 @@ TEST(Checkpoint, SaveLoadRoundTripKeepsDtypesShapesAndViews) {
   StateDict d;
   d["a"] = torch::arange(12, torch::kFloat32).view({3, 4});
   d["b"] = torch::arange(24, torch::kFloat64).view({2, 3, 4}).transpose(0, 2);  // not contiguous
-  d["c"] = torch::tensor(int64_t{7});                                            // 0-dim (num_batches_tracked)
+  d["c"] = torch::tensor(int64_t{7});                                           // 0-dim (num_batches_tracked)
   d["d"] = torch::tensor({1, 0, 1}, torch::kUInt8).to(torch::kBool);
   d["e"] = torch::arange(5, torch::kInt32);
   dlvins::dnn::saveCheckpoint(d, dir / "x.pt");
@@ -127,7 +128,7 @@ std::string handPickle() {
   p += "ctorch\nFloatStorage\n"s;
   u("0");
   u("cpu");
-  p += "K\x06tQq\x03"s;                          // persistent id -> storage, memo 3
+  p += "K\x06tQq\x03"s;                           // persistent id -> storage, memo 3
   p += "K\x00K\x02K\x03\x86K\x03K\x01\x86\x89"s;  // offset 0, size (2,3), stride (3,1), False
   od();
   p += "tRr\x04\x00\x00\x00"s;  // LONG_BINPUT 4

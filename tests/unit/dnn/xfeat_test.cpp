@@ -3,11 +3,11 @@
 #include <algorithm>
 #include <random>
 
+#include <c10/core/InferenceMode.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <c10/core/InferenceMode.h>
-#include <opencv2/calib3d.hpp>
 #include <torch/cuda.h>
+#include <opencv2/calib3d.hpp>
 
 #include "dlvins/camera/camera_yaml.h"
 #include "dlvins/core/error.h"
@@ -39,7 +39,8 @@ Image8U ramp(int w, int h) {
   im.height = h;
   im.pixels.resize(static_cast<size_t>(w) * h);
   for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) im.pixels[static_cast<size_t>(y) * w + x] = static_cast<uint8_t>((x * 7 + y * 13) % 256);
+    for (int x = 0; x < w; ++x)
+      im.pixels[static_cast<size_t>(y) * w + x] = static_cast<uint8_t>((x * 7 + y * 13) % 256);
   return im;
 }
 
@@ -47,10 +48,14 @@ dlvins::dnn::StateDict randomXFeatWeights(uint64_t seed) {
   torch::manual_seed(seed);
   dlvins::dnn::StateDict d;
   for (auto& [k, s] : XFeat::parameterShapes()) {
-    if (k.find("running_mean") != std::string::npos) d[k] = torch::zeros(s);
-    else if (k.find("running_var") != std::string::npos) d[k] = torch::ones(s);
-    else if (s.size() == 4) d[k] = torch::randn(s) * std::sqrt(2.0 / static_cast<double>(s[1] * s[2] * s[3]));
-    else d[k] = torch::zeros(s);
+    if (k.find("running_mean") != std::string::npos)
+      d[k] = torch::zeros(s);
+    else if (k.find("running_var") != std::string::npos)
+      d[k] = torch::ones(s);
+    else if (s.size() == 4)
+      d[k] = torch::randn(s) * std::sqrt(2.0 / static_cast<double>(s[1] * s[2] * s[3]));
+    else
+      d[k] = torch::zeros(s);
   }
   return d;
 }
@@ -85,7 +90,8 @@ TEST(Preprocess, ThreeChannelsReplicateGrey) {
 TEST(Preprocess, OfficialXFeatResizesTo736x480) {
   const Image8U im = ramp(752, 480);
   InputGeometry g;
-  const auto x = dlvins::dnn::preprocess({&im}, XFeat(randomXFeatWeights(1), "x").preprocessing(), true, torch::kCPU, g);
+  const auto x =
+      dlvins::dnn::preprocess({&im}, XFeat(randomXFeatWeights(1), "x").preprocessing(), true, torch::kCPU, g);
   ASSERT_EQ(x.sizes(), (std::vector<int64_t>{1, 1, 480, 736}));
   EXPECT_DOUBLE_EQ(g.scale_x, 752.0 / 736.0);
   EXPECT_DOUBLE_EQ(g.scale_y, 1.0);
@@ -247,7 +253,8 @@ double epipolarInliers(const Keypoints& k0, const Keypoints& k1, const std::vect
   int good = 0;
   for (const auto& [i, j] : m) {
     Eigen::Vector3d b0, b1;
-    if (!c0.model->unproject(k0.px[static_cast<size_t>(i)], b0) || !c1.model->unproject(k1.px[static_cast<size_t>(j)], b1))
+    if (!c0.model->unproject(k0.px[static_cast<size_t>(i)], b0) ||
+        !c1.model->unproject(k1.px[static_cast<size_t>(j)], b1))
       continue;
     const Eigen::Vector3d l = E * (b0 / b0.z());
     const double d = std::abs((b1 / b1.z()).dot(l)) / l.head<2>().norm();
@@ -357,8 +364,10 @@ int fundamentalInliers(const Keypoints& a, const Keypoints& b) {
   const auto m = mutualNN(a, b);
   std::vector<cv::Point2f> pa, pb;
   for (const auto& [i, j] : m) {
-    pa.emplace_back(static_cast<float>(a.px[static_cast<size_t>(i)].x()), static_cast<float>(a.px[static_cast<size_t>(i)].y()));
-    pb.emplace_back(static_cast<float>(b.px[static_cast<size_t>(j)].x()), static_cast<float>(b.px[static_cast<size_t>(j)].y()));
+    pa.emplace_back(static_cast<float>(a.px[static_cast<size_t>(i)].x()),
+                    static_cast<float>(a.px[static_cast<size_t>(i)].y()));
+    pb.emplace_back(static_cast<float>(b.px[static_cast<size_t>(j)].x()),
+                    static_cast<float>(b.px[static_cast<size_t>(j)].y()));
   }
   if (pa.size() < 8) return 0;
   cv::setRNGSeed(1);
@@ -375,7 +384,8 @@ TEST(XFeatReal, KeypointsRepeatOnConsecutiveFrames) {
   auto random = makeXFeat("letterbox", true);
   const auto f = frames("cam0");
   for (int gap : {1, 4}) {
-    const Image8U a = dlvins::io::readGrayImage(f[300]), b = dlvins::io::readGrayImage(f[300 + static_cast<size_t>(gap)]);
+    const Image8U a = dlvins::io::readGrayImage(f[300]),
+                  b = dlvins::io::readGrayImage(f[300 + static_cast<size_t>(gap)]);
     const int it = fundamentalInliers(trained->extract(a, 512, nullptr), trained->extract(b, 512, nullptr));
     const int ir = fundamentalInliers(random->extract(a, 512, nullptr), random->extract(b, 512, nullptr));
     std::printf("frames 300->%d, 512 keypoints: RANSAC-F inlier matches trained %d, random %d\n", 300 + gap, it, ir);
