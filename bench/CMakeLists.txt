@@ -12,3 +12,7 @@ if(DLVINS_JEMALLOC)
   target_link_libraries(aliked_bench PRIVATE ${DLVINS_JEMALLOC})
   target_compile_definitions(aliked_bench PRIVATE DLVINS_WITH_JEMALLOC=1)
 endif()
+
+add_executable(xfeat_bench xfeat_bench.cpp)
+target_link_libraries(xfeat_bench PRIVATE dlvins::dnn dlvins::io dlvins_warnings)
+target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

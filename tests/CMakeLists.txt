@@ -83,3 +83,7 @@ if(DLVINS_JEMALLOC)
   target_link_libraries(dnn_aliked_test PRIVATE ${DLVINS_JEMALLOC})
   target_compile_definitions(dnn_aliked_test PRIVATE DLVINS_WITH_JEMALLOC=1)
 endif()
+
+dlvins_test(dnn_test
+  SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp
+  DEPS dlvins::dnn dlvins::io dlvins::camera opencv_core opencv_calib3d)
