@@ -73,8 +73,9 @@ void registerRun(CLI::App& app) {
   cmd->add_option("--configs-dir", a->configs_dir, "where configs/ lives (default: the source tree's, or $DLVINS_CONFIG_DIR)");
   cmd->add_flag("--list-options", a->list_options, "print every option with its composed value and exit");
   cmd->add_flag("--sequential", a->sequential_flag,
-                "run every stage on the caller's thread (default: front-end and estimator on two threads; the "
-                "result is the same either way)");
+                "run every stage on the caller's thread without the solver's time cap: the same output on every "
+                "run and machine (default: front-end and estimator on two threads, solves capped at "
+                "estimator.max_solver_time_s)");
   cmd->callback([a] { runRun(*a); });
 }
 

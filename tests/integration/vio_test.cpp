@@ -8,6 +8,7 @@
 #include "dlvins/core/so3.h"
 #include "dlvins/eval/ate.h"
 #include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/io/image_io.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/runner.h"
 #include "dlvins/sim/sequence_writer.h"
@@ -31,9 +32,12 @@ void simulateHandheld(const fs::path& dir, std::uint64_t seed) {
 TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
   const fs::path dir = t::makeTempDir("vio");
   simulateHandheld(dir, 3);
-  const RunResult r = runPipeline(dir / "seq", {});
+  // One thread or two: the estimator sees the same events in the same order, so the same poses
+  // (without the solver's time cap, which a sequential run drops as well).
+  RunOptions threaded;
+  threaded.estimator.max_solver_time_s = 0.0;
+  const RunResult r = runPipeline(dir / "seq", threaded);
   writeRunOutputs(r, dir / "out");
-  // One thread or two: the estimator sees the same events in the same order, so the same poses.
   RunOptions sequential;
   sequential.sequential = true;
   const RunResult s = runPipeline(dir / "seq", sequential);
@@ -150,6 +154,42 @@ TEST(MonoVio, SimulatedHandheldInitializesWithScaleAndGravityThenStaysWithinOneP
   ::testing::Test::RecordProperty("init_scale_error", std::to_string(std::abs(early.scale - 1.0)));
   ::testing::Test::RecordProperty("init_gravity_error_deg", std::to_string(gravity_deg));
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+}
+
+TEST(StereoVio, LosingTheImagesResetsAndReinitializes) {
+  // Half a second of black frames in the middle: no tracks, so the estimator must notice, reset
+  // and initialize again once images return, never crash or keep a drifting state.
+  const fs::path dir = t::makeTempDir("vio");
+  simulateHandheld(dir, 4);
+  Image8U black;
+  black.width = 752;
+  black.height = 480;
+  black.pixels.assign(752 * 480, 0);
+  int blanked = 0;
+  for (const char* cam : {"cam0", "cam1"})
+    for (const auto& e : fs::directory_iterator(dir / "seq/mav0" / cam / "data")) {
+      const Timestamp stamp = std::stoll(e.path().stem().string());
+      const Timestamp rel = stamp - 1'500'000'000'000'000'000;  // the simulator's first stamp
+      if (rel >= 6'000'000'000 && rel < 6'500'000'000) {
+        io::writePng(black, e.path());
+        ++blanked;
+      }
+    }
+  ASSERT_EQ(blanked, 20);
+  const RunResult r = runPipeline(dir / "seq", {});
+  ASSERT_GE(r.failures, 1);
+  EXPECT_NE(r.reset_reasons.front().find("too few tracked landmarks"), std::string::npos) << r.reset_reasons.front();
+  // Estimates before the gap and again after it.
+  std::size_t before = 0, after = 0;
+  for (const Timestamp t_ns : r.odometry.stamps) {
+    const Timestamp rel = t_ns - 1'500'000'000'000'000'000;
+    before += rel < 6'000'000'000;
+    after += rel > 8'000'000'000;
+  }
+  EXPECT_GT(before, 80u);
+  EXPECT_GT(after, 60u) << "re-initialized within 1.5 s of the images' return";
+  writeRunOutputs(r, dir / "out");
+  EXPECT_TRUE(fs::exists(dir / "out/estimator_metrics.csv"));
 }
 
 TEST(MonoVio, RealEurocClipRunsAndTracksTheGroundTruth) {

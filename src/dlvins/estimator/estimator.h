@@ -32,7 +32,7 @@ struct EstimatorOptions {
   double pixel_sigma = 1.5;           ///< reprojection noise [px on focal_px]
   double huber_threshold = 1.0;       ///< on whitened reprojection residuals
   int max_iterations = 8;             ///< per solve
-  double max_solver_time_s = 0.0;     ///< 0 = no time cap (deterministic)
+  double max_solver_time_s = 0.04;    ///< per solve [s]; 0 = none (runs repeat exactly)
   double outlier_threshold_px = 3.0;  ///< mean reprojection error that removes a landmark
   Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
   imu::PreintegrationOptions imu;

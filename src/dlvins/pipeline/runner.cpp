@@ -54,7 +54,11 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   override_with(noise.gyro_random_walk, o.imu_noise.gyro_random_walk);
   override_with(noise.accel_noise_density, o.imu_noise.accel_noise_density);
   override_with(noise.accel_random_walk, o.imu_noise.accel_random_walk);
-  estimator::Estimator estimator(reader.cameras(), noise, o.estimator);
+  estimator::EstimatorOptions estimator_options = o.estimator;
+  // A time cap makes the result depend on the machine's load: a sequential run is the
+  // reproducible one, capped by iterations only.
+  if (o.sequential) estimator_options.max_solver_time_s = 0.0;
+  estimator::Estimator estimator(reader.cameras(), noise, estimator_options);
   RunResult r;
   TimingRecorder timing;
   r.odometry.source = "dlvins";
@@ -145,7 +149,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk, xfeat_lk, superpoint_lk, aliked_lk, raco_lk)");
   r.add("mode", &o.mode, "mono or stereo");
-  r.add("sequential", &o.sequential, "all stages on one thread");
+  r.add("sequential", &o.sequential, "all stages on one thread, no solver time cap: the same output every run");
   r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
   r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
   r.add("reader.stride", &o.reader.stride, "use every n-th frame");
@@ -170,7 +174,7 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("imu.accel_random_walk", &o.imu_noise.accel_random_walk, "[m/s^3/sqrt(Hz)], 0 = the dataset's");
   r.add("estimator.window_size", &o.estimator.window_size, "keyframes in the window");
   r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
-  r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none (deterministic)");
+  r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none; --sequential runs without it");
   r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
   r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "Huber threshold (whitened)");
   r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");

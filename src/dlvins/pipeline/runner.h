@@ -28,7 +28,7 @@ struct RunOptions {
   /// IMU noise densities used by the estimator; 0 = the dataset's imu0/sensor.yaml value. Real
   /// IMUs are usually run with inflated values (VINS-Fusion's EuRoC file: 0.01, 1e-4, 0.1, 1e-3).
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
-  bool sequential = false;          ///< everything on the caller's thread
+  bool sequential = false;          ///< everything on the caller's thread, no solver time cap (reproducible)
   std::size_t queue_capacity = 16;  ///< front-end -> estimator events in flight
 };
 
