@@ -67,6 +67,13 @@ if(DLVINS_JEMALLOC)
   target_link_libraries(vio_test PRIVATE ${DLVINS_JEMALLOC})
 endif()
 
+dlvins_test(learned_vio_test
+  SOURCES integration/learned_vio_test.cpp
+  DEPS dlvins::pipeline dlvins::eval)
+if(DLVINS_JEMALLOC)
+  target_link_libraries(learned_vio_test PRIVATE ${DLVINS_JEMALLOC})
+endif()
+
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
   DEPS dlvins::config dlvins::pipeline)
@@ -76,7 +83,7 @@ dlvins_test(dnn_superpoint_test
   DEPS dlvins::dnn)
 
 dlvins_test(dnn_aliked_test
-  SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp
+  SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp unit/dnn/learned_extractors_test.cpp
   DEPS dlvins::dnn dlvins::camera dlvins::io)
 # Full-resolution networks allocate large maps per pass: keep freed pages, as the CLI does.
 if(DLVINS_JEMALLOC)

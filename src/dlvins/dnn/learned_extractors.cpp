@@ -7,6 +7,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractor.h"
 #include "dlvins/dnn/model_catalog.h"
+#include "dlvins/dnn/network_adapters.h"
 #include "dlvins/dnn/xfeat.h"
 #include "dlvins/frontend/extractor.h"
 
@@ -33,9 +34,29 @@ void registerLearnedExtractors() {
                                   const auto file = requireModelFile(variant(o, "xfeat", "xfeat"), o.models_dir);
                                   return std::make_unique<LearnedExtractor>(XFeat::fromFile(file), o);
                                 });
-    // superpoint: frontend::registerExtractor("superpoint", ...);   (SuperPoint helper)
-    // aliked:     frontend::registerExtractor("aliked", ...);       (ALIKED helper; variants aliked-n16 ...)
-    // raco:       frontend::registerExtractor("raco", ...);         (RaCo helper)
+    frontend::registerExtractor("superpoint",
+                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+                                  const auto file =
+                                      requireModelFile(variant(o, "superpoint", "superpoint"), o.models_dir);
+                                  return std::make_unique<LearnedExtractor>(makeSuperPointNetwork(file), o);
+                                });
+    // Default variant: aliked-n16 (the official / LightGlue default); configs/frontends/aliked_lk.yaml
+    // picks aliked-t16, the fastest, for tracking.
+    frontend::registerExtractor("aliked",
+                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+                                  const ModelInfo& m = variant(o, "aliked-n16", "aliked");
+                                  const auto file = requireModelFile(m, o.models_dir);
+                                  return std::make_unique<LearnedExtractor>(makeAlikedNetwork(m.name, file), o);
+                                });
+    // RaCo's descriptors are ALIKED-n16's (needed only when descriptors are requested).
+    frontend::registerExtractor("raco",
+                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+                                  const auto file = requireModelFile(variant(o, "raco", "raco"), o.models_dir);
+                                  const auto describer = o.descriptors
+                                                             ? requireModelFile(modelInfo("aliked-n16"), o.models_dir)
+                                                             : std::filesystem::path();
+                                  return std::make_unique<LearnedExtractor>(makeRacoNetwork(file, describer), o);
+                                });
   });
 }
 

@@ -7,7 +7,9 @@
 #include <fmt/ranges.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/aliked.h"
 #include "dlvins/dnn/checkpoint.h"
+#include "dlvins/dnn/raco.h"
 #include "dlvins/dnn/sha256.h"
 #include "dlvins/dnn/xfeat.h"
 
@@ -28,6 +30,7 @@ ModelInfo aliked(const std::string& variant, int64_t elements, const std::string
   m.description = "ALIKED " + variant + " (Zhao et al. 2023), official checkpoint";
   m.files = {"aliked/aliked-" + variant + ".pth", "aliked-" + variant + ".pth"};
   m.url = "https://github.com/Shiaoming/ALIKED/raw/main/models/aliked-" + variant + ".pth";
+  for (const auto& t : alikedTensorSpecs(alikedConfig(m.name))) m.checks.push_back({t.key, t.shape});
   m.tensor_count = 76;
   m.element_count = elements;
   m.sha256 = {{"aliked/aliked-" + variant + ".pth", sha}};
@@ -70,6 +73,8 @@ std::vector<ModelInfo> buildCatalog() {
     m.description = "RaCo (cvg), official checkpoint";
     m.files = {"raco/raco.pth", "raco.pth"};
     m.url = "https://github.com/cvg/RaCo/releases (v1.0.0 asset raco.pth)";
+    // The official file holds RaCo in `self.model` (prefix "model."); the ranker head is optional.
+    for (const auto& t : racoTensorSpecs(false)) m.checks.push_back({"model." + t.key, t.shape});
     c.push_back(m);
   }
   {
