@@ -3,6 +3,7 @@
 // reset, most frames with a pose, and an ATE (SE(3)-aligned, 50 ms association) that a working VIO
 // reaches easily here (the GFTT front-end reaches ~0.005 m stereo / ~0.01 m mono, VINS-Fusion 0.006 m).
 
+#include <cstdio>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,8 @@ void runClip(const std::string& frontend, const std::string& mode) {
       eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, ao);
   EXPECT_FALSE(ate.failed) << ate.failure_reason;
   EXPECT_LT(ate.stats.rmse, 0.03);
+  std::printf("%s %s: %zu poses, %d resets, ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), r.odometry.size(),
+              r.failures, ate.stats.rmse);
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
 }
 
