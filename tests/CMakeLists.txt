@@ -3,6 +3,15 @@ target_include_directories(dlvins_test_support PUBLIC ${PROJECT_SOURCE_DIR}/test
 target_compile_definitions(dlvins_test_support PUBLIC DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(dlvins_test_support PUBLIC GTest::gtest)
 
+# Whole pipelines and full-resolution networks allocate large buffers per frame: link the
+# caching allocator with the CLI's settings (see apps/dlvins/main.cpp).
+function(dlvins_use_jemalloc target)
+  if(DLVINS_JEMALLOC)
+    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support/jemalloc_conf.cpp)
+    target_link_libraries(${target} PRIVATE ${DLVINS_JEMALLOC})
+  endif()
+endfunction()
+
 dlvins_test(core_test
   SOURCES unit/core/timestamp_test.cpp unit/core/lie_test.cpp unit/core/timing_test.cpp
   DEPS dlvins::core)
@@ -62,17 +71,12 @@ dlvins_test(init_test
 dlvins_test(vio_test
   SOURCES integration/vio_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval)
-# The end-to-end runs allocate per frame: link the caching allocator as the CLI does.
-if(DLVINS_JEMALLOC)
-  target_link_libraries(vio_test PRIVATE ${DLVINS_JEMALLOC})
-endif()
+dlvins_use_jemalloc(vio_test)
 
 dlvins_test(learned_vio_test
   SOURCES integration/learned_vio_test.cpp
   DEPS dlvins::pipeline dlvins::eval)
-if(DLVINS_JEMALLOC)
-  target_link_libraries(learned_vio_test PRIVATE ${DLVINS_JEMALLOC})
-endif()
+dlvins_use_jemalloc(learned_vio_test)
 
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
@@ -81,16 +85,14 @@ dlvins_test(config_test
 dlvins_test(dnn_superpoint_test
   SOURCES unit/dnn/superpoint_test.cpp
   DEPS dlvins::dnn)
+dlvins_use_jemalloc(dnn_superpoint_test)
 
 dlvins_test(dnn_aliked_test
   SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp unit/dnn/learned_extractors_test.cpp
   DEPS dlvins::dnn dlvins::camera dlvins::io)
-# Full-resolution networks allocate large maps per pass: keep freed pages, as the CLI does.
-if(DLVINS_JEMALLOC)
-  target_link_libraries(dnn_aliked_test PRIVATE ${DLVINS_JEMALLOC})
-  target_compile_definitions(dnn_aliked_test PRIVATE DLVINS_WITH_JEMALLOC=1)
-endif()
+dlvins_use_jemalloc(dnn_aliked_test)
 
 dlvins_test(dnn_test
   SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp
   DEPS dlvins::dnn dlvins::io dlvins::camera opencv_core opencv_calib3d)
+dlvins_use_jemalloc(dnn_test)

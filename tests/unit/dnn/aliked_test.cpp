@@ -21,13 +21,6 @@
 #include "dlvins/io/image_io.h"
 #include "support/test_paths.h"
 
-#ifdef DLVINS_WITH_JEMALLOC
-// jemalloc's options (as the CLI sets them): keep freed pages instead of returning them.
-extern "C" {
-const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
-}
-#endif
-
 namespace dlvins::dnn {
 namespace {
 
