@@ -33,12 +33,23 @@ bench: build
 	  echo "== XFeat keypoints on EuRoC cam0 (752x480, 400 frames, 256 keypoints, no descriptors, 1 thread as in xfeat_lk)"; \
 	  $(BUILD_DIR)/dlvins bench extract --extractor xfeat --images ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data \
 	    --frames 400 --max-keypoints 256 --no-descriptors --threads 1 --json build/bench/xfeat_extract.json; \
+	  echo "== ALIKED-T16 keypoints on EuRoC cam0 (as in aliked_lk), 2 threads"; \
+	  $(BUILD_DIR)/dlvins bench extract --extractor aliked --model aliked-t16 --images ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data \
+	    --frames 100 --max-keypoints 256 --no-descriptors --threads 2 --json build/bench/aliked_t16_extract.json; \
 	else echo "== skipping the XFeat benchmark: ../shared/data/euroc_MH_01_easy_clip not found"; fi
 	@echo "== stereo VIO on the real EuRoC clip (400 frames); ATE with max-diff 0.05 s"
 	$(BUILD_DIR)/dlvins run --dataset ../shared/data/euroc_MH_01_easy_clip --out build/bench/run_mh01_clip
 	$(BUILD_DIR)/dlvins eval ate --gt ../shared/data/euroc_gt_tum/MH_01_easy.txt --est build/bench/run_mh01_clip/odometry.tum --max-diff 0.05
+	@echo "== mono VIO on the real EuRoC clip"
+	$(BUILD_DIR)/dlvins run --dataset ../shared/data/euroc_MH_01_easy_clip --mode mono --out build/bench/run_mh01_clip_mono
+	$(BUILD_DIR)/dlvins eval ate --gt ../shared/data/euroc_gt_tum/MH_01_easy.txt --est build/bench/run_mh01_clip_mono/odometry.tum --max-diff 0.05
 	@echo "== simulate: 60 s stereo sequence (1,200 stereo pairs), target < 60 s on 2 cores"
 	/usr/bin/time -f "simulate wall %e s, peak RSS %M KiB" $(BUILD_DIR)/dlvins simulate --preset handheld --duration 60 --out build/bench/sim_handheld_60s
+	@echo "== VIO on the simulated 60 s hand-held sequence, stereo then mono (targets: 0.5 % / 1 % of the path)"
+	$(BUILD_DIR)/dlvins run --dataset build/bench/sim_handheld_60s --out build/bench/run_sim_stereo
+	$(BUILD_DIR)/dlvins eval ate --gt build/bench/sim_handheld_60s/mav0/state_groundtruth_estimate0/data.csv --est build/bench/run_sim_stereo/odometry.tum
+	$(BUILD_DIR)/dlvins run --dataset build/bench/sim_handheld_60s --mode mono --out build/bench/run_sim_mono
+	$(BUILD_DIR)/dlvins eval ate --gt build/bench/sim_handheld_60s/mav0/state_groundtruth_estimate0/data.csv --est build/bench/run_sim_mono/odometry.tum
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
