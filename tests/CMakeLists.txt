@@ -68,14 +68,17 @@ dlvins_test(init_test
   SOURCES unit/init/visual_inertial_alignment_test.cpp unit/init/mono_sfm_test.cpp
   DEPS dlvins::init dlvins::sim)
 
+add_library(dlvins_clip_checks STATIC support/clip_checks.cpp)
+target_link_libraries(dlvins_clip_checks PUBLIC dlvins_test_support dlvins::pipeline dlvins::eval GTest::gtest)
+
 dlvins_test(vio_test
   SOURCES integration/vio_test.cpp
-  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(vio_test)
 
 dlvins_test(learned_vio_test
   SOURCES integration/learned_vio_test.cpp
-  DEPS dlvins::pipeline dlvins::eval)
+  DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(learned_vio_test)
 
 dlvins_test(config_test

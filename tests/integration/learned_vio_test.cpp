@@ -9,9 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "dlvins/eval/ate.h"
-#include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/runner.h"
+#include "support/clip_checks.h"
 #include "support/test_paths.h"
 
 namespace dlvins::pipeline {
@@ -19,31 +18,13 @@ namespace {
 
 namespace t = dlvins::testing;
 
-RunOptions shippedOptions(const std::string& frontend, const std::string& mode) {
-  RunOptions o;
-  composeRunOptions(o, t::sourceDir() / "configs", "euroc", {}, {"frontend=" + frontend, "mode=" + mode});
-  o.extractor.models_dir = (t::sharedDir() / "models").string();
-  return o;
-}
-
 void runClip(const std::string& frontend, const std::string& mode) {
   DLVINS_REQUIRE_SHARED();
-  const RunOptions o = shippedOptions(frontend, mode);
+  const RunOptions o = t::shippedOptions(frontend, mode);
   ASSERT_EQ(o.frontend, frontend);
   ASSERT_EQ(o.mode, mode);
-  const RunResult r = runPipeline(t::sharedDir() / "data/euroc_MH_01_easy_clip", o);
-  EXPECT_EQ(r.frames_in, 400u);
-  EXPECT_GE(r.odometry.size(), 300u);
-  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
-  eval::AteOptions ao;
-  ao.association.max_diff_s = 0.05;
-  const eval::AteResult ate =
-      eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, ao);
-  EXPECT_FALSE(ate.failed) << ate.failure_reason;
-  EXPECT_LT(ate.stats.rmse, 0.03);
-  std::printf("%s %s: %zu poses, %d resets, ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), r.odometry.size(),
-              r.failures, ate.stats.rmse);
-  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+  const double ate = t::expectClipTracked(o, 0.03);
+  std::printf("%s %s: ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), ate);
 }
 
 TEST(LearnedVio, AlikedLkStereo) { runClip("aliked_lk", "stereo"); }

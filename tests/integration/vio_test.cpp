@@ -12,6 +12,7 @@
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/runner.h"
 #include "dlvins/sim/sequence_writer.h"
+#include "support/clip_checks.h"
 #include "support/test_paths.h"
 
 namespace dlvins::pipeline {
@@ -80,18 +81,8 @@ TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
 
 TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
   DLVINS_REQUIRE_SHARED();
-  const RunResult r = runPipeline(t::sharedDir() / "data/euroc_MH_01_easy_clip", {});
-  EXPECT_EQ(r.frames_in, 400u);
-  EXPECT_GE(r.odometry.size(), 300u);
-  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
-  eval::AteOptions o;
-  o.association.max_diff_s = 0.05;
-  const eval::AteResult ate =
-      eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, o);
-  EXPECT_FALSE(ate.failed) << ate.failure_reason;
   // Measured 0.0052 m; VINS-Fusion reaches 0.0062 m, OpenVINS 0.0052 m (issue 4's table).
-  EXPECT_LT(ate.stats.rmse, 0.01);
-  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+  t::expectClipTracked({}, 0.01);
 }
 
 TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
@@ -103,14 +94,6 @@ TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
   o = {};
   o.mode = "trinocular";
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
-}
-
-/// The shipped configuration of a mode (configs/datasets/euroc.yaml + frontends/gftt_lk.yaml +
-/// modes/<mode>.yaml), as `dlvins run` composes it.
-RunOptions shippedOptions(const std::string& mode) {
-  RunOptions o;
-  composeRunOptions(o, t::sourceDir() / "configs", "euroc", {}, {"mode=" + mode});
-  return o;
 }
 
 /// Largest angle between the estimated and the true gravity direction in the body frame over the
@@ -130,7 +113,7 @@ double gravityDirectionErrorDeg(const io::Trajectory& gt, const io::Trajectory& 
 TEST(MonoVio, SimulatedHandheldInitializesWithScaleAndGravityThenStaysWithinOnePercent) {
   const fs::path dir = t::makeTempDir("vio");
   simulateHandheld(dir, 3);
-  const RunResult r = runPipeline(dir / "seq", shippedOptions("mono"));
+  const RunResult r = runPipeline(dir / "seq", t::shippedOptions("gftt_lk", "mono"));
   EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
   ASSERT_GE(r.odometry.size(), static_cast<std::size_t>(0.8 * static_cast<double>(r.frames_in)));
   const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
@@ -194,18 +177,8 @@ TEST(StereoVio, LosingTheImagesResetsAndReinitializes) {
 
 TEST(MonoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
   DLVINS_REQUIRE_SHARED();
-  const RunResult r = runPipeline(t::sharedDir() / "data/euroc_MH_01_easy_clip", shippedOptions("mono"));
-  EXPECT_EQ(r.frames_in, 400u);
-  EXPECT_GE(r.odometry.size(), 300u);
-  EXPECT_EQ(r.failures, 0) << (r.reset_reasons.empty() ? "" : r.reset_reasons.front());
-  eval::AteOptions ao;
-  ao.association.max_diff_s = 0.05;
-  const eval::AteResult ate =
-      eval::computeAte(io::readTrajectory(t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt"), r.odometry, ao);
-  EXPECT_FALSE(ate.failed) << ate.failure_reason;
-  // VINS-Fusion mono reaches 0.0063 m here (issue 4's table).
-  EXPECT_LT(ate.stats.rmse, 0.012);
-  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+  // Measured 0.0064 m; VINS-Fusion mono reaches 0.0063 m here (issue 4's table).
+  t::expectClipTracked(t::shippedOptions("gftt_lk", "mono"), 0.012);
 }
 
 }  // namespace
