@@ -68,6 +68,9 @@ dlvins_test(init_test
   SOURCES unit/init/visual_inertial_alignment_test.cpp unit/init/mono_sfm_test.cpp
   DEPS dlvins::init dlvins::sim)
 
+add_library(dlvins_euroc_stereo STATIC support/euroc_stereo.cpp)
+target_link_libraries(dlvins_euroc_stereo PUBLIC dlvins_test_support dlvins::camera)
+
 add_library(dlvins_clip_checks STATIC support/clip_checks.cpp)
 target_link_libraries(dlvins_clip_checks PUBLIC dlvins_test_support dlvins::pipeline dlvins::eval GTest::gtest)
 
@@ -92,10 +95,10 @@ dlvins_use_jemalloc(dnn_superpoint_test)
 
 dlvins_test(dnn_aliked_test
   SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp unit/dnn/learned_extractors_test.cpp
-  DEPS dlvins::dnn dlvins::camera dlvins::io)
+  DEPS dlvins::dnn dlvins::camera dlvins::io dlvins_euroc_stereo)
 dlvins_use_jemalloc(dnn_aliked_test)
 
 dlvins_test(dnn_test
   SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp
-  DEPS dlvins::dnn dlvins::io dlvins::camera opencv_core opencv_calib3d)
+  DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo opencv_core opencv_calib3d)
 dlvins_use_jemalloc(dnn_test)

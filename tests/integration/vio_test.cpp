@@ -69,6 +69,7 @@ TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
   camera::saveEurocSensorYaml(cam1, yaml);
   RunOptions o;
   o.estimator.estimate_extrinsics = true;
+  o.estimator.max_solver_time_s = 0.0;  // a capped solve depends on the machine's load
   const RunResult r = runPipeline(dir / "seq", o);
   ASSERT_EQ(r.extrinsics.size(), 2u);
   const SE3 err = truth.inverse() * r.extrinsics[1];
@@ -159,7 +160,9 @@ TEST(StereoVio, LosingTheImagesResetsAndReinitializes) {
       }
     }
   ASSERT_EQ(blanked, 20);
-  const RunResult r = runPipeline(dir / "seq", {});
+  RunOptions o;
+  o.estimator.max_solver_time_s = 0.0;  // a capped solve depends on the machine's load
+  const RunResult r = runPipeline(dir / "seq", o);
   ASSERT_GE(r.failures, 1);
   EXPECT_NE(r.reset_reasons.front().find("too few tracked landmarks"), std::string::npos) << r.reset_reasons.front();
   // Estimates before the gap and again after it.

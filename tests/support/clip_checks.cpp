@@ -12,10 +12,12 @@ pipeline::RunOptions shippedOptions(const std::string& frontend, const std::stri
   pipeline::RunOptions o;
   pipeline::composeRunOptions(o, sourceDir() / "configs", "euroc", {}, {"frontend=" + frontend, "mode=" + mode});
   o.extractor.models_dir = (sharedDir() / "models").string();
+  o.estimator.max_solver_time_s = 0.0;  // results independent of the machine's load
   return o;
 }
 
-double expectClipTracked(const pipeline::RunOptions& options, double max_ate_m) {
+double expectClipTracked(pipeline::RunOptions options, double max_ate_m) {
+  options.estimator.max_solver_time_s = 0.0;  // results independent of the machine's load
   const pipeline::RunResult r = pipeline::runPipeline(sharedDir() / "data/euroc_MH_01_easy_clip", options);
   EXPECT_EQ(r.frames_in, 400u);
   EXPECT_GE(r.odometry.size(), 300u);

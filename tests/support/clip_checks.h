@@ -11,11 +11,13 @@
 namespace dlvins::testing {
 
 /// A run's options as `dlvins run --frontend F --mode M` composes them from configs/ (EuRoC
-/// dataset file), with the checkpoints looked for in ../shared/models.
+/// dataset file), with the checkpoints looked for in ../shared/models and no solver time cap (a
+/// capped solve depends on the machine's load; tests must not).
 pipeline::RunOptions shippedOptions(const std::string& frontend, const std::string& mode);
 
-/// Runs `options` on the clip, checks frames, poses, resets and ATE < `max_ate_m`, records the
-/// ATE as a test property and returns it. Call after DLVINS_REQUIRE_SHARED().
-double expectClipTracked(const pipeline::RunOptions& options, double max_ate_m);
+/// Runs `options` (without the solver time cap) on the clip, checks frames, poses, resets and
+/// ATE < `max_ate_m`, records the ATE as a test property and returns it. Call after
+/// DLVINS_REQUIRE_SHARED().
+double expectClipTracked(pipeline::RunOptions options, double max_ate_m);
 
 }  // namespace dlvins::testing

@@ -150,9 +150,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     if (!tryInitializeMono()) {
       // Keep keyframes with parallax in the window, as after initialization.
       if (keyframe) {
-        features_.removeOldestWithoutDepth();
-        window_.pop_front();
-        window_.front()->pre.reset();
+        dropOldestBeforeInit();
       } else {
         marginalizeAndSlide(false);
       }
@@ -163,9 +161,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     features_.triangulate(cameraPoses(), T_C0_C1);
     if (index == options_.window_size && !tryInitialize()) {
       // Not yet: drop the oldest frame and keep collecting.
-      features_.removeOldestWithoutDepth();
-      window_.pop_front();
-      window_.front()->pre.reset();
+      dropOldestBeforeInit();
       features_.triangulate(cameraPoses(), T_C0_C1);
       return std::nullopt;
     }
@@ -269,21 +265,34 @@ std::optional<init::AlignmentResult> Estimator::staticAlignment(const Eigen::Vec
   return r;
 }
 
-bool Estimator::tryInitialize() {
-  // Stereo gives metric poses, but gravity so far comes from the accelerometer of the first frame
-  // (wrong by degrees when the sensor moves). Estimate the gyro bias from the rotations,
-  // re-integrate, then align: velocities, gravity, accelerometer bias (scale must come out ~1).
+bool Estimator::alignWindow(const std::vector<SE3>& T_r_C, Eigen::Vector3d& bg,
+                            std::optional<init::AlignmentResult>& aligned) {
   std::vector<init::VisualFrame> vf;
-  const std::vector<SE3> T_W_C = cameraPoses();
   for (std::size_t k = 0; k < window_.size(); ++k)
-    vf.push_back({T_W_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
-  const Eigen::Vector3d bg = init::estimateGyroBias(vf, cameras_[0].T_B_C);
+    vf.push_back({T_r_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
+  bg = init::estimateGyroBias(vf, cameras_[0].T_B_C);
   if (!bg.allFinite() || bg.norm() > 0.3) return false;
   for (auto& f : window_)
     if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
   init::AlignmentOptions ao = options_.alignment;
   ao.gravity_magnitude = options_.gravity.norm();
-  std::optional<init::AlignmentResult> aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
+  aligned = init::alignVisualInertial(vf, cameras_[0].T_B_C, ao);
+  return true;
+}
+
+void Estimator::dropOldestBeforeInit() {
+  features_.removeOldestWithoutDepth();
+  window_.pop_front();
+  window_.front()->pre.reset();
+}
+
+bool Estimator::tryInitialize() {
+  // Stereo gives metric poses, but gravity so far comes from the accelerometer of the first frame
+  // (wrong by degrees when the sensor moves). Estimate the gyro bias from the rotations,
+  // re-integrate, then align: velocities, gravity, accelerometer bias (scale must come out ~1).
+  Eigen::Vector3d bg;
+  std::optional<init::AlignmentResult> aligned;
+  if (!alignWindow(cameraPoses(), bg, aligned)) return false;
   if (!aligned || std::abs(aligned->scale - 1.0) > 0.2) aligned = staticAlignment(bg);
   if (!aligned) return false;
   if (features_.usableCount(2) < 30) return false;
@@ -327,17 +336,9 @@ bool Estimator::tryInitializeMono() {
   const auto sfm = init::solveMonoSfm(tracks, static_cast<int>(window_.size()), options_.sfm);
   if (!sfm) return false;
   const SE3& T_B_C = cameras_[0].T_B_C;
-  std::vector<init::VisualFrame> vf;
-  for (std::size_t k = 0; k < window_.size(); ++k)
-    vf.push_back({sfm->T_r_C[k], k + 1 < window_.size() ? window_[k + 1]->pre.get() : nullptr});
-  const Eigen::Vector3d bg = init::estimateGyroBias(vf, T_B_C);
-  if (!bg.allFinite() || bg.norm() > 0.3) return false;
-  for (auto& f : window_)
-    if (f->pre) f->pre->repropagate(Eigen::Vector3d::Zero(), bg);
-  init::AlignmentOptions ao = options_.alignment;
-  ao.gravity_magnitude = options_.gravity.norm();
-  const std::optional<init::AlignmentResult> aligned = init::alignVisualInertial(vf, T_B_C, ao);
-  if (!aligned) return false;
+  Eigen::Vector3d bg;
+  std::optional<init::AlignmentResult> aligned;
+  if (!alignWindow(sfm->T_r_C, bg, aligned) || !aligned) return false;
   const double s = aligned->scale;
   const Eigen::Matrix3d R = init::gravityAlignedRotation(aligned->gravity_r);
   const Eigen::Quaterniond qR(R);

@@ -113,6 +113,11 @@ class Estimator {
   void marginalizeAndSlide(bool keyframe);
   bool tryInitialize();
   bool tryInitializeMono();
+  /// Initialization's common step: the gyro bias from the window's camera rotations `T_r_C` (the
+  /// preintegrations are re-integrated with it), then visual-inertial alignment (`aligned`, empty
+  /// when degenerate). False when the bias is implausible.
+  bool alignWindow(const std::vector<SE3>& T_r_C, Eigen::Vector3d& bg, std::optional<init::AlignmentResult>& aligned);
+  void dropOldestBeforeInit();
   void startBiasPrior();
   bool stereo() const { return cameras_.size() > 1; }
   std::optional<init::AlignmentResult> staticAlignment(const Eigen::Vector3d& bg) const;

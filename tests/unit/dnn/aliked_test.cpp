@@ -19,6 +19,7 @@
 #include "dlvins/dnn/aliked.h"
 #include "dlvins/dnn/checkpoint.h"
 #include "dlvins/io/image_io.h"
+#include "support/euroc_stereo.h"
 #include "support/test_paths.h"
 
 namespace dlvins::dnn {
@@ -29,7 +30,7 @@ namespace fs = std::filesystem;
 fs::path modelFile(const std::string& name) {
   return testing::sharedDir() / "models/aliked/libtorch_plain" / (name + ".plain.pth");
 }
-fs::path eurocDir() { return testing::sharedDir() / "data/euroc_MH_01_easy_clip/mav0"; }
+fs::path eurocDir() { return testing::eurocClipMav0(); }
 
 std::vector<fs::path> frames(const std::string& cam) {
   std::vector<fs::path> f;
@@ -355,14 +356,10 @@ std::vector<std::pair<int64_t, int64_t>> mutualNN(const torch::Tensor& d0, const
 /// length, below 2 px.
 double epipolarInlierShare(const torch::Tensor& k0, const torch::Tensor& k1,
                            const std::vector<std::pair<int64_t, int64_t>>& m, const ImageRegion& region) {
-  const auto cal0 = camera::loadCameraYaml(eurocDir() / "cam0/sensor.yaml");
-  const auto cal1 = camera::loadCameraYaml(eurocDir() / "cam1/sensor.yaml");
-  const SE3 T_C0_C1 = cal0.T_B_C.inverse() * cal1.T_B_C;
-  const Eigen::Matrix3d R = T_C0_C1.rotation();
-  const Eigen::Vector3d t = T_C0_C1.translation();
-  Eigen::Matrix3d tx;
-  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
-  const Eigen::Matrix3d E = tx * R;  // x0^T E x1 = 0
+  const auto stereo = testing::loadEurocStereo();
+  const auto& cal0 = stereo.cam0;
+  const auto& cal1 = stereo.cam1;
+  const Eigen::Matrix3d& E = stereo.E;  // x0^T E x1 = 0
   const double f = 458.0;
   int inliers = 0;
   for (const auto& [i, j] : m) {
@@ -407,14 +404,11 @@ double repeatability(const torch::Tensor& a, const torch::Tensor& b, double tol)
 /// Share of cam0 keypoints with a cam1 point within 2 px of their epipolar line, at a disparity
 /// of a point 0.5 m or more away.
 double stereoRepeatability(const torch::Tensor& k0, const torch::Tensor& k1, const ImageRegion& region) {
-  const auto cal0 = camera::loadCameraYaml(eurocDir() / "cam0/sensor.yaml");
-  const auto cal1 = camera::loadCameraYaml(eurocDir() / "cam1/sensor.yaml");
-  const SE3 T_C0_C1 = cal0.T_B_C.inverse() * cal1.T_B_C;
-  const Eigen::Matrix3d R = T_C0_C1.rotation();
-  const Eigen::Vector3d t = T_C0_C1.translation();
-  Eigen::Matrix3d tx;
-  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
-  const Eigen::Matrix3d E = tx * R;
+  const auto stereo = testing::loadEurocStereo();
+  const auto& cal0 = stereo.cam0;
+  const auto& cal1 = stereo.cam1;
+  const Eigen::Vector3d t = stereo.T_C0_C1.translation();
+  const Eigen::Matrix3d& E = stereo.E;
   const auto normalised = [&](const camera::CameraModel& cam, const torch::Tensor& k) {
     std::vector<Eigen::Vector3d> out;
     for (int64_t i = 0; i < k.size(0); ++i) {

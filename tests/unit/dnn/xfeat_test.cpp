@@ -19,6 +19,7 @@
 #include "dlvins/dnn/preprocess.h"
 #include "dlvins/dnn/xfeat.h"
 #include "dlvins/io/image_io.h"
+#include "support/euroc_stereo.h"
 #include "support/test_paths.h"
 
 namespace {
@@ -212,7 +213,7 @@ TEST(XFeatWeights, UnfusedLayoutEqualsFusedForm) {
 
 // ---- real weights, real frames ----
 
-fs::path eurocDir() { return t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0"; }
+fs::path eurocDir() { return t::eurocClipMav0(); }
 
 std::vector<fs::path> frames(const std::string& cam) {
   std::vector<fs::path> f;
@@ -245,10 +246,10 @@ std::vector<std::pair<int, int>> mutualNN(const Keypoints& a, const Keypoints& b
 /// Fraction of matches within `px` of their epipolar line in cam1 (pixels at cam1's fx), from
 /// the EuRoC calibration (sensor.yaml T_BS and intrinsics, distortion undone by unproject).
 double epipolarInliers(const Keypoints& k0, const Keypoints& k1, const std::vector<std::pair<int, int>>& m, double px) {
-  const auto c0 = dlvins::camera::loadCameraYaml(eurocDir() / "cam0/sensor.yaml");
-  const auto c1 = dlvins::camera::loadCameraYaml(eurocDir() / "cam1/sensor.yaml");
-  const dlvins::SE3 T_1_0 = c1.T_B_C.inverse() * c0.T_B_C;
-  const Eigen::Matrix3d E = dlvins::so3::hat(T_1_0.translation()) * T_1_0.rotation();
+  const auto stereo = t::loadEurocStereo();
+  const auto& c0 = stereo.cam0;
+  const auto& c1 = stereo.cam1;
+  const Eigen::Matrix3d E = stereo.E.transpose();  // x1^T E x0 = 0
   const double fx = c1.model->parameters()[0];
   int good = 0;
   for (const auto& [i, j] : m) {
