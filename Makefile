@@ -50,6 +50,8 @@ bench: build
 	$(BUILD_DIR)/dlvins eval ate --gt build/bench/sim_handheld_60s/mav0/state_groundtruth_estimate0/data.csv --est build/bench/run_sim_stereo/odometry.tum
 	$(BUILD_DIR)/dlvins run --dataset build/bench/sim_handheld_60s --mode mono --out build/bench/run_sim_mono
 	$(BUILD_DIR)/dlvins eval ate --gt build/bench/sim_handheld_60s/mav0/state_groundtruth_estimate0/data.csv --est build/bench/run_sim_mono/odometry.tum
+	@echo "== VIO on simulated 60 s sequences from real motion profiles (EuRoC, TUM-VI, KAIST VIO, UDel), stereo and mono"
+	tools/sim_bench.sh $(BUILD_DIR) build/bench/sim
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

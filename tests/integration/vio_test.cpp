@@ -1,5 +1,6 @@
 // End to end: simulator -> GFTT/LK -> sliding-window stereo VIO -> evaluation, and the real clip.
 #include <fstream>
+#include <optional>
 
 #include <gtest/gtest.h>
 
@@ -78,6 +79,44 @@ TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
   EXPECT_LT(err.translation().norm(), 0.005) << "started 10 mm off";
   EXPECT_LT(so3::angle(err.quaternion()) * 180.0 / M_PI, 0.2) << "started 0.5 deg off";
   EXPECT_EQ(r.failures, 0);
+}
+
+TEST(StereoVio, StandingStillAfterAFlightDoesNotDrift) {
+  DLVINS_REQUIRE_SHARED();
+  // KAIST VIO "circle" from 20 s: a hop of the drone, then 10 s on the ground. Without parallax
+  // no keyframe is made; before max_keyframe_interval_s the dropped frames' IMU intervals merged
+  // into one preintegration of many seconds, which dragged the whole window by 3-6 cm.
+  const fs::path dir = t::makeTempDir("vio");
+  sim::SimulationOptions so;
+  so.motion.profile = (t::sharedDir() / "data/motion_profiles/kaist_vio/circle.txt").string();
+  so.motion.start_s = 20.0;
+  so.motion.duration_s = 18.0;
+  so.seed = 2;
+  sim::simulateSequence(dir / "seq", so);
+  const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
+  // The static phase: from the last true pose more than 3 mm from the final one.
+  const Eigen::Vector3d rest = gt.poses.back().translation();
+  Timestamp still_from = gt.stamps.front();
+  for (std::size_t k = 0; k < gt.size(); ++k)
+    if ((gt.poses[k].translation() - rest).norm() > 0.003) still_from = gt.stamps[k];
+  ASSERT_GE(toSeconds(gt.stamps.back() - still_from), 8.0) << "the profile should end with a long standstill";
+  RunOptions o;
+  o.sequential = true;
+  const RunResult r = runPipeline(dir / "seq", o);
+  EXPECT_EQ(r.failures, 0);
+  double drift = 0.0;
+  std::optional<Eigen::Vector3d> first;
+  int still = 0;
+  for (std::size_t k = 0; k < r.odometry.size(); ++k) {
+    if (r.odometry.stamps[k] < still_from + fromSeconds(0.5)) continue;
+    const Eigen::Vector3d p = r.odometry.poses[k].translation();
+    if (!first) first = p;
+    drift = std::max(drift, (p - *first).norm());
+    ++still;
+  }
+  EXPECT_GE(still, 150);
+  ::testing::Test::RecordProperty("static_drift_m", std::to_string(drift));
+  EXPECT_LT(drift, 0.01) << "estimated motion while the true body stands still";
 }
 
 TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {

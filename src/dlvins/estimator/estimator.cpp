@@ -31,6 +31,9 @@ Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNo
                      const EstimatorOptions& options)
     : cameras_(std::move(cameras)), options_(options), features_(options.features) {
   if (cameras_.empty()) throw InputError("the estimator needs at least one camera", {"", 0, "mode"});
+  if (options_.robust_loss != "huber" && options_.robust_loss != "cauchy")
+    throw InputError(fmt::format("unknown robust loss '{}' (known: huber, cauchy)", options_.robust_loss),
+                     {"", 0, "estimator.robust_loss"});
   options_.imu.noise = noise;
   for (int c = 0; c < 2; ++c) {
     // Mono: the second block mirrors cam0 and stays out of the problem.
@@ -139,7 +142,12 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   const int index = static_cast<int>(window_.size()) - 1;
   // States live at the image stamps, so every observation is taken at td = 0 and the factor
   // moves it by -td * velocity (first order, fine for offsets of tens of milliseconds).
-  const bool keyframe = features_.addFrame(index, ff, 0.0);
+  bool keyframe = features_.addFrame(index, ff, 0.0);
+  // Without parallax (hovering, standing still) the dropped frames' IMU intervals would merge
+  // into one ever longer preintegration; a keyframe every max_keyframe_interval_s bounds it.
+  if (!keyframe && options_.max_keyframe_interval_s > 0.0 && initialized_ && index >= 2 && window_[index - 1]->pre &&
+      window_[index - 1]->pre->dt() >= options_.max_keyframe_interval_s)
+    keyframe = true;
   metrics_.keyframe = keyframe;
   metrics_.parallax_px = features_.lastParallaxPx();
   const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[stereo() ? 1 : 0].T_B_C;

@@ -30,7 +30,8 @@ struct EstimatorOptions {
   int window_size = 10;               ///< keyframes besides the newest frame
   double focal_px = 460.0;            ///< virtual focal of the normalized plane
   double pixel_sigma = 1.5;           ///< reprojection noise [px on focal_px]
-  double huber_threshold = 1.0;       ///< on whitened reprojection residuals
+  double huber_threshold = 1.0;       ///< scale of the robust loss on whitened reprojection residuals
+  std::string robust_loss = "huber";  ///< huber | cauchy (VINS-Fusion's choice)
   int max_iterations = 8;             ///< per solve
   double max_solver_time_s = 0.04;    ///< per solve [s]; 0 = none (runs repeat exactly)
   double outlier_threshold_px = 3.0;  ///< mean reprojection error that removes a landmark
@@ -38,6 +39,9 @@ struct EstimatorOptions {
   imu::PreintegrationOptions imu;
   FeatureManagerOptions features;
   int min_pnp_points = 15;
+  /// After initialization, the frame before the newest becomes a keyframe when its IMU interval
+  /// (the frames dropped since the last keyframe) reaches this long [s]; 0 = parallax only.
+  double max_keyframe_interval_s = 0.5;
   /// Landmarks without a stereo observation enter the optimization once seen in this many frames.
   int min_track_observations = 2;
   init::SfmOptions sfm;  ///< mono initialization

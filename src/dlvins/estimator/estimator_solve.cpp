@@ -62,6 +62,15 @@ std::vector<VisualTerm> visualTerms(Landmark& l, std::deque<std::unique_ptr<Esti
 
 }  // namespace detail_terms
 
+namespace {
+
+std::unique_ptr<ceres::LossFunction> robustLoss(const EstimatorOptions& o) {
+  if (o.robust_loss == "cauchy") return std::make_unique<ceres::CauchyLoss>(o.huber_threshold);
+  return std::make_unique<ceres::HuberLoss>(o.huber_threshold);
+}
+
+}  // namespace
+
 void Estimator::optimize() {
   ceres::Problem::Options po;
   po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -94,7 +103,7 @@ void Estimator::optimize() {
     problem.AddResidualBlock(keep.back().get(), nullptr, window_[k - 1]->pose, window_[k - 1]->sb, window_[k]->pose,
                              window_[k]->sb);
   }
-  auto* huber = new ceres::HuberLoss(options_.huber_threshold);  // owned by the problem
+  ceres::LossFunction* huber = robustLoss(options_).release();  // owned by the problem
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
   for (auto& [id, l] : features_.landmarks()) {
     if (!inOptimization(l, options_.min_track_observations)) continue;
@@ -150,7 +159,7 @@ void Estimator::removeOutliers() {
 }
 
 void Estimator::marginalizeAndSlide(bool keyframe) {
-  const auto huber = std::make_shared<ceres::HuberLoss>(options_.huber_threshold);
+  const std::shared_ptr<ceres::LossFunction> huber = robustLoss(options_);
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
   if (keyframe) {
     Frame& f0 = *window_[0];

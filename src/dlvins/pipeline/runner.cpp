@@ -176,7 +176,10 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
   r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none; --sequential runs without it");
   r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
-  r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "Huber threshold (whitened)");
+  r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "robust loss scale (whitened residual)");
+  r.add("estimator.max_keyframe_interval_s", &o.estimator.max_keyframe_interval_s,
+        "a keyframe at least this often after initialization [s], 0 = by parallax only");
+  r.add("estimator.robust_loss", &o.estimator.robust_loss, "huber | cauchy");
   r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");
   r.add("estimator.max_velocity_jump_mps", &o.estimator.max_velocity_jump_mps, "reset above this velocity change per frame [m/s]");
   r.add("estimator.max_position_jump_m", &o.estimator.max_position_jump_m, "reset above this position change per frame [m]");

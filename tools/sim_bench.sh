@@ -1,0 +1,42 @@
+#!/bin/bash
+# Simulated 60 s sequences that follow real motion profiles (../shared/data), VIO in stereo and
+# mono on each, ATE (SE3) as a share of the ground-truth path. Usage:
+#   tools/sim_bench.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, build/bench/sim)
+# Sequences are simulated once and kept; delete OUT_DIR to re-render.
+set -u
+B=${1:-build/release}/dlvins
+O=${2:-build/bench/sim}
+S=../shared/data
+mkdir -p "$O"
+if [ ! -d "$S" ]; then echo "sim_bench: $S not found (the real motion profiles live there); skipping"; exit 0; fi
+# name | simulate arguments
+PROFILES=(
+  "mh01|--profile $S/euroc_gt_tum/MH_01_easy.txt --start 30"
+  "v101|--profile $S/euroc_gt_tum/V1_01_easy.txt --start 30"
+  "tumvi_room1|--profile $S/motion_profiles/tum_vi/dataset-room1_512_16.txt --start 10"
+  "kaist_circle|--profile $S/motion_profiles/kaist_vio/circle.txt --start 10"
+  "udel_gore|--profile $S/motion_profiles/openvins_sim/udel_gore.txt --start 10 --world hall"
+  "handheld_preset|--preset handheld"
+)
+printf "%-16s %-6s %9s %8s %8s %7s %6s %7s\n" sequence mode ATE_m path_m ATE_% resets fps init_s
+for entry in "${PROFILES[@]}"; do
+  name=${entry%%|*}; args=${entry#*|}
+  seq="$O/$name"
+  if [ ! -d "$seq/mav0" ]; then
+    # shellcheck disable=SC2086
+    "$B" simulate --out "$seq" --duration 60 --seed 1 $args > "$O/simulate_$name.log" 2>&1 ||
+      { echo "$name: simulate failed, see $O/simulate_$name.log"; continue; }
+  fi
+  for mode in stereo mono; do
+    out="$O/run_${name}_$mode"
+    "$B" run --dataset "$seq" --mode "$mode" --out "$out" > "$out.log" 2>&1 || { echo "$name $mode: run failed, see $out.log"; continue; }
+    "$B" eval ate --gt "$seq/mav0/state_groundtruth_estimate0/data.csv" --est "$out/odometry.tum" --json "$out/ate.json" > /dev/null 2>&1
+    python3 - "$out" "$name" "$mode" <<'PY'
+import json, sys
+out, name, mode = sys.argv[1:4]
+a = json.load(open(out + "/ate.json")); s = json.load(open(out + "/summary.json"))
+print("%-16s %-6s %9.4f %8.1f %7.3f%% %6d %6.1f %7.2f" % (name, mode, a["rmse"], a["gt_length_m"],
+      100 * a["rmse"] / a["gt_length_m"], s["failures"], s["fps"], s["init_time_s"]))
+PY
+  done
+done
