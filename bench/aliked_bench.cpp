@@ -8,6 +8,7 @@
 #include <map>
 #include <memory>
 #include <cstdio>
+#include <ctime>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -113,32 +114,59 @@ void BM_Raco(benchmark::State& state) {
 }
 BENCHMARK(BM_Raco)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-double ms(std::chrono::steady_clock::time_point a) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - a).count();
+
+// Process CPU time [ms] (all threads): what a stage costs, robust to other processes' load.
+double cpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+// Stage timings: medians over DLVINS_REPS (default 11) frames, encoder stages one by one
+// (DLVINS_PROFILE=1), then DKD (threshold mode, as the extractor runs it, and top-1000) and SDDH.
 void printStages() {
   at::set_num_threads(std::getenv("DLVINS_THREADS") ? std::atoi(std::getenv("DLVINS_THREADS")) : 2);
+  const int reps = std::getenv("DLVINS_REPS") ? std::atoi(std::getenv("DLVINS_REPS")) : 11;
+  const bool stages = std::getenv("DLVINS_PROFILE") != nullptr;
   c10::InferenceMode guard;
   for (const auto& name : kModels) {
+    if (std::getenv("DLVINS_MODEL") && name != std::getenv("DLVINS_MODEL")) continue;
     const auto& net = model(name);
-    dlvins::dnn::DkdOptions dkd;
+    dlvins::dnn::DkdOptions dkd_th, dkd;
     dkd.top_k = 1000;
-    double te = 1e9, td = 1e9, ts = 1e9;
-    const int reps = 5;
+    std::vector<double> te, tdth, td, ts;
+    std::vector<std::string> names;
+    std::vector<std::vector<double>> st;
     for (int i = 0; i < reps + 1; ++i) {
-      auto t0 = std::chrono::steady_clock::now();
-      const auto dense = net.encode(input().batch);
-      const double e = ms(t0);
-      t0 = std::chrono::steady_clock::now();
+      dlvins::dnn::StageTimes times;
+      double t0 = cpuMs();
+      const auto dense = net.encode(input().batch, stages ? &times : nullptr);
+      const double e = cpuMs() - t0;
+      t0 = cpuMs();
+      const auto th = net.detect(dense, 0, dkd_th, input().region, {});
+      const double dth = cpuMs() - t0;
+      t0 = cpuMs();
       const auto [kp, sc] = net.detect(dense, 0, dkd, input().region, {});
-      const double d = ms(t0);
-      t0 = std::chrono::steady_clock::now();
+      const double d = cpuMs() - t0;
+      t0 = cpuMs();
       const auto desc = net.describe(dense, 0, kp, input().region);
-      const double s = ms(t0);
-      if (i > 0) te = std::min(te, e), td = std::min(td, d), ts = std::min(ts, s);
+      const double s = cpuMs() - t0;
+      if (i == 0) continue;
+      te.push_back(e), tdth.push_back(dth), td.push_back(d), ts.push_back(s);
+      if (st.empty()) st.resize(times.size());
+      for (std::size_t k = 0; k < times.size() && k < st.size(); ++k) {
+        if (names.size() <= k) names.emplace_back(times[k].first);
+        st[k].push_back(times[k].second);
+      }
     }
-    std::printf("%-14s (min of %d) encoder %6.1f ms  DKD %5.1f ms  SDDH(1000) %5.1f ms\n", name.c_str(), reps, te, td, ts);
+    std::printf("%-14s (median of %d, CPU ms) encoder %6.1f ms  DKD(th) %5.1f ms  DKD(1000) %5.1f ms  SDDH(1000) %5.1f ms\n",
+                name.c_str(), reps, median(te), median(tdth), median(td), median(ts));
+    for (std::size_t k = 0; k < st.size(); ++k) std::printf("    %-20s %7.2f ms\n", names[k].c_str(), median(st[k]));
   }
 }
 
@@ -146,6 +174,7 @@ void printStages() {
 
 int main(int argc, char** argv) {
   printStages();
+  if (std::getenv("DLVINS_STAGES_ONLY")) return 0;
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   return 0;

@@ -129,7 +129,8 @@ Aliked::Aliked(const std::string& model_name, const StateDict& dict, const std::
   agg3_ = r.conv("conv3", q, c.c3, 1, false, "", 0);
   agg4_ = r.conv("conv4", q, c.dim, 1, false, "", 0);
   score0_ = r.get("score_head.0.weight", {8, c.dim, 1, 1});
-  for (int64_t i = 0; i < 4; ++i) score0_parts_.push_back(score0_.narrow(1, i * q, q).contiguous());
+  for (int64_t i = 0; i < 4; ++i)
+    score0_parts_.push_back({score0_.narrow(1, i * q, q).contiguous(), torch::zeros({8}), 0});
   score1_ = r.conv("score_head.2", 4, 8, 3, false, "", 1);
   score2_ = r.conv("score_head.4", 4, 4, 3, false, "", 1);
   score3_ = r.conv("score_head.6", 1, 4, 3, false, "", 1);
@@ -143,42 +144,53 @@ Aliked::Aliked(const std::string& model_name, const StateDict& dict, const std::
   agg_w_ = r.get("desc_head.agg_weights", {c.M, c.dim, c.dim}).reshape({c.M * c.dim, c.dim});
 }
 
-AlikedDense Aliked::encode(const torch::Tensor& batch) const {
+AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const {
   if (batch.dim() != 4 || batch.size(1) != 3 || batch.size(2) % kGridMultiple != 0 ||
       batch.size(3) % kGridMultiple != 0)
     throw InputError(fmt::format("ALIKED needs a [B, 3, H, W] batch with H, W multiples of 32, got {}",
                                  fmt::format("{}", fmt::join(batch.sizes().vec(), "x"))),
                      {"", 0, "input"});
+  StageClock clock(times);
   // Channels-last throughout: oneDNN's convolutions, pooling and the deformable im2col are
   // fastest on pixel-major data.
   const auto x = batch.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
+  clock.mark("input");
   // Encoder.
   auto x1 = at::selu(applyConv(at::selu(applyConv(x, b1c1_)), b1c2_));
+  clock.mark("block1");
   auto x2in = at::avg_pool2d(x1, {2, 2}, {2, 2});
   auto x2 = applyConv(at::selu(applyConv(x2in, b2c1_)), b2c2_);
   x2 = at::selu(x2.add_(applyConv(x2in, b2down_)));
+  clock.mark("block2");
   auto x3in = at::avg_pool2d(x2, {4, 4}, {4, 4});
-  auto x3 = b3c2_.forward(at::selu(b3c1_.forward(x3in)));
+  auto x3 = b3c2_.forward(at::selu(b3c1_.forward(x3in, times)), times);
   x3 = at::selu(x3.add_(applyConv(x3in, b3down_)));
+  clock.mark("block3");
   auto x4in = at::avg_pool2d(x3, {4, 4}, {4, 4});
-  auto x4 = b4c2_.forward(at::selu(b4c1_.forward(x4in)));
+  auto x4 = b4c2_.forward(at::selu(b4c1_.forward(x4in, times)), times);
   x4 = at::selu(x4.add_(applyConv(x4in, b4down_)));
+  clock.mark("block4");
   // Aggregation (kept per scale).
   AlikedDense d;
   d.height = x.size(2);
   d.width = x.size(3);
   d.x1 = at::selu(applyConv(x1, agg1_));
+  clock.mark("agg1");
   d.x2 = at::selu(applyConv(x2, agg2_));
   d.x3 = at::selu(applyConv(x3, agg3_));
   d.x4 = at::selu(applyConv(x4, agg4_));
+  clock.mark("agg2-4");
   // Score head: its first 1x1 conv distributes over the concatenation and commutes with the
   // bilinear upsampling, so it runs at each scale's own resolution on 8 channels.
   const std::vector<int64_t> size = {d.height, d.width};
-  auto s = at::conv2d(d.x1, score0_parts_[0]);
-  s.add_(at::upsample_bilinear2d(at::conv2d(d.x2, score0_parts_[1]), size, true));
-  s.add_(at::upsample_bilinear2d(at::conv2d(d.x3, score0_parts_[2]), size, true));
-  s.add_(at::upsample_bilinear2d(at::conv2d(d.x4, score0_parts_[3]), size, true));
+  auto s = applyConv(d.x1, score0_parts_[0]);
+  clock.mark("score0 x1");
+  s.add_(at::upsample_bilinear2d(applyConv(d.x2, score0_parts_[1]), size, true));
+  s.add_(at::upsample_bilinear2d(applyConv(d.x3, score0_parts_[2]), size, true));
+  s.add_(at::upsample_bilinear2d(applyConv(d.x4, score0_parts_[3]), size, true));
+  clock.mark("score0 up+add");
   d.score = scoreHeadTail(s);
+  clock.mark("score tail");
   return d;
 }
 

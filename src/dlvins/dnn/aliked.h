@@ -84,7 +84,7 @@ class Aliked {
   std::vector<NetFeatures> forward(const torch::Tensor& batch, const AlikedRunOptions& options = {}) const;
 
   // Stages, public for tests and for RaCo (which describes its own keypoints with them).
-  AlikedDense encode(const torch::Tensor& batch) const;
+  AlikedDense encode(const torch::Tensor& batch, StageTimes* times = nullptr) const;
   /// DKD on image `b` of the score map: keypoints [N, 2] (tensor frame) and scores [N], best first.
   std::pair<torch::Tensor, torch::Tensor> detect(const AlikedDense& dense, int64_t b, const DkdOptions& dkd,
                                                  const ImageRegion& region, const torch::Tensor& allowed) const;
@@ -119,7 +119,7 @@ class Aliked {
   ConvUnit b3down_, b4down_;
   ConvUnit agg1_, agg2_, agg3_, agg4_;
   torch::Tensor score0_;  ///< [8, dim] first score-head layer
-  std::vector<torch::Tensor> score0_parts_;  ///< its 4 column blocks as 1x1 convs [8, dim/4, 1, 1]
+  std::vector<ConvUnit> score0_parts_;  ///< its 4 column blocks as 1x1 convs [8, dim/4, 1, 1]
   ConvUnit score1_, score2_, score3_;
   // SDDH
   torch::Tensor off0_w_;  ///< [2M, K*K*dim] with columns in (row, col, channel) order

@@ -1,12 +1,34 @@
 #include "dlvins/dnn/aliked_ops.h"
 
 #include <algorithm>
+#include <ctime>
 
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <cmath>
 
 namespace dlvins::dnn {
+
+namespace {
+// Process CPU time (all threads): robust to other processes' load, equal to the wall time on an
+// otherwise idle core with 1 intra-op thread.
+int64_t nowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+}  // namespace
+
+StageClock::StageClock(StageTimes* times) : times_(times) {
+  if (times_) last_ns_ = nowNs();
+}
+
+void StageClock::mark(const char* name) {
+  if (!times_) return;
+  const int64_t t = nowNs();
+  times_->emplace_back(name, static_cast<double>(t - last_ns_) * 1e-6);
+  last_ns_ = t;
+}
 
 torch::Tensor TensorReader::get(const std::string& key, const std::vector<int64_t>& shape) const {
   return requireTensor(dict_, prefix_ + key, shape, file_).to(torch::kFloat32).contiguous();
@@ -33,7 +55,7 @@ ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, i
 }
 
 torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
-  return at::conv2d(x, c.weight, c.bias, {1, 1}, {c.padding, c.padding});
+  return at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), c.weight, c.bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
 }
 
 torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
@@ -64,7 +86,9 @@ torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset,
 }
 
 torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
-                                        const torch::Tensor& weight_cols, const torch::Tensor& bias) {
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias,
+                                        StageTimes* times) {
+  StageClock clock(times);
   const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = bias.size(0);
   const auto xin = x.permute({0, 2, 3, 1}).contiguous();    // [B, H, W, C]
   const auto off = offset.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, 18]
@@ -101,8 +125,13 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
       }
     }
   });
-  auto out = at::addmm(bias, cols.view({B * H * W, 9 * C}), weight_cols);  // [BHW, O]
-  return out.view({B, H, W, O}).permute({0, 3, 1, 2});  // channels-last [B, O, H, W]
+  clock.mark("  dcn im2col");
+  // The product with the weights as a 1x1 oneDNN convolution of the columns seen as a
+  // channels-last [B, 9C, H, W] map (a view): oneDNN's GEMM, not the generic BLAS.
+  const auto cols_map = cols.view({B, H, W, 9 * C}).permute({0, 3, 1, 2});
+  auto out = at::mkldnn_convolution(cols_map, weight_cols.t().reshape({O, 9 * C, 1, 1}), bias, {0, 0}, {1, 1}, {1, 1}, 1);
+  clock.mark("  dcn matmul");
+  return out;  // channels-last [B, O, H, W]
 }
 
 void DeformUnit::prepare() {
@@ -110,10 +139,13 @@ void DeformUnit::prepare() {
   weight_cols = main.weight.permute({2, 3, 1, 0}).reshape({9 * C, O}).contiguous();  // (tap, c) x O
 }
 
-torch::Tensor DeformUnit::forward(const torch::Tensor& x) const {
+torch::Tensor DeformUnit::forward(const torch::Tensor& x, StageTimes* times) const {
+  StageClock clock(times);
   const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
   const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
-  return deformConv3x3ChannelsLast(x, off, weight_cols, main.bias);
+  clock.mark("  dcn offset conv");
+  auto y = deformConv3x3ChannelsLast(x, off, weight_cols, main.bias, times);
+  return y;
 }
 
 namespace {

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/types.h>
@@ -15,6 +16,21 @@
 #include "dlvins/dnn/checkpoint.h"
 
 namespace dlvins::dnn {
+
+/// Optional per-stage process CPU times (name, milliseconds) that the encoders append to, for profiling
+/// benchmarks; nullptr = not recorded (no cost).
+using StageTimes = std::vector<std::pair<const char*, double>>;
+
+/// Appends the process CPU time since the previous mark (or construction) to `times` when it is not null.
+class StageClock {
+ public:
+  explicit StageClock(StageTimes* times);
+  void mark(const char* name);
+
+ private:
+  StageTimes* times_;
+  int64_t last_ns_ = 0;
+};
 
 /// What a detector/descriptor network returns for one image of a batch. Coordinates are in the
 /// pixel frame of the network's input tensor ((0,0) = centre of its top-left pixel).
@@ -77,13 +93,14 @@ struct DeformUnit {
   ConvUnit main;    ///< [O, C, 3, 3] + folded BN
   torch::Tensor weight_cols;  ///< main.weight as [(tap, c), O] for the channels-last path
   void prepare();
-  torch::Tensor forward(const torch::Tensor& x) const;
+  torch::Tensor forward(const torch::Tensor& x, StageTimes* times = nullptr) const;
 };
 
 /// deformConv3x3 as a bilinear im2col over channels-last pixels followed by one matrix product
 /// (the fast path; `weight_cols` from DeformUnit::prepare). Returns a channels-last tensor.
 torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
-                                        const torch::Tensor& weight_cols, const torch::Tensor& bias);
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias,
+                                        StageTimes* times = nullptr);
 
 /// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
 /// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
