@@ -1,12 +1,15 @@
 // ALIKED per-frame latency at EuRoC's 752x480 (edge-padded to 768x480 as the official demo does),
 // per model, with and without the SDDH descriptor head, on 2 intra-op threads:
 //   build/rel/bench/aliked_bench [--benchmark_filter=...]
-// Stage timings (encoder, DKD, SDDH) are printed once before the benchmarks.
+// Stage timings (encoder, DKD, SDDH; with DLVINS_PROFILE=1 the encoder's stages) and SuperPoint
+// (seeded random weights) are printed once before the benchmarks; DLVINS_THREADS, DLVINS_REPS,
+// DLVINS_MODEL (one ALIKED model or "superpoint"), DLVINS_STAGES_ONLY=1 (skip the benchmarks).
 #include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <map>
 #include <memory>
+#include <cmath>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
@@ -20,6 +23,7 @@
 
 #include "dlvins/dnn/aliked.h"
 #include "dlvins/dnn/raco.h"
+#include "dlvins/dnn/superpoint.h"
 #include "dlvins/io/image_io.h"
 
 #ifdef DLVINS_WITH_JEMALLOC
@@ -170,9 +174,62 @@ void printStages() {
   }
 }
 
+// SuperPoint v1 with seeded random weights of the official shapes (no official file offline;
+// latency does not depend on the values), on the unpadded 752x480 grey frame.
+dlvins::dnn::SuperPoint& superPoint() {
+  static dlvins::dnn::SuperPoint net = [] {
+    struct L {
+      const char* name;
+      int64_t in, out, k;
+    };
+    const L layers[] = {{"conv1a", 1, 64, 3},    {"conv1b", 64, 64, 3},   {"conv2a", 64, 64, 3},
+                        {"conv2b", 64, 64, 3},   {"conv3a", 64, 128, 3},  {"conv3b", 128, 128, 3},
+                        {"conv4a", 128, 128, 3}, {"conv4b", 128, 128, 3}, {"convPa", 128, 256, 3},
+                        {"convPb", 256, 65, 1},  {"convDa", 128, 256, 3}, {"convDb", 256, 256, 1}};
+    torch::manual_seed(7);
+    dlvins::dnn::StateDict d;
+    for (const auto& l : layers) {
+      d[std::string(l.name) + ".weight"] =
+          torch::randn({l.out, l.in, l.k, l.k}) * std::sqrt(2.0 / static_cast<double>(l.in * l.k * l.k));
+      d[std::string(l.name) + ".bias"] = torch::randn({l.out}) * 0.01;
+    }
+    return dlvins::dnn::SuperPoint(d, "random");
+  }();
+  return net;
+}
+
+const torch::Tensor& greyFrame() {
+  static const torch::Tensor t = input().batch.narrow(1, 0, 1).narrow(3, input().region.x0, input().region.width).contiguous();
+  return t;
+}
+
+void printSuperPoint() {
+  at::set_num_threads(std::getenv("DLVINS_THREADS") ? std::atoi(std::getenv("DLVINS_THREADS")) : 2);
+  const int reps = std::getenv("DLVINS_REPS") ? std::atoi(std::getenv("DLVINS_REPS")) : 11;
+  std::vector<double> cpu, wall;
+  for (int i = 0; i < reps + 1; ++i) {
+    const double c0 = cpuMs();
+    const auto w0 = std::chrono::steady_clock::now();
+    const auto f = superPoint().forward(greyFrame(), 256, false);
+    if (i == 0) continue;
+    cpu.push_back(cpuMs() - c0);
+    wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
+  }
+  std::printf("superpoint     (median of %d) 752x480, 256 kpts, no desc: CPU %6.1f ms  wall %6.1f ms\n", reps, median(cpu),
+              median(wall));
+}
+
+void BM_SuperPoint(benchmark::State& state) {
+  at::set_num_threads(static_cast<int>(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(superPoint().forward(greyFrame(), 256, false));
+  state.SetLabel("superpoint random weights, 256 kpts, no desc");
+}
+BENCHMARK(BM_SuperPoint)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (!std::getenv("DLVINS_MODEL") || std::string(std::getenv("DLVINS_MODEL")) == "superpoint") printSuperPoint();
   printStages();
   if (std::getenv("DLVINS_STAGES_ONLY")) return 0;
   benchmark::Initialize(&argc, argv);

@@ -35,6 +35,12 @@ torch::Tensor normalizeRows(const torch::Tensor& x) {
   return x / x.norm(2, {1}, true).clamp_min(1e-12);  // F.normalize(p=2, dim=1)
 }
 
+// SELU on a temporary, in place (no new full-resolution buffer).
+torch::Tensor seluInPlace(torch::Tensor x) {
+  at::selu_(x);
+  return x;
+}
+
 ImageRegion wholeIfEmpty(const ImageRegion& r, int64_t h, int64_t w) {
   if (r.width > 0 && r.height > 0) return r;
   return {0, 0, static_cast<int>(w), static_cast<int>(h)};
@@ -156,38 +162,36 @@ AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const 
   const auto x = batch.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
   clock.mark("input");
   // Encoder.
-  auto x1 = at::selu(applyConv(at::selu(applyConv(x, b1c1_)), b1c2_));
+  auto x1 = seluInPlace(applyConv(seluInPlace(applyConv(x, b1c1_)), b1c2_));
   clock.mark("block1");
   auto x2in = at::avg_pool2d(x1, {2, 2}, {2, 2});
-  auto x2 = applyConv(at::selu(applyConv(x2in, b2c1_)), b2c2_);
-  x2 = at::selu(x2.add_(applyConv(x2in, b2down_)));
+  auto x2 = applyConv(seluInPlace(applyConv(x2in, b2c1_)), b2c2_);
+  x2 = seluInPlace(x2.add_(applyConv(x2in, b2down_)));
   clock.mark("block2");
   auto x3in = at::avg_pool2d(x2, {4, 4}, {4, 4});
-  auto x3 = b3c2_.forward(at::selu(b3c1_.forward(x3in, times)), times);
-  x3 = at::selu(x3.add_(applyConv(x3in, b3down_)));
+  auto x3 = b3c2_.forward(seluInPlace(b3c1_.forward(x3in, times)), times);
+  x3 = seluInPlace(x3.add_(applyConv(x3in, b3down_)));
   clock.mark("block3");
   auto x4in = at::avg_pool2d(x3, {4, 4}, {4, 4});
-  auto x4 = b4c2_.forward(at::selu(b4c1_.forward(x4in, times)), times);
-  x4 = at::selu(x4.add_(applyConv(x4in, b4down_)));
+  auto x4 = b4c2_.forward(seluInPlace(b4c1_.forward(x4in, times)), times);
+  x4 = seluInPlace(x4.add_(applyConv(x4in, b4down_)));
   clock.mark("block4");
   // Aggregation (kept per scale).
   AlikedDense d;
   d.height = x.size(2);
   d.width = x.size(3);
-  d.x1 = at::selu(applyConv(x1, agg1_));
+  d.x1 = seluInPlace(applyConv(x1, agg1_));
   clock.mark("agg1");
-  d.x2 = at::selu(applyConv(x2, agg2_));
-  d.x3 = at::selu(applyConv(x3, agg3_));
-  d.x4 = at::selu(applyConv(x4, agg4_));
+  d.x2 = seluInPlace(applyConv(x2, agg2_));
+  d.x3 = seluInPlace(applyConv(x3, agg3_));
+  d.x4 = seluInPlace(applyConv(x4, agg4_));
   clock.mark("agg2-4");
   // Score head: its first 1x1 conv distributes over the concatenation and commutes with the
   // bilinear upsampling, so it runs at each scale's own resolution on 8 channels.
-  const std::vector<int64_t> size = {d.height, d.width};
   auto s = applyConv(d.x1, score0_parts_[0]);
   clock.mark("score0 x1");
-  s.add_(at::upsample_bilinear2d(applyConv(d.x2, score0_parts_[1]), size, true));
-  s.add_(at::upsample_bilinear2d(applyConv(d.x3, score0_parts_[2]), size, true));
-  s.add_(at::upsample_bilinear2d(applyConv(d.x4, score0_parts_[3]), size, true));
+  addUpsampled(s, {applyConv(d.x2, score0_parts_[1]), applyConv(d.x3, score0_parts_[2]),
+                   applyConv(d.x4, score0_parts_[3])});
   clock.mark("score0 up+add");
   d.score = scoreHeadTail(s);
   clock.mark("score tail");
@@ -195,9 +199,9 @@ AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const 
 }
 
 torch::Tensor Aliked::scoreHeadTail(torch::Tensor s) const {
-  s = at::selu(s);
-  s = at::selu(applyConv(s, score1_));
-  s = at::selu(applyConv(s, score2_));
+  s = seluInPlace(std::move(s));
+  s = seluInPlace(applyConv(s, score1_));
+  s = seluInPlace(applyConv(s, score2_));
   return at::sigmoid(applyConv(s, score3_));
 }
 

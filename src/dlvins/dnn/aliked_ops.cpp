@@ -153,14 +153,14 @@ namespace {
 /// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
 /// padding), separable: rows then columns. `tmp` has the map's size.
 void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+  // Rows: t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
   for (int64_t y = 0; y < h; ++y) {
     const float* row = in + y * w;
     float* t = tmp + y * w;
-    for (int64_t x = 0; x < w; ++x) {
-      const int64_t a = std::max<int64_t>(0, x - r), b = std::min<int64_t>(w - 1, x + r);
-      float m = row[a];
-      for (int64_t i = a + 1; i <= b; ++i) m = std::max(m, row[i]);
-      t[x] = m;
+    std::copy(row, row + w, t);
+    for (int64_t d = 1; d <= r && d < w; ++d) {
+      for (int64_t x = 0; x < w - d; ++x) t[x] = std::max(t[x], row[x + d]);
+      for (int64_t x = d; x < w; ++x) t[x] = std::max(t[x], row[x - d]);
     }
   }
   for (int64_t y = 0; y < h; ++y) {
@@ -175,6 +175,63 @@ void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, in
 }
 
 }  // namespace
+
+void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) {
+  const int64_t B = acc.size(0), C = acc.size(1), H = acc.size(2), W = acc.size(3);
+  TORCH_CHECK(acc.scalar_type() == torch::kFloat32 && acc.is_contiguous(at::MemoryFormat::ChannelsLast),
+              "addUpsampled: channels-last float accumulator expected");
+  // upsample_bilinear2d's source index with align_corners=True: src = dst * (in - 1) / (out - 1)
+  // in float, i0 = floor, i1 = i0 + 1 unless at the last row/column, weights (1 - l, l).
+  struct Tap {
+    int64_t i0, i1;
+    float l0, l1;
+  };
+  const auto taps = [](int64_t in, int64_t out) {
+    std::vector<Tap> t(static_cast<std::size_t>(out));
+    const float scale = out > 1 ? static_cast<float>(in - 1) / static_cast<float>(out - 1) : 0.f;
+    for (int64_t d = 0; d < out; ++d) {
+      const float real = scale * static_cast<float>(d);
+      const auto i0 = static_cast<int64_t>(real);
+      const float l1 = real - static_cast<float>(i0);
+      t[static_cast<std::size_t>(d)] = {i0, i0 + (i0 < in - 1 ? 1 : 0), 1.f - l1, l1};
+    }
+    return t;
+  };
+  struct Level {
+    torch::Tensor map;  // channels-last
+    int64_t h, w;
+    std::vector<Tap> ty, tx;
+  };
+  std::vector<Level> ls;
+  for (const auto& l : levels) {
+    TORCH_CHECK(l.size(0) == B && l.size(1) == C, "addUpsampled: level batch/channels differ");
+    ls.push_back({l.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast), l.size(2), l.size(3),
+                  taps(l.size(2), H), taps(l.size(3), W)});
+  }
+  float* out = acc.data_ptr<float>();
+  at::parallel_for(0, B * H, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t by = begin; by < end; ++by) {
+      const int64_t b = by / H, y = by % H;
+      float* row = out + by * W * C;
+      for (const auto& L : ls) {
+        const Tap& ty = L.ty[static_cast<std::size_t>(y)];
+        const float* m = L.map.data_ptr<float>() + b * L.h * L.w * C;
+        const float* r0 = m + ty.i0 * L.w * C;
+        const float* r1 = m + ty.i1 * L.w * C;
+        for (int64_t x = 0; x < W; ++x) {
+          const Tap& tx = L.tx[static_cast<std::size_t>(x)];
+          const float* a00 = r0 + tx.i0 * C;
+          const float* a01 = r0 + tx.i1 * C;
+          const float* a10 = r1 + tx.i0 * C;
+          const float* a11 = r1 + tx.i1 * C;
+          float* o = row + x * C;
+          for (int64_t c = 0; c < C; ++c)
+            o[c] += ty.l0 * (tx.l0 * a00[c] + tx.l1 * a01[c]) + ty.l1 * (tx.l0 * a10[c] + tx.l1 * a11[c]);
+        }
+      }
+    }
+  });
+}
 
 torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
   const auto scores = scores_in.to(torch::kFloat32).contiguous();

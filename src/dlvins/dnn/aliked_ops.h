@@ -102,6 +102,11 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
                                         const torch::Tensor& weight_cols, const torch::Tensor& bias,
                                         StageTimes* times = nullptr);
 
+/// acc += sum over `levels` of upsample_bilinear2d(level, acc's size, align_corners=True), in one
+/// pass (no upsampled map is built). `acc` is a channels-last float [B, C, H, W]; each level
+/// [B, C, h, w] (any layout).
+void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels);
+
 /// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
 /// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
 /// Plain loops with separable max filters; simpleNmsReference is the official op sequence.
