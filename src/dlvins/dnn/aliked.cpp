@@ -193,7 +193,7 @@ AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const 
   addUpsampled(s, {applyConv(d.x2, score0_parts_[1]), applyConv(d.x3, score0_parts_[2]),
                    applyConv(d.x4, score0_parts_[3])});
   clock.mark("score0 up+add");
-  d.score = scoreHeadTail(s);
+  d.score = smallConvStack(s, {&score1_, &score2_, &score3_});  // = scoreHeadTail(s), planar loops
   clock.mark("score tail");
   return d;
 }

@@ -1,6 +1,7 @@
 #include "dlvins/dnn/aliked_ops.h"
 
 #include <algorithm>
+#include <cstring>
 #include <ctime>
 
 #include <ATen/ATen.h>
@@ -231,6 +232,125 @@ void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) 
       }
     }
   });
+}
+
+namespace {
+
+// One output row of a 3x3 convolution over planar, zero-bordered inputs: `in` points at the
+// padded row above the output row of channel 0 (planes `plane` apart, rows `wp` apart), `w` is
+// [cout][cin][3][3], `out` the output row of channel 0 (planes `out_plane` apart). Blocks of 16
+// pixels keep the accumulators of all COUT channels in registers.
+template <int COUT>
+inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64_t cin, int64_t plane, int64_t wp,
+                                                          int64_t width, const float* w, const float* bias,
+                                                          float* out, int64_t out_plane) {
+  // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
+  using V = float __attribute__((vector_size(64)));
+  constexpr int64_t kBlock = 16;
+  for (int64_t x0 = 0; x0 < width; x0 += kBlock) {
+    V acc[COUT];
+    for (int o = 0; o < COUT; ++o) acc[o] = V{} + bias[o];
+    for (int64_t c = 0; c < cin; ++c)
+      for (int ky = 0; ky < 3; ++ky) {
+        const float* r = in + c * plane + ky * wp + x0;
+        const float* wk = w + c * 9 + ky * 3;
+        for (int kx = 0; kx < 3; ++kx) {
+          V v;
+          std::memcpy(&v, r + kx, sizeof(V));
+          for (int o = 0; o < COUT; ++o) acc[o] += wk[o * cin * 9 + kx] * v;
+        }
+      }
+    const int64_t n = std::min(kBlock, width - x0);
+    for (int o = 0; o < COUT; ++o) {
+      if (n == kBlock) {
+        std::memcpy(out + o * out_plane + x0, &acc[o], sizeof(V));
+      } else {
+        for (int64_t i = 0; i < n; ++i) out[o * out_plane + x0 + i] = acc[o][i];
+      }
+    }
+  }
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void conv3x3Row4(
+    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
+    float* out, int64_t out_plane) {
+  conv3x3RowImpl<4>(in, cin, plane, wp, width, w, bias, out, out_plane);
+}
+
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void conv3x3Row1(
+    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
+    float* out, int64_t out_plane) {
+  conv3x3RowImpl<1>(in, cin, plane, wp, width, w, bias, out, out_plane);
+}
+
+}  // namespace
+
+torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const ConvUnit*>& convs) {
+  const auto x = x_in.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
+  const int64_t wp = W + 2, plane = (H + 2) * wp, slack = 32;  // slack: the last block reads past a row
+  TORCH_CHECK(!convs.empty(), "smallConvStack: no convolution");
+  // Zero-bordered planar buffer for c channels (interior written by the caller).
+  const auto padded = [&](int64_t c) {
+    auto t = torch::empty({c * plane + slack});
+    float* p = t.data_ptr<float>();
+    for (int64_t k = 0; k < c; ++k) {
+      float* q = p + k * plane;
+      std::fill(q, q + wp, 0.f);
+      std::fill(q + (H + 1) * wp, q + (H + 2) * wp, 0.f);
+      for (int64_t y = 1; y <= H; ++y) q[y * wp] = q[y * wp + W + 1] = 0.f;
+    }
+    std::fill(p + c * plane, p + c * plane + slack, 0.f);
+    return t;
+  };
+  const int64_t o_last = convs.back()->weight.size(0);
+  auto out = torch::empty({B, o_last, H, W});
+  for (int64_t b = 0; b < B; ++b) {
+    auto cur = padded(C);
+    {
+      const float* src = x.data_ptr<float>() + b * H * W * C;
+      float* dst = cur.data_ptr<float>();
+      at::parallel_for(0, H, 16, [&](int64_t y0, int64_t y1) {
+        for (int64_t y = y0; y < y1; ++y)
+          for (int64_t xx = 0; xx < W; ++xx)
+            for (int64_t c = 0; c < C; ++c) dst[c * plane + (y + 1) * wp + xx + 1] = src[(y * W + xx) * C + c];
+      });
+    }
+    at::selu_(cur);  // zero borders stay zero
+    int64_t cin = C;
+    for (std::size_t l = 0; l < convs.size(); ++l) {
+      const ConvUnit& cu = *convs[l];
+      const int64_t cout = cu.weight.size(0);
+      TORCH_CHECK(cu.weight.size(1) == cin && cu.weight.size(2) == 3 && cu.weight.size(3) == 3 && cu.padding == 1,
+                  "smallConvStack: 3x3, padding-1 convolutions chaining channel counts expected");
+      const bool last = l + 1 == convs.size();
+      torch::Tensor next = last ? out[b] : padded(cout);
+      const float* in = cur.data_ptr<float>();
+      float* o = next.data_ptr<float>();
+      const int64_t out_plane = last ? H * W : plane;
+      const float* w = cu.weight.data_ptr<float>();
+      const float* bias = cu.bias.data_ptr<float>();
+      at::parallel_for(0, H, 8, [&](int64_t y0, int64_t y1) {
+        for (int64_t y = y0; y < y1; ++y) {
+          const float* row_in = in + y * wp;  // padded row y = input row y - 1
+          float* row_out = last ? o + y * W : o + (y + 1) * wp + 1;
+          for (int64_t g = 0; g < cout; g += (cout - g >= 4 ? 4 : 1)) {
+            if (cout - g >= 4)
+              conv3x3Row4(row_in, cin, plane, wp, W, w + g * cin * 9, bias + g, row_out + g * out_plane, out_plane);
+            else
+              conv3x3Row1(row_in, cin, plane, wp, W, w + g * cin * 9, bias + g, row_out + g * out_plane, out_plane);
+          }
+        }
+      });
+      if (last)
+        at::sigmoid_(next);
+      else
+        at::selu_(next);  // zero borders stay zero
+      cur = next;
+      cin = cout;
+    }
+  }
+  return out;
 }
 
 torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {

@@ -107,6 +107,12 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
 /// [B, C, h, w] (any layout).
 void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels);
 
+/// A stack of 3x3 convolutions (padding 1, stride 1) with few channels, each followed by SELU
+/// (the last by a sigmoid), on a channels-last [B, C, H, W] map to which SELU is applied first:
+/// ALIKED's score head after its first 1x1 conv. Planar row loops: oneDNN pads channel counts
+/// of 1-8 to blocks of 16 and wastes most of its work on them. Returns [B, O_last, H, W].
+torch::Tensor smallConvStack(const torch::Tensor& x, const std::vector<const ConvUnit*>& convs);
+
 /// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
 /// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
 /// Plain loops with separable max filters; simpleNmsReference is the official op sequence.
