@@ -37,7 +37,7 @@ torch::Tensor normalizeRows(const torch::Tensor& x) {
 
 // SELU on a temporary, in place (no new full-resolution buffer).
 torch::Tensor seluInPlace(torch::Tensor x) {
-  at::selu_(x);
+  seluInPlaceFast(x);
   return x;
 }
 
@@ -199,9 +199,10 @@ AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const 
 }
 
 torch::Tensor Aliked::scoreHeadTail(torch::Tensor s) const {
-  s = seluInPlace(std::move(s));
-  s = seluInPlace(applyConv(s, score1_));
-  s = seluInPlace(applyConv(s, score2_));
+  // The reference path (denseScoreMap): ATen's SELU and oneDNN's convolutions.
+  s = at::selu(s);
+  s = at::selu(applyConv(s, score1_));
+  s = at::selu(applyConv(s, score2_));
   return at::sigmoid(applyConv(s, score3_));
 }
 

@@ -177,61 +177,117 @@ void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, in
 
 }  // namespace
 
+namespace {
+
+// upsample_bilinear2d's source index with align_corners=True: src = dst * (in - 1) / (out - 1)
+// in float, i0 = floor, i1 = i0 + 1 unless at the last row/column, weights (1 - l, l).
+struct UpTap {
+  int64_t i0, i1;
+  float l0, l1;
+};
+
+std::vector<UpTap> upTaps(int64_t in, int64_t out) {
+  std::vector<UpTap> t(static_cast<std::size_t>(out));
+  const float scale = out > 1 ? static_cast<float>(in - 1) / static_cast<float>(out - 1) : 0.f;
+  for (int64_t d = 0; d < out; ++d) {
+    const float real = scale * static_cast<float>(d);
+    const auto i0 = static_cast<int64_t>(real);
+    const float l1 = real - static_cast<float>(i0);
+    t[static_cast<std::size_t>(d)] = {i0, i0 + (i0 < in - 1 ? 1 : 0), 1.f - l1, l1};
+  }
+  return t;
+}
+
+// One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1).
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void addUpsampledRow(
+    float* row, int64_t width, int64_t channels, const float* r0, const float* r1, float ly0, float ly1,
+    const UpTap* tx) {
+  for (int64_t x = 0; x < width; ++x) {
+    const UpTap& t = tx[x];
+    const float* a00 = r0 + t.i0 * channels;
+    const float* a01 = r0 + t.i1 * channels;
+    const float* a10 = r1 + t.i0 * channels;
+    const float* a11 = r1 + t.i1 * channels;
+    float* o = row + x * channels;
+    for (int64_t c = 0; c < channels; ++c)
+      o[c] += ly0 * (t.l0 * a00[c] + t.l1 * a01[c]) + ly1 * (t.l0 * a10[c] + t.l1 * a11[c]);
+  }
+}
+
+}  // namespace
+
 void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) {
   const int64_t B = acc.size(0), C = acc.size(1), H = acc.size(2), W = acc.size(3);
   TORCH_CHECK(acc.scalar_type() == torch::kFloat32 && acc.is_contiguous(at::MemoryFormat::ChannelsLast),
               "addUpsampled: channels-last float accumulator expected");
-  // upsample_bilinear2d's source index with align_corners=True: src = dst * (in - 1) / (out - 1)
-  // in float, i0 = floor, i1 = i0 + 1 unless at the last row/column, weights (1 - l, l).
-  struct Tap {
-    int64_t i0, i1;
-    float l0, l1;
-  };
-  const auto taps = [](int64_t in, int64_t out) {
-    std::vector<Tap> t(static_cast<std::size_t>(out));
-    const float scale = out > 1 ? static_cast<float>(in - 1) / static_cast<float>(out - 1) : 0.f;
-    for (int64_t d = 0; d < out; ++d) {
-      const float real = scale * static_cast<float>(d);
-      const auto i0 = static_cast<int64_t>(real);
-      const float l1 = real - static_cast<float>(i0);
-      t[static_cast<std::size_t>(d)] = {i0, i0 + (i0 < in - 1 ? 1 : 0), 1.f - l1, l1};
-    }
-    return t;
-  };
   struct Level {
     torch::Tensor map;  // channels-last
     int64_t h, w;
-    std::vector<Tap> ty, tx;
+    std::vector<UpTap> ty, tx;
   };
   std::vector<Level> ls;
   for (const auto& l : levels) {
     TORCH_CHECK(l.size(0) == B && l.size(1) == C, "addUpsampled: level batch/channels differ");
     ls.push_back({l.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast), l.size(2), l.size(3),
-                  taps(l.size(2), H), taps(l.size(3), W)});
+                  upTaps(l.size(2), H), upTaps(l.size(3), W)});
   }
   float* out = acc.data_ptr<float>();
   at::parallel_for(0, B * H, 16, [&](int64_t begin, int64_t end) {
     for (int64_t by = begin; by < end; ++by) {
       const int64_t b = by / H, y = by % H;
-      float* row = out + by * W * C;
       for (const auto& L : ls) {
-        const Tap& ty = L.ty[static_cast<std::size_t>(y)];
+        const UpTap& ty = L.ty[static_cast<std::size_t>(y)];
         const float* m = L.map.data_ptr<float>() + b * L.h * L.w * C;
-        const float* r0 = m + ty.i0 * L.w * C;
-        const float* r1 = m + ty.i1 * L.w * C;
-        for (int64_t x = 0; x < W; ++x) {
-          const Tap& tx = L.tx[static_cast<std::size_t>(x)];
-          const float* a00 = r0 + tx.i0 * C;
-          const float* a01 = r0 + tx.i1 * C;
-          const float* a10 = r1 + tx.i0 * C;
-          const float* a11 = r1 + tx.i1 * C;
-          float* o = row + x * C;
-          for (int64_t c = 0; c < C; ++c)
-            o[c] += ty.l0 * (tx.l0 * a00[c] + tx.l1 * a01[c]) + ty.l1 * (tx.l0 * a10[c] + tx.l1 * a11[c]);
-        }
+        addUpsampledRow(out + by * W * C, W, C, m + ty.i0 * L.w * C, m + ty.i1 * L.w * C, ty.l0, ty.l1, L.tx.data());
       }
     }
   });
+}
+
+namespace {
+
+// SELU of n floats in place, 16 at a time (the tail with scalar std::exp).
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void seluSpan(float* p, int64_t n) {
+  using V = float __attribute__((vector_size(64)));
+  using I = int32_t __attribute__((vector_size(64)));
+  constexpr float kAlpha = 1.6732632423543772848170429916717f, kScale = 1.0507009873554804934193349852946f;
+  constexpr int64_t kBlock = 16;
+  int64_t i = 0;
+  for (; i + kBlock <= n; i += kBlock) {
+    V x;
+    std::memcpy(&x, p + i, sizeof(V));
+    // exp(min(x, 0)) = 2^k exp(r), k = round(x / ln 2), r = x - k ln 2 (ln 2 in two parts).
+    V t = x < 0.f ? x : V{} + 0.f;
+    t = t > -87.f ? t : V{} - 87.f;
+    const I k = __builtin_convertvector(t * 1.44269504088896341f - 0.5f, I);  // truncation of a value <= -0.5
+    const V kf = __builtin_convertvector(k, V);
+    const V r = t - kf * 0.693359375f + kf * 2.12194440e-4f;
+    V e = V{} + 1.9875691500e-4f;
+    e = e * r + 1.3981999507e-3f;
+    e = e * r + 8.3334519073e-3f;
+    e = e * r + 4.1665795894e-2f;
+    e = e * r + 1.6666665459e-1f;
+    e = e * r + 5.0000001201e-1f;
+    e = e * r * r + r + 1.f;
+    const I bits = (k + 127) << 23;
+    V two_k;
+    std::memcpy(&two_k, &bits, sizeof(V));
+    e = e * two_k;
+    const V y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
+    std::memcpy(p + i, &y, sizeof(V));
+  }
+  for (; i < n; ++i) p[i] = p[i] > 0.f ? p[i] * kScale : (std::exp(p[i]) - 1.f) * (kScale * kAlpha);
+}
+
+}  // namespace
+
+torch::Tensor& seluInPlaceFast(torch::Tensor& x) {
+  const bool dense = x.scalar_type() == torch::kFloat32 && x.device().is_cpu() &&
+                     (x.is_contiguous() || x.is_contiguous(at::MemoryFormat::ChannelsLast));
+  if (!dense) return at::selu_(x);
+  float* p = x.data_ptr<float>();
+  at::parallel_for(0, x.numel(), 1 << 16, [&](int64_t b, int64_t e) { seluSpan(p + b, e - b); });
+  return x;
 }
 
 namespace {
@@ -316,7 +372,7 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
             for (int64_t c = 0; c < C; ++c) dst[c * plane + (y + 1) * wp + xx + 1] = src[(y * W + xx) * C + c];
       });
     }
-    at::selu_(cur);  // zero borders stay zero
+    seluInPlaceFast(cur);  // zero borders stay zero
     int64_t cin = C;
     for (std::size_t l = 0; l < convs.size(); ++l) {
       const ConvUnit& cu = *convs[l];
@@ -345,7 +401,7 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
       if (last)
         at::sigmoid_(next);
       else
-        at::selu_(next);  // zero borders stay zero
+        seluInPlaceFast(next);  // zero borders stay zero
       cur = next;
       cin = cout;
     }

@@ -107,6 +107,11 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
 /// [B, C, h, w] (any layout).
 void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels);
 
+/// SELU in place on a float tensor that is contiguous in some memory format (else at::selu_):
+/// a vectorised exp (Cephes polynomial, ~1 ulp) with AVX-512/AVX2 clones; equals at::selu_ up to
+/// float rounding.
+torch::Tensor& seluInPlaceFast(torch::Tensor& x);
+
 /// A stack of 3x3 convolutions (padding 1, stride 1) with few channels, each followed by SELU
 /// (the last by a sigmoid), on a channels-last [B, C, H, W] map to which SELU is applied first:
 /// ALIKED's score head after its first 1x1 conv. Planar row loops: oneDNN pads channel counts

@@ -96,12 +96,14 @@ SuperPointRaw SuperPoint::forwardRaw(const torch::Tensor& images, bool descripto
   torch::Tensor x = images.to(device_, torch::kFloat).contiguous();
   if (mkldnn_) x = x.to_mkldnn(bf16_ ? torch::kBFloat16 : torch::kFloat);
   const auto& L = convs_;
+  // ReLU commutes with the 2x2 max-pool (both monotone), so it runs on the pooled map: a quarter of
+  // the pixels (exactly the same values).
   x = conv(L[k1a], x, true);
-  x = torch::max_pool2d(conv(L[k1b], x, true), 2, 2);
+  x = torch::max_pool2d(conv(L[k1b], x, false), 2, 2).relu_();
   x = conv(L[k2a], x, true);
-  x = torch::max_pool2d(conv(L[k2b], x, true), 2, 2);
+  x = torch::max_pool2d(conv(L[k2b], x, false), 2, 2).relu_();
   x = conv(L[k3a], x, true);
-  x = torch::max_pool2d(conv(L[k3b], x, true), 2, 2);
+  x = torch::max_pool2d(conv(L[k3b], x, false), 2, 2).relu_();
   x = conv(L[k4a], x, true);
   x = conv(L[k4b], x, true);
   SuperPointRaw raw;

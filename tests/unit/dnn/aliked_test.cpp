@@ -183,6 +183,31 @@ TEST(AlikedOps, LoopNmsEqualsTheOfficialOpSequence) {
   EXPECT_TRUE(at::equal(simpleNms(smooth, 2), simpleNmsReference(smooth, 2)));
 }
 
+TEST(AlikedOps, FastSeluEqualsAtenSelu) {
+  c10::InferenceMode guard;
+  torch::manual_seed(12);
+  // Wide range (saturation below -87, exact zero, tiny magnitudes), an odd length for the scalar
+  // tail, and a channels-last map.
+  auto x = at::cat({torch::randn({10001}) * 4, torch::linspace(-120, 30, 997), torch::tensor({0.f, -1e-8f, 1e-8f, -0.f})});
+  auto y = x.clone();
+  seluInPlaceFast(y);
+  EXPECT_TRUE(at::allclose(y, at::selu(x), 1e-6, 1e-7));
+  auto m = torch::randn({1, 6, 9, 11}).contiguous(at::MemoryFormat::ChannelsLast);
+  auto n = m.clone();
+  seluInPlaceFast(n);
+  EXPECT_TRUE(at::allclose(n, at::selu(m), 1e-6, 1e-7));
+}
+
+TEST(AlikedOps, OnePassUpsampleAddEqualsUpsampleBilinear) {
+  c10::InferenceMode guard;
+  torch::manual_seed(13);
+  auto acc = torch::randn({2, 5, 30, 46}).contiguous(at::MemoryFormat::ChannelsLast);
+  const auto a = torch::randn({2, 5, 15, 23}), b = torch::randn({2, 5, 4, 6});
+  const auto expected = acc + at::upsample_bilinear2d(a, {30, 46}, true) + at::upsample_bilinear2d(b, {30, 46}, true);
+  addUpsampled(acc, {a, b});
+  EXPECT_TRUE(at::allclose(acc, expected, 1e-5, 1e-6));
+}
+
 TEST(AlikedOps, BilinearSamplingAtIntegerPositionsIsADirectLookup) {
   c10::InferenceMode guard;
   torch::manual_seed(4);
