@@ -152,7 +152,7 @@ void printStages() {
       const auto dense = net.encode(input().batch, stages ? &times : nullptr);
       const double e = cpuMs() - t0;
       t0 = cpuMs();
-      const auto th = net.detect(dense, 0, dkd_th, input().region, {});
+      const auto th = net.detect(dense, 0, dkd_th, input().region, {}, stages ? &times : nullptr);
       const double dth = cpuMs() - t0;
       t0 = cpuMs();
       const auto [kp, sc] = net.detect(dense, 0, dkd, input().region, {});

@@ -358,11 +358,14 @@ torch::Tensor Aliked::describeDense(const torch::Tensor& fmap, const torch::Tens
 
 std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int64_t b, const DkdOptions& dkd,
                                                        const ImageRegion& region_in,
-                                                       const torch::Tensor& allowed) const {
+                                                       const torch::Tensor& allowed, StageTimes* times) const {
+  StageClock clock(times);
   const auto region = wholeIfEmpty(region_in, d.height, d.width);
   const int64_t h = region.height, w = region.width, r = dkd.radius;
   const auto s = d.score[b].narrow(1, region.y0, h).narrow(2, region.x0, w).unsqueeze(0).contiguous();  // [1,1,h,w]
+  clock.mark("dkd crop");
   auto nms = simpleNms(s, dkd.radius);
+  clock.mark("dkd nms");
   if (r > 0) {
     nms.narrow(2, 0, std::min(r, h)).zero_();
     nms.narrow(3, 0, std::min(r, w)).zero_();
@@ -387,6 +390,7 @@ std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int
     }
   }
   const int64_t n = idx.size(0);
+  clock.mark("dkd select");
   if (n == 0) return {torch::zeros({0, 2}), torch::zeros({0})};
   const auto cx = at::remainder(idx, w), cy = at::div(idx, w, "trunc");
   // Soft-argmax over the (2r+1)^2 window (the official unfold, whose zero padding never applies
@@ -407,6 +411,7 @@ std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int
   kpts = kpts.index_select(0, order);
   scores = scores.index_select(0, order).contiguous();
   kpts = kpts + torch::tensor({static_cast<float>(region.x0), static_cast<float>(region.y0)});
+  clock.mark("dkd refine+sort");
   return {kpts.contiguous(), scores};
 }
 

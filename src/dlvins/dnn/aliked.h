@@ -87,7 +87,8 @@ class Aliked {
   AlikedDense encode(const torch::Tensor& batch, StageTimes* times = nullptr) const;
   /// DKD on image `b` of the score map: keypoints [N, 2] (tensor frame) and scores [N], best first.
   std::pair<torch::Tensor, torch::Tensor> detect(const AlikedDense& dense, int64_t b, const DkdOptions& dkd,
-                                                 const ImageRegion& region, const torch::Tensor& allowed) const;
+                                                 const ImageRegion& region, const torch::Tensor& allowed,
+                                                 StageTimes* times = nullptr) const;
   /// SDDH descriptors [N, dim] of image `b` at `keypoints` [N, 2] (tensor frame).
   torch::Tensor describe(const AlikedDense& dense, int64_t b, const torch::Tensor& keypoints,
                          const ImageRegion& region) const;

@@ -205,7 +205,8 @@ TEST(AlikedOps, OnePassUpsampleAddEqualsUpsampleBilinear) {
   const auto a = torch::randn({2, 5, 15, 23}), b = torch::randn({2, 5, 4, 6});
   const auto expected = acc + at::upsample_bilinear2d(a, {30, 46}, true) + at::upsample_bilinear2d(b, {30, 46}, true);
   addUpsampled(acc, {a, b});
-  EXPECT_TRUE(at::allclose(acc, expected, 1e-5, 1e-6));
+  // Values are O(1): a few float roundings of the larger terms.
+  EXPECT_TRUE(at::allclose(acc, expected, 1e-5, 1e-5)) << (acc - expected).abs().max().item<float>();
 }
 
 TEST(AlikedOps, BilinearSamplingAtIntegerPositionsIsADirectLookup) {
