@@ -153,7 +153,8 @@ namespace {
 
 /// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
 /// padding), separable: rows then columns. `tmp` has the map's size.
-void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+inline __attribute__((always_inline)) void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w,
+                                                    int64_t r) {
   // Rows: t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
   for (int64_t y = 0; y < h; ++y) {
     const float* row = in + y * w;
@@ -409,27 +410,36 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
   return out;
 }
 
+namespace {
+
+// simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers.
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void nmsPlane(
+    const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx, float* tmp, float* mask, float* dil,
+    float* supp) {
+  const auto n = h * w;
+  maxFilter(s, mx, tmp, h, w, radius);
+  for (int64_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+  for (int it = 0; it < 2; ++it) {
+    maxFilter(mask, dil, tmp, h, w, radius);
+    for (int64_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+    maxFilter(supp, mx, tmp, h, w, radius);
+    for (int64_t i = 0; i < n; ++i) mask[i] = (dil[i] <= 0 && supp[i] == mx[i]) ? 1.f : mask[i];
+  }
+  for (int64_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+}
+
+}  // namespace
+
 torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
   const auto scores = scores_in.to(torch::kFloat32).contiguous();
   const int64_t h = scores.size(-2), w = scores.size(-1), planes = scores.numel() / std::max<int64_t>(h * w, 1);
-  auto result = torch::zeros_like(scores);
-  std::vector<float> mx(static_cast<std::size_t>(h * w)), tmp(mx.size()), mask(mx.size()), dil(mx.size()),
-      supp(mx.size());
-  for (int64_t p = 0; p < planes; ++p) {
-    const float* s = scores.data_ptr<float>() + p * h * w;
-    float* res = result.data_ptr<float>() + p * h * w;
-    const auto n = static_cast<std::size_t>(h * w);
-    maxFilter(s, mx.data(), tmp.data(), h, w, radius);
-    for (std::size_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
-    for (int it = 0; it < 2; ++it) {
-      maxFilter(mask.data(), dil.data(), tmp.data(), h, w, radius);
-      for (std::size_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
-      maxFilter(supp.data(), mx.data(), tmp.data(), h, w, radius);
-      for (std::size_t i = 0; i < n; ++i)
-        if (dil[i] <= 0 && supp[i] == mx[i]) mask[i] = 1.f;
-    }
-    for (std::size_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
-  }
+  auto result = torch::empty_like(scores);
+  std::vector<float> buf(static_cast<std::size_t>(5 * h * w));
+  float* b = buf.data();
+  const int64_t n = h * w;
+  for (int64_t p = 0; p < planes; ++p)
+    nmsPlane(scores.data_ptr<float>() + p * n, result.data_ptr<float>() + p * n, h, w, radius, b, b + n, b + 2 * n,
+             b + 3 * n, b + 4 * n);
   return result;
 }
 
