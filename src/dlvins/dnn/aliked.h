@@ -10,6 +10,13 @@
 /// materialised. The score head's first 1x1 conv is linear, so it is applied per scale before the
 /// (linear) upsampling; SDDH reads normalised features only at the pixels it needs, computed from
 /// the per-scale maps. `denseFeatureMap` is the literal official computation (tests compare).
+/// On CPU every convolution (1x1 included) goes to oneDNN through at::mkldnn_convolution on
+/// channels-last tensors (at::conv2d sends 1x1 convs on one thread, and at::addmm sends the
+/// deformable conv's product, to the slow generic BLAS); the full-resolution score head's
+/// upsample-and-add, its 8/4/4-channel 3x3 convs, SELU and the NMS run as our own vector loops
+/// (AVX-512/AVX2 clones), equal to the ATen/oneDNN ops up to float rounding (`denseScoreMap`
+/// keeps the ATen/oneDNN path; tests compare). `encode`/`detect` take optional StageTimes for
+/// profiling (bench/aliked_bench with DLVINS_PROFILE=1).
 
 #include <filesystem>
 #include <functional>
