@@ -8,6 +8,14 @@
 #include <ATen/Parallel.h>
 #include <cmath>
 
+// The hand-vectorised loops below get AVX-512 and AVX2 clones picked at load time (GCC's ifunc
+// dispatch; the build itself targets baseline x86-64). Elsewhere: one plain version.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define DLVINS_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define DLVINS_VECTOR_CLONES
+#endif
+
 namespace dlvins::dnn {
 
 namespace {
@@ -200,7 +208,7 @@ std::vector<UpTap> upTaps(int64_t in, int64_t out) {
 }
 
 // One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1).
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void addUpsampledRow(
+DLVINS_VECTOR_CLONES void addUpsampledRow(
     float* row, int64_t width, int64_t channels, const float* r0, const float* r1, float ly0, float ly1,
     const UpTap* tx) {
   for (int64_t x = 0; x < width; ++x) {
@@ -248,7 +256,7 @@ void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) 
 namespace {
 
 // SELU of n floats in place, 16 at a time (the tail with scalar std::exp).
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void seluSpan(float* p, int64_t n) {
+DLVINS_VECTOR_CLONES void seluSpan(float* p, int64_t n) {
   using V = float __attribute__((vector_size(64)));
   using I = int32_t __attribute__((vector_size(64)));
   constexpr float kAlpha = 1.6732632423543772848170429916717f, kScale = 1.0507009873554804934193349852946f;
@@ -328,13 +336,13 @@ inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64
   }
 }
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void conv3x3Row4(
+DLVINS_VECTOR_CLONES void conv3x3Row4(
     const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
     float* out, int64_t out_plane) {
   conv3x3RowImpl<4>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
 
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void conv3x3Row1(
+DLVINS_VECTOR_CLONES void conv3x3Row1(
     const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
     float* out, int64_t out_plane) {
   conv3x3RowImpl<1>(in, cin, plane, wp, width, w, bias, out, out_plane);
@@ -413,7 +421,7 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
 namespace {
 
 // simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers.
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default"))) void nmsPlane(
+DLVINS_VECTOR_CLONES void nmsPlane(
     const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx, float* tmp, float* mask, float* dil,
     float* supp) {
   const auto n = h * w;
