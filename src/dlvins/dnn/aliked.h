@@ -10,6 +10,13 @@
 /// materialised. The score head's first 1x1 conv is linear, so it is applied per scale before the
 /// (linear) upsampling; SDDH reads normalised features only at the pixels it needs, computed from
 /// the per-scale maps. `denseFeatureMap` is the literal official computation (tests compare).
+/// On CPU every convolution (1x1 included) goes to oneDNN through at::mkldnn_convolution on
+/// channels-last tensors (at::conv2d sends 1x1 convs on one thread, and at::addmm sends the
+/// deformable conv's product, to the slow generic BLAS); the full-resolution score head's
+/// upsample-and-add, its 8/4/4-channel 3x3 convs, SELU and the NMS run as our own vector loops
+/// (AVX-512/AVX2 clones), equal to the ATen/oneDNN ops up to float rounding (`denseScoreMap`
+/// keeps the ATen/oneDNN path; tests compare). `encode`/`detect` take optional StageTimes for
+/// profiling (bench/aliked_bench with DLVINS_PROFILE=1).
 
 #include <filesystem>
 #include <functional>
@@ -84,10 +91,11 @@ class Aliked {
   std::vector<NetFeatures> forward(const torch::Tensor& batch, const AlikedRunOptions& options = {}) const;
 
   // Stages, public for tests and for RaCo (which describes its own keypoints with them).
-  AlikedDense encode(const torch::Tensor& batch) const;
+  AlikedDense encode(const torch::Tensor& batch, StageTimes* times = nullptr) const;
   /// DKD on image `b` of the score map: keypoints [N, 2] (tensor frame) and scores [N], best first.
   std::pair<torch::Tensor, torch::Tensor> detect(const AlikedDense& dense, int64_t b, const DkdOptions& dkd,
-                                                 const ImageRegion& region, const torch::Tensor& allowed) const;
+                                                 const ImageRegion& region, const torch::Tensor& allowed,
+                                                 StageTimes* times = nullptr) const;
   /// SDDH descriptors [N, dim] of image `b` at `keypoints` [N, 2] (tensor frame).
   torch::Tensor describe(const AlikedDense& dense, int64_t b, const torch::Tensor& keypoints,
                          const ImageRegion& region) const;
@@ -119,7 +127,7 @@ class Aliked {
   ConvUnit b3down_, b4down_;
   ConvUnit agg1_, agg2_, agg3_, agg4_;
   torch::Tensor score0_;  ///< [8, dim] first score-head layer
-  std::vector<torch::Tensor> score0_parts_;  ///< its 4 column blocks as 1x1 convs [8, dim/4, 1, 1]
+  std::vector<ConvUnit> score0_parts_;  ///< its 4 column blocks as 1x1 convs [8, dim/4, 1, 1]
   ConvUnit score1_, score2_, score3_;
   // SDDH
   torch::Tensor off0_w_;  ///< [2M, K*K*dim] with columns in (row, col, channel) order

@@ -1,12 +1,43 @@
 #include "dlvins/dnn/aliked_ops.h"
 
 #include <algorithm>
+#include <cstring>
+#include <ctime>
 
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <cmath>
 
+// The hand-vectorised loops below get AVX-512 and AVX2 clones picked at load time (GCC's ifunc
+// dispatch; the build itself targets baseline x86-64). Elsewhere: one plain version.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define DLVINS_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#else
+#define DLVINS_VECTOR_CLONES
+#endif
+
 namespace dlvins::dnn {
+
+namespace {
+// Process CPU time (all threads): robust to other processes' load, equal to the wall time on an
+// otherwise idle core with 1 intra-op thread.
+int64_t nowNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+}
+}  // namespace
+
+StageClock::StageClock(StageTimes* times) : times_(times) {
+  if (times_) last_ns_ = nowNs();
+}
+
+void StageClock::mark(const char* name) {
+  if (!times_) return;
+  const int64_t t = nowNs();
+  times_->emplace_back(name, static_cast<double>(t - last_ns_) * 1e-6);
+  last_ns_ = t;
+}
 
 torch::Tensor TensorReader::get(const std::string& key, const std::vector<int64_t>& shape) const {
   return requireTensor(dict_, prefix_ + key, shape, file_).to(torch::kFloat32).contiguous();
@@ -33,7 +64,7 @@ ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, i
 }
 
 torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
-  return at::conv2d(x, c.weight, c.bias, {1, 1}, {c.padding, c.padding});
+  return at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), c.weight, c.bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
 }
 
 torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
@@ -64,7 +95,9 @@ torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset,
 }
 
 torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
-                                        const torch::Tensor& weight_cols, const torch::Tensor& bias) {
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias,
+                                        StageTimes* times) {
+  StageClock clock(times);
   const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = bias.size(0);
   const auto xin = x.permute({0, 2, 3, 1}).contiguous();    // [B, H, W, C]
   const auto off = offset.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, 18]
@@ -101,8 +134,13 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
       }
     }
   });
-  auto out = at::addmm(bias, cols.view({B * H * W, 9 * C}), weight_cols);  // [BHW, O]
-  return out.view({B, H, W, O}).permute({0, 3, 1, 2});  // channels-last [B, O, H, W]
+  clock.mark("  dcn im2col");
+  // The product with the weights as a 1x1 oneDNN convolution of the columns seen as a
+  // channels-last [B, 9C, H, W] map (a view): oneDNN's GEMM, not the generic BLAS.
+  const auto cols_map = cols.view({B, H, W, 9 * C}).permute({0, 3, 1, 2});
+  auto out = at::mkldnn_convolution(cols_map, weight_cols.t().reshape({O, 9 * C, 1, 1}), bias, {0, 0}, {1, 1}, {1, 1}, 1);
+  clock.mark("  dcn matmul");
+  return out;  // channels-last [B, O, H, W]
 }
 
 void DeformUnit::prepare() {
@@ -110,25 +148,29 @@ void DeformUnit::prepare() {
   weight_cols = main.weight.permute({2, 3, 1, 0}).reshape({9 * C, O}).contiguous();  // (tap, c) x O
 }
 
-torch::Tensor DeformUnit::forward(const torch::Tensor& x) const {
+torch::Tensor DeformUnit::forward(const torch::Tensor& x, StageTimes* times) const {
+  StageClock clock(times);
   const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
   const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
-  return deformConv3x3ChannelsLast(x, off, weight_cols, main.bias);
+  clock.mark("  dcn offset conv");
+  auto y = deformConv3x3ChannelsLast(x, off, weight_cols, main.bias, times);
+  return y;
 }
 
 namespace {
 
 /// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
 /// padding), separable: rows then columns. `tmp` has the map's size.
-void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+inline __attribute__((always_inline)) void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w,
+                                                    int64_t r) {
+  // Rows: t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
   for (int64_t y = 0; y < h; ++y) {
     const float* row = in + y * w;
     float* t = tmp + y * w;
-    for (int64_t x = 0; x < w; ++x) {
-      const int64_t a = std::max<int64_t>(0, x - r), b = std::min<int64_t>(w - 1, x + r);
-      float m = row[a];
-      for (int64_t i = a + 1; i <= b; ++i) m = std::max(m, row[i]);
-      t[x] = m;
+    std::copy(row, row + w, t);
+    for (int64_t d = 1; d <= r && d < w; ++d) {
+      for (int64_t x = 0; x < w - d; ++x) t[x] = std::max(t[x], row[x + d]);
+      for (int64_t x = d; x < w; ++x) t[x] = std::max(t[x], row[x - d]);
     }
   }
   for (int64_t y = 0; y < h; ++y) {
@@ -144,27 +186,268 @@ void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, in
 
 }  // namespace
 
+namespace {
+
+// upsample_bilinear2d's source index with align_corners=True: src = dst * (in - 1) / (out - 1)
+// in float, i0 = floor, i1 = i0 + 1 unless at the last row/column, weights (1 - l, l).
+struct UpTap {
+  int64_t i0, i1;
+  float l0, l1;
+};
+
+std::vector<UpTap> upTaps(int64_t in, int64_t out) {
+  std::vector<UpTap> t(static_cast<std::size_t>(out));
+  const float scale = out > 1 ? static_cast<float>(in - 1) / static_cast<float>(out - 1) : 0.f;
+  for (int64_t d = 0; d < out; ++d) {
+    const float real = scale * static_cast<float>(d);
+    const auto i0 = static_cast<int64_t>(real);
+    const float l1 = real - static_cast<float>(i0);
+    t[static_cast<std::size_t>(d)] = {i0, i0 + (i0 < in - 1 ? 1 : 0), 1.f - l1, l1};
+  }
+  return t;
+}
+
+// One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1).
+DLVINS_VECTOR_CLONES void addUpsampledRow(
+    float* row, int64_t width, int64_t channels, const float* r0, const float* r1, float ly0, float ly1,
+    const UpTap* tx) {
+  for (int64_t x = 0; x < width; ++x) {
+    const UpTap& t = tx[x];
+    const float* a00 = r0 + t.i0 * channels;
+    const float* a01 = r0 + t.i1 * channels;
+    const float* a10 = r1 + t.i0 * channels;
+    const float* a11 = r1 + t.i1 * channels;
+    float* o = row + x * channels;
+    for (int64_t c = 0; c < channels; ++c)
+      o[c] += ly0 * (t.l0 * a00[c] + t.l1 * a01[c]) + ly1 * (t.l0 * a10[c] + t.l1 * a11[c]);
+  }
+}
+
+}  // namespace
+
+void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) {
+  const int64_t B = acc.size(0), C = acc.size(1), H = acc.size(2), W = acc.size(3);
+  TORCH_CHECK(acc.scalar_type() == torch::kFloat32 && acc.is_contiguous(at::MemoryFormat::ChannelsLast),
+              "addUpsampled: channels-last float accumulator expected");
+  struct Level {
+    torch::Tensor map;  // channels-last
+    int64_t h, w;
+    std::vector<UpTap> ty, tx;
+  };
+  std::vector<Level> ls;
+  for (const auto& l : levels) {
+    TORCH_CHECK(l.size(0) == B && l.size(1) == C, "addUpsampled: level batch/channels differ");
+    ls.push_back({l.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast), l.size(2), l.size(3),
+                  upTaps(l.size(2), H), upTaps(l.size(3), W)});
+  }
+  float* out = acc.data_ptr<float>();
+  at::parallel_for(0, B * H, 16, [&](int64_t begin, int64_t end) {
+    for (int64_t by = begin; by < end; ++by) {
+      const int64_t b = by / H, y = by % H;
+      for (const auto& L : ls) {
+        const UpTap& ty = L.ty[static_cast<std::size_t>(y)];
+        const float* m = L.map.data_ptr<float>() + b * L.h * L.w * C;
+        addUpsampledRow(out + by * W * C, W, C, m + ty.i0 * L.w * C, m + ty.i1 * L.w * C, ty.l0, ty.l1, L.tx.data());
+      }
+    }
+  });
+}
+
+namespace {
+
+// SELU of n floats in place, 16 at a time (the tail with scalar std::exp).
+DLVINS_VECTOR_CLONES void seluSpan(float* p, int64_t n) {
+  using V = float __attribute__((vector_size(64)));
+  using I = int32_t __attribute__((vector_size(64)));
+  constexpr float kAlpha = 1.6732632423543772848170429916717f, kScale = 1.0507009873554804934193349852946f;
+  constexpr int64_t kBlock = 16;
+  int64_t i = 0;
+  for (; i + kBlock <= n; i += kBlock) {
+    V x;
+    std::memcpy(&x, p + i, sizeof(V));
+    // exp(min(x, 0)) = 2^k exp(r), k = round(x / ln 2), r = x - k ln 2 (ln 2 in two parts).
+    V t = x < 0.f ? x : V{} + 0.f;
+    t = t > -87.f ? t : V{} - 87.f;
+    const I k = __builtin_convertvector(t * 1.44269504088896341f - 0.5f, I);  // truncation of a value <= -0.5
+    const V kf = __builtin_convertvector(k, V);
+    const V r = t - kf * 0.693359375f + kf * 2.12194440e-4f;
+    V e = V{} + 1.9875691500e-4f;
+    e = e * r + 1.3981999507e-3f;
+    e = e * r + 8.3334519073e-3f;
+    e = e * r + 4.1665795894e-2f;
+    e = e * r + 1.6666665459e-1f;
+    e = e * r + 5.0000001201e-1f;
+    e = e * r * r + r + 1.f;
+    const I bits = (k + 127) << 23;
+    V two_k;
+    std::memcpy(&two_k, &bits, sizeof(V));
+    e = e * two_k;
+    const V y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
+    std::memcpy(p + i, &y, sizeof(V));
+  }
+  for (; i < n; ++i) p[i] = p[i] > 0.f ? p[i] * kScale : (std::exp(p[i]) - 1.f) * (kScale * kAlpha);
+}
+
+}  // namespace
+
+torch::Tensor& seluInPlaceFast(torch::Tensor& x) {
+  const bool dense = x.scalar_type() == torch::kFloat32 && x.device().is_cpu() &&
+                     (x.is_contiguous() || x.is_contiguous(at::MemoryFormat::ChannelsLast));
+  if (!dense) return at::selu_(x);
+  float* p = x.data_ptr<float>();
+  at::parallel_for(0, x.numel(), 1 << 16, [&](int64_t b, int64_t e) { seluSpan(p + b, e - b); });
+  return x;
+}
+
+namespace {
+
+// One output row of a 3x3 convolution over planar, zero-bordered inputs: `in` points at the
+// padded row above the output row of channel 0 (planes `plane` apart, rows `wp` apart), `w` is
+// [cout][cin][3][3], `out` the output row of channel 0 (planes `out_plane` apart). Blocks of 16
+// pixels keep the accumulators of all COUT channels in registers.
+template <int COUT>
+inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64_t cin, int64_t plane, int64_t wp,
+                                                          int64_t width, const float* w, const float* bias,
+                                                          float* out, int64_t out_plane) {
+  // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
+  using V = float __attribute__((vector_size(64)));
+  constexpr int64_t kBlock = 16;
+  for (int64_t x0 = 0; x0 < width; x0 += kBlock) {
+    V acc[COUT];
+    for (int o = 0; o < COUT; ++o) acc[o] = V{} + bias[o];
+    for (int64_t c = 0; c < cin; ++c)
+      for (int ky = 0; ky < 3; ++ky) {
+        const float* r = in + c * plane + ky * wp + x0;
+        const float* wk = w + c * 9 + ky * 3;
+        for (int kx = 0; kx < 3; ++kx) {
+          V v;
+          std::memcpy(&v, r + kx, sizeof(V));
+          for (int o = 0; o < COUT; ++o) acc[o] += wk[o * cin * 9 + kx] * v;
+        }
+      }
+    const int64_t n = std::min(kBlock, width - x0);
+    for (int o = 0; o < COUT; ++o) {
+      if (n == kBlock) {
+        std::memcpy(out + o * out_plane + x0, &acc[o], sizeof(V));
+      } else {
+        for (int64_t i = 0; i < n; ++i) out[o * out_plane + x0 + i] = acc[o][i];
+      }
+    }
+  }
+}
+
+DLVINS_VECTOR_CLONES void conv3x3Row4(
+    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
+    float* out, int64_t out_plane) {
+  conv3x3RowImpl<4>(in, cin, plane, wp, width, w, bias, out, out_plane);
+}
+
+DLVINS_VECTOR_CLONES void conv3x3Row1(
+    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
+    float* out, int64_t out_plane) {
+  conv3x3RowImpl<1>(in, cin, plane, wp, width, w, bias, out, out_plane);
+}
+
+}  // namespace
+
+torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const ConvUnit*>& convs) {
+  const auto x = x_in.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
+  const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
+  const int64_t wp = W + 2, plane = (H + 2) * wp, slack = 32;  // slack: the last block reads past a row
+  TORCH_CHECK(!convs.empty(), "smallConvStack: no convolution");
+  // Zero-bordered planar buffer for c channels (interior written by the caller).
+  const auto padded = [&](int64_t c) {
+    auto t = torch::empty({c * plane + slack});
+    float* p = t.data_ptr<float>();
+    for (int64_t k = 0; k < c; ++k) {
+      float* q = p + k * plane;
+      std::fill(q, q + wp, 0.f);
+      std::fill(q + (H + 1) * wp, q + (H + 2) * wp, 0.f);
+      for (int64_t y = 1; y <= H; ++y) q[y * wp] = q[y * wp + W + 1] = 0.f;
+    }
+    std::fill(p + c * plane, p + c * plane + slack, 0.f);
+    return t;
+  };
+  const int64_t o_last = convs.back()->weight.size(0);
+  auto out = torch::empty({B, o_last, H, W});
+  for (int64_t b = 0; b < B; ++b) {
+    auto cur = padded(C);
+    {
+      const float* src = x.data_ptr<float>() + b * H * W * C;
+      float* dst = cur.data_ptr<float>();
+      at::parallel_for(0, H, 16, [&](int64_t y0, int64_t y1) {
+        for (int64_t y = y0; y < y1; ++y)
+          for (int64_t xx = 0; xx < W; ++xx)
+            for (int64_t c = 0; c < C; ++c) dst[c * plane + (y + 1) * wp + xx + 1] = src[(y * W + xx) * C + c];
+      });
+    }
+    seluInPlaceFast(cur);  // zero borders stay zero
+    int64_t cin = C;
+    for (std::size_t l = 0; l < convs.size(); ++l) {
+      const ConvUnit& cu = *convs[l];
+      const int64_t cout = cu.weight.size(0);
+      TORCH_CHECK(cu.weight.size(1) == cin && cu.weight.size(2) == 3 && cu.weight.size(3) == 3 && cu.padding == 1,
+                  "smallConvStack: 3x3, padding-1 convolutions chaining channel counts expected");
+      const bool last = l + 1 == convs.size();
+      torch::Tensor next = last ? out[b] : padded(cout);
+      const float* in = cur.data_ptr<float>();
+      float* o = next.data_ptr<float>();
+      const int64_t out_plane = last ? H * W : plane;
+      const float* w = cu.weight.data_ptr<float>();
+      const float* bias = cu.bias.data_ptr<float>();
+      at::parallel_for(0, H, 8, [&](int64_t y0, int64_t y1) {
+        for (int64_t y = y0; y < y1; ++y) {
+          const float* row_in = in + y * wp;  // padded row y = input row y - 1
+          float* row_out = last ? o + y * W : o + (y + 1) * wp + 1;
+          for (int64_t g = 0; g < cout; g += (cout - g >= 4 ? 4 : 1)) {
+            if (cout - g >= 4)
+              conv3x3Row4(row_in, cin, plane, wp, W, w + g * cin * 9, bias + g, row_out + g * out_plane, out_plane);
+            else
+              conv3x3Row1(row_in, cin, plane, wp, W, w + g * cin * 9, bias + g, row_out + g * out_plane, out_plane);
+          }
+        }
+      });
+      if (last)
+        at::sigmoid_(next);
+      else
+        seluInPlaceFast(next);  // zero borders stay zero
+      cur = next;
+      cin = cout;
+    }
+  }
+  return out;
+}
+
+namespace {
+
+// simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers.
+DLVINS_VECTOR_CLONES void nmsPlane(
+    const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx, float* tmp, float* mask, float* dil,
+    float* supp) {
+  const auto n = h * w;
+  maxFilter(s, mx, tmp, h, w, radius);
+  for (int64_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+  for (int it = 0; it < 2; ++it) {
+    maxFilter(mask, dil, tmp, h, w, radius);
+    for (int64_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+    maxFilter(supp, mx, tmp, h, w, radius);
+    for (int64_t i = 0; i < n; ++i) mask[i] = (dil[i] <= 0 && supp[i] == mx[i]) ? 1.f : mask[i];
+  }
+  for (int64_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+}
+
+}  // namespace
+
 torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
   const auto scores = scores_in.to(torch::kFloat32).contiguous();
   const int64_t h = scores.size(-2), w = scores.size(-1), planes = scores.numel() / std::max<int64_t>(h * w, 1);
-  auto result = torch::zeros_like(scores);
-  std::vector<float> mx(static_cast<std::size_t>(h * w)), tmp(mx.size()), mask(mx.size()), dil(mx.size()),
-      supp(mx.size());
-  for (int64_t p = 0; p < planes; ++p) {
-    const float* s = scores.data_ptr<float>() + p * h * w;
-    float* res = result.data_ptr<float>() + p * h * w;
-    const auto n = static_cast<std::size_t>(h * w);
-    maxFilter(s, mx.data(), tmp.data(), h, w, radius);
-    for (std::size_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
-    for (int it = 0; it < 2; ++it) {
-      maxFilter(mask.data(), dil.data(), tmp.data(), h, w, radius);
-      for (std::size_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
-      maxFilter(supp.data(), mx.data(), tmp.data(), h, w, radius);
-      for (std::size_t i = 0; i < n; ++i)
-        if (dil[i] <= 0 && supp[i] == mx[i]) mask[i] = 1.f;
-    }
-    for (std::size_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
-  }
+  auto result = torch::empty_like(scores);
+  std::vector<float> buf(static_cast<std::size_t>(5 * h * w));
+  float* b = buf.data();
+  const int64_t n = h * w;
+  for (int64_t p = 0; p < planes; ++p)
+    nmsPlane(scores.data_ptr<float>() + p * n, result.data_ptr<float>() + p * n, h, w, radius, b, b + n, b + 2 * n,
+             b + 3 * n, b + 4 * n);
   return result;
 }
 

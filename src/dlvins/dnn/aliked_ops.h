@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/types.h>
@@ -15,6 +16,21 @@
 #include "dlvins/dnn/checkpoint.h"
 
 namespace dlvins::dnn {
+
+/// Optional per-stage process CPU times (name, milliseconds) that the encoders append to, for profiling
+/// benchmarks; nullptr = not recorded (no cost).
+using StageTimes = std::vector<std::pair<const char*, double>>;
+
+/// Appends the process CPU time since the previous mark (or construction) to `times` when it is not null.
+class StageClock {
+ public:
+  explicit StageClock(StageTimes* times);
+  void mark(const char* name);
+
+ private:
+  StageTimes* times_;
+  int64_t last_ns_ = 0;
+};
 
 /// What a detector/descriptor network returns for one image of a batch. Coordinates are in the
 /// pixel frame of the network's input tensor ((0,0) = centre of its top-left pixel).
@@ -77,13 +93,30 @@ struct DeformUnit {
   ConvUnit main;    ///< [O, C, 3, 3] + folded BN
   torch::Tensor weight_cols;  ///< main.weight as [(tap, c), O] for the channels-last path
   void prepare();
-  torch::Tensor forward(const torch::Tensor& x) const;
+  torch::Tensor forward(const torch::Tensor& x, StageTimes* times = nullptr) const;
 };
 
 /// deformConv3x3 as a bilinear im2col over channels-last pixels followed by one matrix product
 /// (the fast path; `weight_cols` from DeformUnit::prepare). Returns a channels-last tensor.
 torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Tensor& offset,
-                                        const torch::Tensor& weight_cols, const torch::Tensor& bias);
+                                        const torch::Tensor& weight_cols, const torch::Tensor& bias,
+                                        StageTimes* times = nullptr);
+
+/// acc += sum over `levels` of upsample_bilinear2d(level, acc's size, align_corners=True), in one
+/// pass (no upsampled map is built). `acc` is a channels-last float [B, C, H, W]; each level
+/// [B, C, h, w] (any layout).
+void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels);
+
+/// SELU in place on a float tensor that is contiguous in some memory format (else at::selu_):
+/// a vectorised exp (Cephes polynomial, ~1 ulp) with AVX-512/AVX2 clones; equals at::selu_ up to
+/// float rounding.
+torch::Tensor& seluInPlaceFast(torch::Tensor& x);
+
+/// A stack of 3x3 convolutions (padding 1, stride 1) with few channels, each followed by SELU
+/// (the last by a sigmoid), on a channels-last [B, C, H, W] map to which SELU is applied first:
+/// ALIKED's score head after its first 1x1 conv. Planar row loops: oneDNN pads channel counts
+/// of 1-8 to blocks of 16 and wastes most of its work on them. Returns [B, O_last, H, W].
+torch::Tensor smallConvStack(const torch::Tensor& x, const std::vector<const ConvUnit*>& convs);
 
 /// Iterated NMS of a [B, 1, H, W] score map (SuperPoint / ALIKED's simple_nms): keeps local maxima
 /// in (2r+1)^2 windows, then twice re-admits maxima of what the kept points do not suppress.
