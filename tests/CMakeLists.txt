@@ -79,6 +79,11 @@ dlvins_test(vio_test
   DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(vio_test)
 
+dlvins_test(time_offset_test
+  SOURCES integration/time_offset_test.cpp
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+dlvins_use_jemalloc(time_offset_test)
+
 dlvins_test(learned_vio_test
   SOURCES integration/learned_vio_test.cpp
   DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)

@@ -64,6 +64,10 @@ void registerSimulate(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--motion-blur", o.motion_blur_s, "exposure time for motion blur [s] (0 = off)")
       ->capture_default_str();
+  cmd->add_option("--time-offset", o.time_offset_s,
+                  "camera-IMU time offset td [s], image stamp + td = IMU time: an image taken at IMU time t "
+                  "is stamped t - td (IMU and ground truth keep the IMU clock)")
+      ->capture_default_str();
   cmd->add_option("--knot-spacing", o.motion.knot_spacing_s, "B-spline knot spacing [s]")->capture_default_str();
   cmd->add_option("--max-gap", o.motion.max_gap_s, "largest accepted gap in the profile [s]")->capture_default_str();
   cmd->add_option("--threads", o.threads, "rendering threads (0 = all cores)")->capture_default_str();

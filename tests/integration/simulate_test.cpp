@@ -5,6 +5,7 @@
 
 #include <unistd.h>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -149,6 +150,59 @@ TEST_F(SimulatedSequence, SameSeedSameImages) {
     const std::string sa((std::istreambuf_iterator<char>(a)), {}), sb((std::istreambuf_iterator<char>(b)), {});
     EXPECT_FALSE(sa.empty()) << f;
     EXPECT_EQ(sa, sb) << f;
+  }
+}
+
+TEST(SimulateTimeOffset, ImagesTakenAtImuTimeTAreStampedTMinusTheOffset) {
+  // Convention image stamp + td = IMU time. The same motion and seed with td = 0 gives the
+  // images at their IMU times: with td the same images appear under stamps shifted by -td, the
+  // IMU and the ground truth are unchanged, and frames whose stamp would leave the IMU span go.
+  const fs::path dir = t::makeTempDir("simulate");
+  simulateSequence(dir / "zero", shortRun(1.0));
+  const auto read = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  const auto stamps = [](const fs::path& seq) {
+    std::vector<Timestamp> out;
+    std::ifstream in(seq / "mav0/cam0/data.csv");
+    std::string line;
+    while (std::getline(in, line))
+      if (!line.empty() && line[0] != '#') out.push_back(std::stoll(line.substr(0, line.find(','))));
+    return out;
+  };
+  const std::vector<Timestamp> zero = stamps(dir / "zero");
+  ASSERT_EQ(zero.size(), 21u);
+  for (const double td : {0.015, -0.010}) {
+    SimulationOptions o = shortRun(1.0);
+    o.time_offset_s = td;
+    const fs::path seq = dir / (td > 0 ? "late" : "early");
+    simulateSequence(seq, o);
+    const Timestamp td_ns = fromSeconds(td);
+    const std::vector<Timestamp> shifted = stamps(seq);
+    // td > 0: the first image would be stamped before the first IMU sample; td < 0: the last after the last.
+    ASSERT_EQ(shifted.size(), 20u) << td;
+    const std::size_t first = td > 0 ? 1 : 0;
+    for (std::size_t k = 0; k < shifted.size(); ++k) {
+      const Timestamp imu_time = zero[k + first];
+      ASSERT_EQ(shifted[k], imu_time - td_ns) << td << " frame " << k;
+      for (const char* cam : {"cam0", "cam1"}) {
+        const std::string a = read(seq / "mav0" / cam / "data" / fmt::format("{}.png", shifted[k]));
+        ASSERT_FALSE(a.empty()) << cam << " " << shifted[k];
+        EXPECT_EQ(a, read(dir / "zero/mav0" / cam / "data" / fmt::format("{}.png", imu_time))) << td << " " << cam << " " << k;
+      }
+    }
+    for (const char* f : {"imu0/data.csv", "state_groundtruth_estimate0/data.csv"})
+      EXPECT_EQ(read(seq / "mav0" / f), read(dir / "zero/mav0" / f)) << f;
+    EXPECT_EQ(io::EurocReader(seq).frameCount(), 20u);
+  }
+  SimulationOptions bad = shortRun(1.0);
+  bad.time_offset_s = 2.0;
+  try {
+    simulateSequence(dir / "bad", bad);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().field, "--time-offset");
   }
 }
 

@@ -29,7 +29,7 @@ ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
 
 Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise,
                      const EstimatorOptions& options)
-    : cameras_(std::move(cameras)), options_(options), features_(options.features) {
+    : cameras_(std::move(cameras)), options_(options), features_(options.features), td_(options.td) {
   if (cameras_.empty()) throw InputError("the estimator needs at least one camera", {"", 0, "mode"});
   options_.imu.noise = noise;
   for (int c = 0; c < 2; ++c) {
@@ -47,6 +47,10 @@ SE3 Estimator::extrinsics(int c) const {
 }
 
 void Estimator::addImu(const ImuSample& sample) { imu_buffer_.push_back(sample); }
+
+bool Estimator::imuReaches(Timestamp image_t_ns) const {
+  return !imu_buffer_.empty() && imu_buffer_.back().t_ns >= image_t_ns + fromSeconds(td_);
+}
 
 std::vector<ImuSample> Estimator::takeImuUntil(Timestamp t) {
   // Samples with stamp <= t, plus one interpolated at t; the sample after t stays for next time
@@ -85,6 +89,7 @@ void Estimator::reset(const std::string& why) {
   ba_prior_.reset();
   last_output_.reset();
   initialized_ = false;
+  td_ = options_.td;  // as VINS-Fusion: a failure may come from a wrong estimate
 }
 
 std::string Estimator::failureReason() const {
@@ -108,9 +113,16 @@ std::string Estimator::failureReason() const {
 std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& ff) {
   metrics_ = EstimatorMetrics{};
   metrics_.t_ns = ff.t_ns;
-  const std::vector<ImuSample> imu = takeImuUntil(ff.t_ns);
+  // The frame's state lives at its image stamp + the current td estimate, in the IMU clock.
   auto frame = std::make_unique<Frame>();
-  frame->t = ff.t_ns;
+  frame->td = td_;
+  frame->t = ff.t_ns + fromSeconds(td_);
+  const std::vector<ImuSample> imu = takeImuUntil(frame->t);
+  if (!imu.empty() && imu.back().t_ns < frame->t) {
+    // The IMU stops short (end of the data): the state lives where the IMU ends.
+    frame->t = imu.back().t_ns;
+    frame->td = toSeconds(frame->t - ff.t_ns);
+  }
   if (window_.empty()) {
     // Gravity alignment from the accelerometer (specific force points up), yaw zero.
     Eigen::Vector3d acc = Eigen::Vector3d::Zero();
@@ -137,9 +149,9 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   }
   window_.push_back(std::move(frame));
   const int index = static_cast<int>(window_.size()) - 1;
-  // States live at the image stamps, so every observation is taken at td = 0 and the factor
-  // moves it by -td * velocity (first order, fine for offsets of tens of milliseconds).
-  const bool keyframe = features_.addFrame(index, ff, 0.0);
+  // The observations carry the td their frame was integrated with: the factors move them by
+  // -(td - td_frame) * velocity only (first order, fine for changes of tens of milliseconds).
+  const bool keyframe = features_.addFrame(index, ff, window_.back()->td);
   metrics_.keyframe = keyframe;
   metrics_.parallax_px = features_.lastParallaxPx();
   const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[stereo() ? 1 : 0].T_B_C;

@@ -44,9 +44,15 @@ struct EstimatorOptions {
   init::AlignmentOptions alignment;  ///< visual-inertial alignment (gravity magnitude from `gravity`)
   /// Estimate the camera-IMU extrinsics T_B_C (both cameras) online.
   bool estimate_extrinsics = false;
-  /// Estimate the camera-IMU time offset online. Experimental: it does not yet recover a 10 ms
-  /// shift of the image stamps on the simulator (see issue 4's notes).
+  /// Estimate the camera-IMU time offset td online (image stamp + td = IMU time), VINS-Fusion's
+  /// way: each frame's IMU interval ends at its image stamp + the td estimate of that moment, and
+  /// the reprojection factors move each observation by -(td - td_at_frame) * feature velocity.
   bool estimate_td = false;
+  /// Initial (or, without estimate_td, fixed) camera-IMU time offset [s].
+  double td = 0.0;
+  /// td stays fixed in a solve whose observations move slower than this on average: without
+  /// image motion td is unobservable and would wander [px/s on focal_px].
+  double td_min_image_speed_px_s = 20.0;
   /// Prior on the accelerometer bias of the first window after initialization [m/s^2], 0 = none.
   double accel_bias_prior_sigma = 0.0;
   /// Failure detection: these trigger a reset and a new initialization.
@@ -59,7 +65,7 @@ struct EstimatorOptions {
 
 /// The newest state after a frame.
 struct StateEstimate {
-  Timestamp t_ns = 0;
+  Timestamp t_ns = 0;  ///< in the IMU clock: the image stamp + the td the frame was integrated with
   SE3 T_W_B;
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
@@ -67,7 +73,7 @@ struct StateEstimate {
 
 /// What the estimator did with one frame (estimator_metrics.csv).
 struct EstimatorMetrics {
-  Timestamp t_ns = 0;
+  Timestamp t_ns = 0;            ///< image stamp
   bool initialized = false;
   bool keyframe = false;         ///< the frame before the newest stays in the window
   int window_frames = 0;
@@ -80,7 +86,7 @@ struct EstimatorMetrics {
   double parallax_px = 0.0;      ///< average parallax of the keyframe decision
   double speed_mps = 0.0;
   Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
-  double td_s = 0.0;
+  double td_s = 0.0;             ///< time offset estimate after this frame's solve [s]
 };
 
 class Estimator {
@@ -89,7 +95,12 @@ class Estimator {
   ~Estimator();
 
   void addImu(const ImuSample& sample);
-  /// Processes a frame; returns the newest state once initialized.
+  /// Whether the IMU added so far reaches the IMU time of an image stamped `image_t_ns` (stamp +
+  /// the current td): a frame should wait for that before addFrame (VINS-Fusion waits as well).
+  bool imuReaches(Timestamp image_t_ns) const;
+  /// Processes a frame; returns the newest state once initialized. Its IMU interval ends at the
+  /// stamp + td, or at the newest IMU sample when the IMU does not reach that far (the frame then
+  /// takes the td that this amounts to).
   std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
 
   bool initialized() const { return initialized_; }

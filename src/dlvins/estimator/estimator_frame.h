@@ -13,7 +13,8 @@
 namespace dlvins::estimator {
 
 struct Estimator::Frame {
-  Timestamp t = 0;
+  Timestamp t = 0;   ///< IMU clock: image stamp + td_at_integration
+  double td = 0.0;   ///< the time offset its IMU interval was integrated with [s]
   double pose[7] = {0, 0, 0, 0, 0, 0, 1};  ///< [p, q_xyzw] of T_W_B
   double sb[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};  ///< [v_W, b_a, b_g]
   std::unique_ptr<imu::Preintegration> pre;  ///< from the previous window frame to this one

@@ -77,7 +77,6 @@ void Estimator::optimize() {
     if (!options_.estimate_extrinsics) problem.SetParameterBlockConstant(ex_[c]);
   }
   problem.AddParameterBlock(&td_, 1);
-  if (!options_.estimate_td) problem.SetParameterBlockConstant(&td_);
   // Keep-alive for the factors of this solve (the problem does not own them).
   std::vector<std::shared_ptr<ceres::CostFunction>> keep;
   if (prior_) {
@@ -96,13 +95,19 @@ void Estimator::optimize() {
   }
   auto* huber = new ceres::HuberLoss(options_.huber_threshold);  // owned by the problem
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
+  double speed_sum = 0.0;  // of the cam0 observations on the normalized plane [1/s]
+  std::size_t speed_count = 0;
   for (auto& [id, l] : features_.landmarks()) {
     if (!inOptimization(l, options_.min_track_observations)) continue;
     for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info)) {
       keep.push_back(t.cost);
       problem.AddResidualBlock(t.cost.get(), huber, t.blocks);
     }
+    for (const auto& obs : l.observations) speed_sum += obs.cam0.velocity.norm();
+    speed_count += l.observations.size();
   }
+  const double image_speed_px_s = speed_count ? options_.focal_px * speed_sum / static_cast<double>(speed_count) : 0.0;
+  if (!options_.estimate_td || image_speed_px_s < options_.td_min_image_speed_px_s) problem.SetParameterBlockConstant(&td_);
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.trust_region_strategy_type = ceres::DOGLEG;

@@ -31,6 +31,14 @@ bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, 
       l.observations.push_back(obs);
       landmarks_.emplace(l.id, std::move(l));
     } else if (it->second.endFrame() == frame_index - 1) {
+      // The previous observation's velocity (a backward difference, half a frame late) becomes
+      // the central difference now that the next image is here (same-length intervals).
+      FeatureObservation& last = it->second.observations.back();
+      if (last.cam0.velocity != Eigen::Vector2d::Zero() && obs.cam0.velocity != Eigen::Vector2d::Zero())
+        last.cam0.velocity = 0.5 * (last.cam0.velocity + obs.cam0.velocity);
+      if (last.stereo && obs.stereo && last.cam1.velocity != Eigen::Vector2d::Zero() &&
+          obs.cam1.velocity != Eigen::Vector2d::Zero())
+        last.cam1.velocity = 0.5 * (last.cam1.velocity + obs.cam1.velocity);
       it->second.observations.push_back(obs);
       ++continued;
     } else {

@@ -1,6 +1,7 @@
 #include "dlvins/pipeline/runner.h"
 
 #include <chrono>
+#include <deque>
 #include <exception>
 #include <thread>
 
@@ -81,12 +82,9 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
       if (!emit(std::move(e))) return;
     }
   };
-  // Stage 2: estimate.
-  const auto consume = [&](Event& e) {
-    if (e.imu) {
-      estimator.addImu(*e.imu);
-      return;
-    }
+  // Stage 2: estimate. A frame waits until the IMU reaches its IMU time (stamp + td).
+  std::deque<Event> waiting;
+  const auto estimate = [&](Event& e) {
     const auto& features = e.features;
     ++r.frames_in;
     if (first < 0) first = features.t_ns;
@@ -109,9 +107,21 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     if (state) {
       r.odometry.stamps.push_back(state->t_ns);
       r.odometry.poses.push_back(state->T_W_B);
-      if (r.init_time_s < 0.0) r.init_time_s = toSeconds(state->t_ns - first);
+      if (r.init_time_s < 0.0) r.init_time_s = toSeconds(features.t_ns - first);
     }
     r.frames.push_back(log);
+  };
+  const auto consume = [&](Event& e) {
+    if (e.imu) estimator.addImu(*e.imu);
+    else waiting.push_back(std::move(e));
+    while (!waiting.empty() && estimator.imuReaches(waiting.front().features.t_ns)) {
+      estimate(waiting.front());
+      waiting.pop_front();
+    }
+  };
+  const auto finish = [&] {
+    for (auto& e : waiting) estimate(e);  // the IMU ended first
+    waiting.clear();
   };
 
   if (o.sequential) {
@@ -119,6 +129,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
       consume(e);
       return true;
     });
+    finish();
   } else {
     BoundedQueue<Event> queue(std::max<std::size_t>(1, o.queue_capacity));
     std::exception_ptr producer_error;
@@ -138,6 +149,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     }
     producer.join();
     if (producer_error) std::rethrow_exception(producer_error);
+    finish();
   }
   r.timing = timing.allStats();
   for (int c = 0; c < (mono ? 1 : 2); ++c) r.extrinsics.push_back(estimator.extrinsics(c));
@@ -190,7 +202,9 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
   r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");
   r.add("estimator.estimate_extrinsics", &o.estimator.estimate_extrinsics, "estimate T_B_C online");
-  r.add("estimator.estimate_td", &o.estimator.estimate_td, "estimate the camera-IMU time offset online (experimental)");
+  r.add("estimator.estimate_td", &o.estimator.estimate_td,
+        "estimate the camera-IMU time offset td online (image stamp + td = IMU time)");
+  r.add("estimator.td", &o.estimator.td, "initial (or fixed) camera-IMU time offset td [s]; poses are stamped image stamp + td");
 }
 
 void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, const std::string& dataset,

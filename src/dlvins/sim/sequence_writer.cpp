@@ -137,6 +137,7 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
   if (!(o.camera_rate_hz > 0.0 && o.camera_rate_hz <= 1000.0))
     throw InputError("must be in (0, 1000] Hz", {"", 0, "--camera-rate"});
   if (o.motion_blur_s < 0.0) throw InputError("must be >= 0", {"", 0, "--motion-blur"});
+  if (!(std::abs(o.time_offset_s) <= 1.0)) throw InputError("must be within [-1, 1] s", {"", 0, "--time-offset"});
   const std::vector<camera::CameraCalibration> cams = builtinCameras(o.camera, o.stereo);
   const Motion motion = buildMotion(o.motion);
   prepareOutput(out);
@@ -155,9 +156,12 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
     gt.states->accel_bias.push_back(imu.accel_bias[i]);
     for (const auto& cam : cams) positions.push_back((s.T_W_B * cam.T_B_C).translation());
   }
+  // Frames at IMU-clock times `frames`, stamped `frames - td` (stamps kept inside the IMU span).
   const Timestamp frame_step = fromSeconds(1.0 / o.camera_rate_hz);
+  const Timestamp td_ns = fromSeconds(o.time_offset_s);
   std::vector<Timestamp> frames;
-  for (Timestamp t = motion.begin_ns; t <= motion.end_ns; t += frame_step) frames.push_back(t);
+  for (Timestamp t = motion.begin_ns; t <= motion.end_ns; t += frame_step)
+    if (t - td_ns >= motion.begin_ns && t - td_ns <= motion.end_ns) frames.push_back(t);
 
   WorldOptions world_options = o.world;
   world_options.seed = o.seed;
@@ -199,9 +203,12 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
                 renderers[c]->renderRadiance(poses, radiance, nullptr);
                 PhotometricOptions photometry = o.photometry;
                 photometry.gain = gainAt(o, toSeconds(frames[k] - motion.begin_ns), c);
-                std::mt19937_64 rng(imageSeed(o.seed, k, c));
+                // Keyed by the frame's place on the camera grid, so a time offset that leaves out a
+                // first frame does not change the noise of the others.
+                const auto grid = static_cast<std::size_t>((frames[k] - motion.begin_ns) / frame_step);
+                std::mt19937_64 rng(imageSeed(o.seed, grid, c));
                 renderers[c]->expose(radiance, photometry, rng, image);
-                io::writePng(image, mav0 / cams[c].name / "data" / fmt::format("{}.png", frames[k]));
+                io::writePng(image, mav0 / cams[c].name / "data" / fmt::format("{}.png", frames[k] - td_ns));
               }
             }
           } catch (...) {
@@ -218,7 +225,7 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
     for (const auto& cam : cams) {
       fmt::memory_buffer b;
       fmt::format_to(std::back_inserter(b), "#timestamp [ns],filename\n");
-      for (const Timestamp t : frames) fmt::format_to(std::back_inserter(b), "{},{}.png\n", t, t);
+      for (const Timestamp t : frames) fmt::format_to(std::back_inserter(b), "{},{}.png\n", t - td_ns, t - td_ns);
       writeFileAtomically(mav0 / cam.name / "data.csv", std::string_view(b.data(), b.size()));
       camera::saveEurocSensorYaml(cam, mav0 / cam.name / "sensor.yaml",
                                   fmt::format("dlvins simulated {} ({})", cam.name, o.camera));
@@ -231,9 +238,9 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
         tmp / kMarker,
         fmt::format("# Written by dlvins simulate; its presence lets a later run replace this folder.\n"
                     "profile: \"{}\"\npreset: {}\nworld: {}\ncamera: {}\nstereo: {}\nseed: {}\nduration_s: {}\n"
-                    "noise_free_imu: {}\nmotion_blur_s: {}\nframes: {}\n",
+                    "noise_free_imu: {}\nmotion_blur_s: {}\ntime_offset_s: {}\nframes: {}\n",
                     o.motion.profile, o.motion.profile.empty() ? o.motion.preset : "", o.world.name, o.camera,
-                    o.stereo, o.seed, motion.durationS(), o.imu.noise_free, o.motion_blur_s, frames.size()));
+                    o.stereo, o.seed, motion.durationS(), o.imu.noise_free, o.motion_blur_s, o.time_offset_s, frames.size()));
 
     // Swap into place: the old sequence (if any) goes only after the new one is complete.
     std::error_code ec;

@@ -25,6 +25,10 @@ struct SimulationOptions {
   std::string camera = "euroc";
   bool stereo = true;
   double camera_rate_hz = 20.0;
+  /// Camera-IMU time offset td [s], convention image stamp + td = IMU time: an image rendered at
+  /// IMU-clock time t is stamped t - td (cam0/cam1 data.csv and file names); IMU and ground truth
+  /// stay in the IMU clock. Frames whose stamp would fall outside the IMU's span are left out.
+  double time_offset_s = 0.0;
   PhotometricOptions photometry;
   double exposure_variation = 0.15;  ///< amplitude of the slow gain changes over time [-]
   double motion_blur_s = 0.0;        ///< exposure time for motion blur [s]; 0 = sharp images

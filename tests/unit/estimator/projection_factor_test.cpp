@@ -1,6 +1,7 @@
 // Projection factor: GradientChecker on every block, zero residual for a consistent geometry.
 #include "dlvins/estimator/factors/projection_factor.h"
 
+#include <algorithm>
 #include <random>
 
 #include <ceres/gradient_checker.h>
@@ -89,6 +90,62 @@ TEST(ProjectionFactor, JacobiansMatchNumericDifferentiation) {
   }
 }
 
+TEST(ProjectionFactor, TheTrueTimeOffsetMovesObservationsToTheStateTimes) {
+  // The body shakes (hand-held-like, 1.2 Hz). Frame k's state sits at IMU time s_k + td_k (its
+  // image stamp s_k plus the td it was integrated with), while its image was taken at IMU time
+  // s_k + td_true. With the image-plane velocities at capture, the factor at td = td_true sees
+  // (to first order) the observations of the state times, so the geometry's residual nearly
+  // vanishes. A wrong td shifts both observations by the same td_true - td, which the residual
+  // sees where the motion differs between the frames (as here: the shake's phase changes).
+  std::mt19937 rng(17);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const double td_true = 0.015, two_pi_f = 2.0 * M_PI * 1.2;
+  for (int trial = 0; trial < 10; ++trial) {
+    const Eigen::Vector3d a = 0.3 * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();  // [rad]
+    const Eigen::Vector3d b = 0.1 * Eigen::Vector3d(n(rng), n(rng), n(rng)).normalized();  // [m]
+    const SE3 T0(so3::expQuat(Eigen::Vector3d(0.2 * n(rng), 0.2 * n(rng), 0.2 * n(rng))), Eigen::Vector3d::Zero());
+    const SE3 T_B_C(so3::expQuat(Eigen::Vector3d(-1.5, 0.0, -1.5)), Eigen::Vector3d(0.02, -0.06, 0.01));
+    const auto body = [&](double t) {
+      return SE3(T0.quaternion() * so3::expQuat(a * std::sin(two_pi_f * t)), b * std::sin(two_pi_f * t + 1.0));
+    };
+    const Eigen::Vector3d p_W = body(0.0) * T_B_C * Eigen::Vector3d(0.4 * n(rng), 0.3 * n(rng), 4.0 + 0.5 * n(rng));
+    const auto project = [&](double t) {
+      const Eigen::Vector3d p_C = (body(t) * T_B_C).inverse() * p_W;
+      return Eigen::Vector3d(p_C / p_C.z());
+    };
+    const double s_i = 0.0, s_j = 0.2, td_i = 0.004, td_j = -0.002;
+    const auto observe_at = [&](double stamp, double td_frame) {
+      PlaneObservation o;
+      const double taken = stamp + td_true, h = 1e-6;
+      o.point = project(taken);
+      o.velocity = ((project(taken + h) - project(taken - h)) / (2 * h)).head<2>();
+      o.td = td_frame;
+      return o;
+    };
+    const PlaneObservation oi = observe_at(s_i, td_i), oj = observe_at(s_j, td_j);
+    const ProjectionFactor f(oi, oj, 460.0 / 1.5);
+    double pi[7], pj[7], ex[7];
+    setPose(pi, body(s_i + td_i));
+    setPose(pj, body(s_j + td_j));
+    setPose(ex, T_B_C);
+    // The landmark's depth in camera i at its state time.
+    double inv_depth = 1.0 / ((body(s_i + td_i) * T_B_C).inverse() * p_W).z();
+    double td = td_true;
+    const double* params[] = {pi, pj, ex, &inv_depth, &td};
+    const auto residual = [&](double value) {
+      td = value;
+      Eigen::Vector2d r;
+      EXPECT_TRUE(f.Evaluate(params, r.data(), nullptr));
+      return r.norm();
+    };
+    const double at_truth = residual(td_true);
+    const double wrong = std::min(residual(td_true - 0.01), residual(td_true + 0.01));
+    EXPECT_GT(wrong, 0.5) << "10 ms of this shake move the point by about a pixel or more; trial " << trial;
+    EXPECT_LT(at_truth, 0.2 * wrong) << "trial " << trial;
+    ::testing::Test::RecordProperty("residual_ratio_" + std::to_string(trial), std::to_string(at_truth / wrong));
+  }
+}
+
 TEST(StereoFactors, ZeroResidualAndJacobiansOnRandomStereoScenes) {
   std::mt19937 rng(21);
   std::normal_distribution<double> n(0.0, 1.0);
@@ -120,6 +177,9 @@ TEST(StereoFactors, ZeroResidualAndJacobiansOnRandomStereoScenes) {
     o0.velocity = Eigen::Vector2d(0.2 * n(rng), 0.2 * n(rng));
     o1_next.velocity = Eigen::Vector2d(0.2 * n(rng), 0.2 * n(rng));
     o1_same.velocity = o0.velocity;
+    // Observations integrated with another td than the current one (VINS's td_i).
+    o0.td = o1_same.td = 0.001;
+    o1_next.td = -0.002;
     const StereoProjectionFactor across_v(o0, o1_next, 300.0);
     const SameFrameStereoFactor same_v(o0, o1_same, 300.0);
     inv_depth *= 0.95;
