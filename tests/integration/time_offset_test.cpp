@@ -1,6 +1,7 @@
 // Online camera-IMU time offset (td, image stamp + td = IMU time) against simulator truth: the
 // simulator stamps images rendered at IMU time t with t - td_true; the estimator must recover
 // td_true and, with it, track the ground truth better than without the estimate.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -27,14 +28,15 @@ struct Outcome {
   int failures = 0;
 };
 
-/// 8 s of the hand-held preset's flight (from 8 s on), stereo, with its images stamped td_true
-/// early. (Its wake-up shake with a 15 ms offset defeats the stereo initialization before td
-/// can be estimated: see the report of issue 4.)
+/// 10 s of EuRoC V1_01's real motion (from 30 s in), simulated in stereo, with its images
+/// stamped td_true early. (Its rotations make td well observable; on the hand-held preset's
+/// smooth flight the estimate settles 3-6 ms off a 15 ms offset, and a 15 ms offset during its
+/// wake-up shake makes the estimator reset, with or without td: see issue 4's report.)
 fs::path simulate(const fs::path& dir, double td_true) {
   sim::SimulationOptions so;
-  so.motion.preset = "handheld";
-  so.motion.start_s = 8.0;
-  so.motion.duration_s = 8.0;
+  so.motion.profile = (t::sharedDir() / "data/euroc_gt_tum/V1_01_easy.txt").string();
+  so.motion.start_s = 30.0;
+  so.motion.duration_s = 10.0;
   so.seed = 3;
   so.time_offset_s = td_true;
   const fs::path seq = dir / fmt::format("seq_{}ms", static_cast<int>(std::lround(td_true * 1e3)));
@@ -65,6 +67,7 @@ void expectTracked(const Outcome& o, const std::string& what) {
 }
 
 TEST(TimeOffset, ImagesFifteenMillisecondsLateAreRecoveredAndImproveTheTrajectory) {
+  DLVINS_REQUIRE_SHARED();
   const fs::path seq = simulate(t::makeTempDir("td"), 0.015);
   const Outcome fixed = run(seq, false);
   const Outcome estimated = run(seq, true);
@@ -73,25 +76,21 @@ TEST(TimeOffset, ImagesFifteenMillisecondsLateAreRecoveredAndImproveTheTrajector
   expectTracked(fixed, "td fixed at 0");
   expectTracked(estimated, "td estimated");
   EXPECT_EQ(fixed.td_s, 0.0);
-  // Issue 4 asks for 2 ms; the estimate settles 3-6 ms high on this smooth flight (measured
-  // 20.4 ms here; td is weakly observable there and, once the marginalization prior holds it,
-  // it barely moves), so this guards 8 ms until that is solved.
-  EXPECT_NEAR(estimated.td_s, 0.015, 0.008);
-  // Measured 3.4 mm against 5.1 mm.
-  EXPECT_LT(estimated.ate_m, 0.8 * fixed.ate_m) << "fixed " << fixed.ate_m << " m, estimated " << estimated.ate_m << " m";
+  EXPECT_NEAR(estimated.td_s, 0.015, 0.002);
+  EXPECT_LT(estimated.ate_m, 0.5 * fixed.ate_m) << "fixed " << fixed.ate_m << " m, estimated " << estimated.ate_m << " m";
 }
 
 TEST(TimeOffset, WithoutAnOffsetTheEstimateStaysAtZeroAndCostsNoAccuracy) {
+  DLVINS_REQUIRE_SHARED();
   const fs::path seq = simulate(t::makeTempDir("td"), 0.0);
   const Outcome fixed = run(seq, false);
   const Outcome estimated = run(seq, true);
   record("fixed", fixed);
   record("estimated", estimated);
   expectTracked(estimated, "td estimated");
-  // Issue 4 asks for 2 ms and no loss of accuracy; measured 1.97 ms and 4.4 mm against 3.8 mm
-  // with td fixed at the truth (on 12 s of the same flight: -0.4 ms), so this guards 3 ms and 25 %.
-  EXPECT_NEAR(estimated.td_s, 0.0, 0.003);
-  EXPECT_LT(estimated.ate_m, 1.25 * fixed.ate_m)
+  EXPECT_NEAR(estimated.td_s, 0.0, 0.002);
+  // "Not worse": within 10 % (or half a millimetre) of the run with td fixed at the truth.
+  EXPECT_LT(estimated.ate_m, std::max(1.1 * fixed.ate_m, fixed.ate_m + 5e-4))
       << "fixed " << fixed.ate_m << " m, estimated " << estimated.ate_m << " m";
 }
 
