@@ -28,7 +28,7 @@ struct Outcome {
   int failures = 0;
 };
 
-/// 8 s of EuRoC V1_01's real motion (from 30 s in), simulated in stereo, with its images
+/// 6 s of EuRoC V1_01's real motion (from 30 s in), simulated in stereo, with its images
 /// stamped td_true early. (Its rotations make td well observable; on the hand-held preset's
 /// smooth flight the estimate settles 3-6 ms off a 15 ms offset, and a 15 ms offset during its
 /// wake-up shake makes the estimator reset, with or without td: see issue 4's report.)
@@ -36,7 +36,7 @@ fs::path simulate(const fs::path& dir, double td_true) {
   sim::SimulationOptions so;
   so.motion.profile = (t::sharedDir() / "data/euroc_gt_tum/V1_01_easy.txt").string();
   so.motion.start_s = 30.0;
-  so.motion.duration_s = 8.0;
+  so.motion.duration_s = 6.0;
   so.seed = 3;
   so.time_offset_s = td_true;
   const fs::path seq = dir / fmt::format("seq_{}ms", static_cast<int>(std::lround(td_true * 1e3)));
