@@ -157,8 +157,10 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   bool keyframe = features_.addFrame(index, ff, window_.back()->td);
   // Without parallax (hovering, standing still) the dropped frames' IMU intervals would merge
   // into one ever longer preintegration; a keyframe every max_keyframe_interval_s bounds it.
-  if (!keyframe && options_.max_keyframe_interval_s > 0.0 && initialized_ && index >= 2 && window_[index - 1]->pre &&
-      window_[index - 1]->pre->dt() >= options_.max_keyframe_interval_s)
+  // Not while the extrinsics are estimated: at rest their translation is unobservable and the
+  // extra keyframes let it wander (simulated hand-held start: 0.7 mm -> 5.6 mm, 19 cm with 1 s).
+  if (!keyframe && options_.max_keyframe_interval_s > 0.0 && !options_.estimate_extrinsics && initialized_ &&
+      index >= 2 && window_[index - 1]->pre && window_[index - 1]->pre->dt() >= options_.max_keyframe_interval_s)
     keyframe = true;
   metrics_.keyframe = keyframe;
   metrics_.parallax_px = features_.lastParallaxPx();

@@ -41,6 +41,7 @@ struct EstimatorOptions {
   int min_pnp_points = 15;
   /// After initialization, the frame before the newest becomes a keyframe when its IMU interval
   /// (the frames dropped since the last keyframe) reaches this long [s]; 0 = parallax only.
+  /// Off while estimate_extrinsics is on.
   double max_keyframe_interval_s = 0.5;
   /// Landmarks without a stereo observation enter the optimization once seen in this many frames.
   int min_track_observations = 2;
