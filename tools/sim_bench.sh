@@ -2,7 +2,8 @@
 # Simulated 60 s sequences that follow real motion profiles (../shared/data), VIO in stereo and
 # mono on each, ATE (SE3) as a share of the ground-truth path. Usage:
 #   tools/sim_bench.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, build/bench/sim)
-# Sequences are simulated once and kept; delete OUT_DIR to re-render.
+# Sequences are simulated once and kept; delete OUT_DIR to re-render. RUN_FLAGS adds flags to
+# every `dlvins run` (e.g. RUN_FLAGS=--sequential for load-independent, repeatable figures).
 set -u
 B=${1:-build/release}/dlvins
 O=${2:-build/bench/sim}
@@ -29,7 +30,8 @@ for entry in "${PROFILES[@]}"; do
   fi
   for mode in stereo mono; do
     out="$O/run_${name}_$mode"
-    "$B" run --dataset "$seq" --mode "$mode" --out "$out" > "$out.log" 2>&1 || { echo "$name $mode: run failed, see $out.log"; continue; }
+    # shellcheck disable=SC2086
+    "$B" run --dataset "$seq" --mode "$mode" --out "$out" ${RUN_FLAGS:-} > "$out.log" 2>&1 || { echo "$name $mode: run failed, see $out.log"; continue; }
     "$B" eval ate --gt "$seq/mav0/state_groundtruth_estimate0/data.csv" --est "$out/odometry.tum" --json "$out/ate.json" > /dev/null 2>&1
     python3 - "$out" "$name" "$mode" <<'PY'
 import json, sys
