@@ -102,7 +102,7 @@ void Estimator::optimize() {
     problem.AddResidualBlock(keep.back().get(), nullptr, window_[k - 1]->pose, window_[k - 1]->sb, window_[k]->pose,
                              window_[k]->sb);
   }
-  ceres::LossFunction* huber = robustLoss(options_).release();  // owned by the problem
+  ceres::LossFunction* loss = robustLoss(options_).release();  // owned by the problem
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
   double speed_sum = 0.0;  // of the cam0 observations on the normalized plane [1/s]
   std::size_t speed_count = 0;
@@ -110,7 +110,7 @@ void Estimator::optimize() {
     if (!inOptimization(l, options_.min_track_observations)) continue;
     for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info)) {
       keep.push_back(t.cost);
-      problem.AddResidualBlock(t.cost.get(), huber, t.blocks);
+      problem.AddResidualBlock(t.cost.get(), loss, t.blocks);
     }
     for (const auto& obs : l.observations) speed_sum += obs.cam0.velocity.norm();
     speed_count += l.observations.size();
@@ -164,7 +164,7 @@ void Estimator::removeOutliers() {
 }
 
 void Estimator::marginalizeAndSlide(bool keyframe) {
-  const std::shared_ptr<ceres::LossFunction> huber = robustLoss(options_);
+  const std::shared_ptr<ceres::LossFunction> loss = robustLoss(options_);
   const double sqrt_info = options_.focal_px / options_.pixel_sigma;
   if (keyframe) {
     Frame& f0 = *window_[0];
@@ -185,7 +185,7 @@ void Estimator::marginalizeAndSlide(bool keyframe) {
     for (auto& [id, l] : features_.landmarks()) {
       if (l.start_frame != 0 || !inOptimization(l, options_.min_track_observations)) continue;
       for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info))
-        marg->add({t.cost, huber, t.blocks, t.anchor_blocks});
+        marg->add({t.cost, loss, t.blocks, t.anchor_blocks});
     }
     if (marg->marginalize()) prior_ = marg;
     const std::vector<SE3> T_W_C = cameraPoses();
