@@ -29,6 +29,14 @@ find_package(Threads REQUIRED)
 find_package(Ceres 2 REQUIRED)
 # LibTorch: Debian's libtorch-dev (CPU), or any LibTorch (CUDA too) through -DTorch_DIR=...
 find_package(Torch REQUIRED CONFIG)
+# oneDNN's own API (libdnnl-dev: the library Debian's LibTorch runs its CPU convolutions on) for
+# Winograd convolutions and fused ReLU in SuperPoint; without it SuperPoint stays on LibTorch's path.
+find_package(dnnl CONFIG QUIET)
+if(dnnl_FOUND)
+  message(STATUS "dlvins: oneDNN ${dnnl_VERSION} found (Winograd SuperPoint)")
+else()
+  message(STATUS "dlvins: oneDNN not found (libdnnl-dev); SuperPoint runs on LibTorch's convolutions")
+endif()
 
 # Warnings for our own targets only (third-party headers are included as SYSTEM).
 add_library(dlvins_warnings INTERFACE)

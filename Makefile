@@ -36,6 +36,8 @@ bench: build
 	  echo "== ALIKED-T16 keypoints on EuRoC cam0 (as in aliked_lk), 2 threads"; \
 	  $(BUILD_DIR)/dlvins bench extract --extractor aliked --model aliked-t16 --images ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data \
 	    --frames 100 --max-keypoints 256 --no-descriptors --threads 2 --json build/bench/aliked_t16_extract.json; \
+	  echo "== SuperPoint fp32 (seeded weights of the official shapes; the official file cannot be had offline), 2 threads"; \
+	  DLVINS_MODEL=superpoint DLVINS_STAGES_ONLY=1 $(BUILD_DIR)/bench/aliked_bench; \
 	else echo "== skipping the XFeat benchmark: ../shared/data/euroc_MH_01_easy_clip not found"; fi
 	@echo "== stereo VIO on the real EuRoC clip (400 frames); ATE with max-diff 0.05 s"
 	$(BUILD_DIR)/dlvins run --dataset ../shared/data/euroc_MH_01_easy_clip --out build/bench/run_mh01_clip

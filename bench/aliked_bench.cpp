@@ -215,8 +215,15 @@ void printSuperPoint() {
     cpu.push_back(cpuMs() - c0);
     wall.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
   }
-  std::printf("superpoint     (median of %d) 752x480, 256 kpts, no desc: CPU %6.1f ms  wall %6.1f ms\n", reps, median(cpu),
-              median(wall));
+  std::vector<double> net;
+  for (int i = 0; i < reps + 1; ++i) {
+    const auto w0 = std::chrono::steady_clock::now();
+    const auto raw = superPoint().forwardRaw(greyFrame(), false);
+    if (i > 0) net.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
+  }
+  std::printf("superpoint     (median of %d) 752x480, 256 kpts, no desc: CPU %6.1f ms  wall %6.1f ms (network %.1f ms; "
+              "conv1b %s)\n",
+              reps, median(cpu), median(wall), median(net), superPoint().implementation(1).c_str());
 }
 
 void BM_SuperPoint(benchmark::State& state) {

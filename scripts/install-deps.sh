@@ -16,7 +16,7 @@ PACKAGES=(
   libsqlite3-dev
   libjemalloc2 libjemalloc-dev
   python3 python3-matplotlib python3-numpy
-  libtorch-dev
+  libtorch-dev libdnnl-dev
 )
 
 missing=()

@@ -95,8 +95,12 @@ dlvins_test(config_test
 
 dlvins_test(dnn_superpoint_test
   SOURCES unit/dnn/superpoint_test.cpp
-  DEPS dlvins::dnn)
+  DEPS dlvins::dnn dlvins::io)
 dlvins_use_jemalloc(dnn_superpoint_test)
+
+dlvins_test(dnn_onednn_test
+  SOURCES unit/dnn/onednn_convnet_test.cpp
+  DEPS dlvins::dnn)
 
 dlvins_test(dnn_aliked_test
   SOURCES unit/dnn/aliked_test.cpp unit/dnn/raco_test.cpp unit/dnn/learned_extractors_test.cpp

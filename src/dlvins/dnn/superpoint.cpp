@@ -75,7 +75,25 @@ SuperPoint::SuperPoint(const StateDict& weights, const std::filesystem::path& ch
     }
     convs_.push_back(std::move(c));
   }
+  // fp32 on CPU: the whole network as one oneDNN graph (fused ReLU, Winograd 3x3 layers, buffers
+  // reused across frames). ReLU before the 2x2 max-pool equals ReLU after it (both monotone).
+  if (device_.is_cpu() && !bf16_ && oneDnnConvNetAvailable()) {
+    std::vector<ConvNetLayer> layers;
+    for (std::size_t i = 0; i < kLayers.size(); ++i) {
+      ConvNetLayer l;
+      l.weight = convs_[i].weight;
+      l.bias = convs_[i].bias;
+      l.input = i == kPa || i == kDa ? static_cast<int>(k4b) : static_cast<int>(i) - 1;  // -1 for conv1a: the image
+      l.relu = i != kPb && i != kDb;
+      l.pool2 = i == k1b || i == k2b || i == k3b;
+      l.winograd = options_.winograd && kLayers[i].kernel == 3 && kLayers[i].in >= 64;
+      layers.push_back(std::move(l));
+    }
+    net_ = std::make_unique<OneDnnConvNet>(std::move(layers));
+  }
 }
+
+std::string SuperPoint::implementation(int layer) const { return net_ ? net_->implementation(layer) : "libtorch"; }
 
 int64_t SuperPoint::parameterCount() const {
   int64_t n = 0;
@@ -93,6 +111,13 @@ torch::Tensor SuperPoint::conv(const Conv& c, const torch::Tensor& x, bool relu)
 SuperPointRaw SuperPoint::forwardRaw(const torch::Tensor& images, bool descriptors) {
   checkImages(images);
   c10::InferenceMode guard;
+  if (net_) {
+    auto out = net_->run(images, descriptors ? std::vector<int>{kPb, kDb} : std::vector<int>{kPb});
+    SuperPointRaw raw;
+    raw.logits = std::move(out[0]);
+    if (descriptors) raw.descriptors = std::move(out[1]);
+    return raw;
+  }
   torch::Tensor x = images.to(device_, torch::kFloat).contiguous();
   if (mkldnn_) x = x.to_mkldnn(bf16_ ? torch::kBFloat16 : torch::kFloat);
   const auto& L = convs_;

@@ -26,11 +26,14 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <memory>
+#include <string>
 #include <vector>
 
 #include <torch/types.h>
 
 #include "dlvins/dnn/checkpoint.h"
+#include "dlvins/dnn/onednn_convnet.h"
 
 namespace dlvins::dnn {
 
@@ -42,6 +45,10 @@ struct SuperPointOptions {
   /// Run the convolutions in bfloat16 through oneDNN (fp32 accumulation): about 2x faster on CPUs with
   /// AVX-512 BF16; logits differ from fp32 by ~1e-2. Ignored (fp32) where unsupported, see usesBfloat16().
   bool bfloat16 = false;
+  /// fp32 on CPU with oneDNN built in (libdnnl-dev): 3x3 layers of 64+ channels use oneDNN's Winograd
+  /// F(4x4, 3x3) where this CPU has it (about 1.6x faster; logits differ from direct convolution by
+  /// ~1e-5 relative). false = direct convolution (still with ReLU fused, through oneDNN).
+  bool winograd = true;
 };
 
 /// Keypoints of one image, best first. Coordinates are in the pixel frame of the input tensor,
@@ -89,6 +96,9 @@ class SuperPoint {
   const SuperPointOptions& options() const { return options_; }
   /// Whether the bfloat16 path is active (requested, CPU, oneDNN, AVX-512 BF16).
   bool usesBfloat16() const { return bf16_; }
+  /// The convolution implementation of layer `i` (0 = conv1a .. 11 = convDb) at the last forward:
+  /// oneDNN's name (e.g. "jit_wino_4x3:avx512_core") on the direct oneDNN path, else "libtorch".
+  std::string implementation(int layer) const;
 
  private:
   struct Conv {
@@ -104,6 +114,7 @@ class SuperPoint {
   bool mkldnn_ = false;
   bool bf16_ = false;
   std::vector<Conv> convs_;          // conv1a .. conv4b, convPa, convPb, convDa, convDb
+  std::unique_ptr<OneDnnConvNet> net_;  // the fp32 CPU path through oneDNN's API (when built in)
   std::vector<uint8_t> suppressed_;  // NMS scratch, reused across frames
 };
 

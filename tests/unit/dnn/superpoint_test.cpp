@@ -4,7 +4,9 @@
 
 #include "dlvins/dnn/superpoint.h"
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <tuple>
@@ -15,6 +17,7 @@
 
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/checkpoint.h"
+#include "dlvins/io/image_io.h"
 #include "support/test_paths.h"
 
 namespace dlvins::dnn {
@@ -133,10 +136,9 @@ TEST(SuperPoint, RawOutputShapes) {
 
 TEST(SuperPoint, NetworkMatchesPlainLibTorchLayers) {
   // The same layers written with plain torch ops (MagicLeap's forward): an independent check of the
-  // layer order, ReLUs, pooling, and of the oneDNN path.
+  // layer order, ReLUs, pooling, and of the oneDNN paths (Winograd and direct).
   const StateDict d = randomWeights(3);
   const auto file = writeCheckpoint(d, "sp_ref");
-  SuperPoint net(loadCheckpoint(file), file);
   const torch::Tensor img = testImage(64, 80, 5);
   const auto c = [&](const torch::Tensor& x, const std::string& n) {
     const auto& w = d.at(n + ".weight");
@@ -152,9 +154,47 @@ TEST(SuperPoint, NetworkMatchesPlainLibTorchLayers) {
   x = c(c(x, "conv4a").relu(), "conv4b").relu();
   const auto semi = c(c(x, "convPa").relu(), "convPb");
   const auto desc = c(c(x, "convDa").relu(), "convDb");
-  const auto raw = net.forwardRaw(img, true);
-  EXPECT_TRUE(torch::allclose(raw.logits, semi, 1e-4, 1e-4)) << (raw.logits - semi).abs().max().item<float>();
-  EXPECT_TRUE(torch::allclose(raw.descriptors, desc, 1e-4, 1e-4)) << (raw.descriptors - desc).abs().max().item<float>();
+  for (const bool wino : {true, false}) {
+    SuperPointOptions o;
+    o.winograd = wino;
+    SuperPoint net(loadCheckpoint(file), file, o);
+    const auto raw = net.forwardRaw(img, true);
+    std::cout << "winograd " << wino << ": conv1b " << net.implementation(1) << ", convPb " << net.implementation(9) << "\n";
+    EXPECT_TRUE(torch::allclose(raw.logits, semi, 1e-4, 1e-4)) << (raw.logits - semi).abs().max().item<float>();
+    EXPECT_TRUE(torch::allclose(raw.descriptors, desc, 1e-4, 1e-4)) << (raw.descriptors - desc).abs().max().item<float>();
+    if (!wino) {
+      EXPECT_EQ(net.implementation(1).find("wino"), std::string::npos);
+    }
+  }
+}
+
+TEST(SuperPoint, WinogradKeepsDirectConvolutionsKeypointsOnARealFrame) {
+  // EuRoC's 752x480: the Winograd kernels (where this CPU has them) change the heatmap by rounding
+  // only, so the 256 keypoints stay those of direct convolution (a tie may swap).
+  const auto dir = testing::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data";
+  if (!std::filesystem::exists(dir)) GTEST_SKIP() << "../shared not found: " << dir;
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  const auto im = io::readGrayImage(files.at(150));
+  const torch::Tensor img =
+      torch::from_blob(const_cast<uint8_t*>(im.pixels.data()), {1, 1, im.height, im.width}, torch::kUInt8)
+          .to(torch::kFloat)
+          .div(255.0);
+  const auto file = writeCheckpoint(randomWeights(7), "sp_wino");
+  SuperPointOptions direct_o;
+  direct_o.winograd = false;
+  SuperPoint wino(loadCheckpoint(file), file), direct(loadCheckpoint(file), file, direct_o);
+  const auto a = wino.forward(img, 256, true)[0], b = direct.forward(img, 256, true)[0];
+  std::cout << "conv1b: " << wino.implementation(1) << " / " << direct.implementation(1) << "\n";
+  ASSERT_EQ(a.keypoints.size(0), 256);
+  ASSERT_EQ(b.keypoints.size(0), 256);
+  int same = 0;
+  for (int64_t i = 0; i < 256; ++i)
+    same += (b.keypoints - a.keypoints[i]).abs().sum(1).min().item<float>() == 0.0f ? 1 : 0;
+  EXPECT_GE(same, 250) << same << " of 256 keypoints identical";
+  const auto diff = (wino.forwardRaw(img, false).logits - direct.forwardRaw(img, false).logits).abs().max().item<float>();
+  EXPECT_LT(diff, 1e-3) << "logit difference";
 }
 
 TEST(SuperPoint, ForwardShapesRangesAndDeterminism) {

@@ -1,0 +1,55 @@
+#pragma once
+/// \file
+/// Small convolution networks (conv + fused ReLU + 2x2 max-pool, with branches) run through oneDNN's
+/// own API: Debian's libdnnl, the same library LibTorch runs its CPU convolutions on. ATen only
+/// reaches oneDNN's direct convolution; this calls its Winograd F(4x4, 3x3) kernels, which need 2.25x
+/// fewer multiplications for 3x3 layers (measured here: 64->64 at 752x480 in 44 ms against 69 ms
+/// direct, 2 threads), and fuses each ReLU into its convolution. Primitives, reordered weights and
+/// every intermediate buffer are made once per input shape and reused across frames.
+///
+/// Built when CMake finds oneDNN (libdnnl-dev); otherwise `oneDnnConvNetAvailable()` is false and
+/// the callers keep their LibTorch path. Internal to dnn/ (includes torch). Not thread-safe.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <torch/types.h>
+
+namespace dlvins::dnn {
+
+/// Whether this build has the oneDNN path (and a CPU engine could be made).
+bool oneDnnConvNetAvailable();
+
+/// One layer: a 2-D convolution (stride 1, "same" zero padding k/2) of an earlier layer's output.
+struct ConvNetLayer {
+  torch::Tensor weight;   ///< [out, in, k, k] float (any device: copied)
+  torch::Tensor bias;     ///< [out] float
+  int input = -1;         ///< index of the layer whose output it reads (earlier in the list); -1 = the image
+  bool relu = false;      ///< ReLU fused into the convolution
+  bool pool2 = false;     ///< followed by a 2x2 max-pool of stride 2 (after the ReLU)
+  bool winograd = false;  ///< 3x3 only: Winograd where oneDNN has it for this CPU, else direct
+};
+
+class OneDnnConvNet {
+ public:
+  /// Checks the shapes and the wiring (InputError); throws InputError when oneDNN is not built in.
+  explicit OneDnnConvNet(std::vector<ConvNetLayer> layers);
+  ~OneDnnConvNet();
+  OneDnnConvNet(const OneDnnConvNet&) = delete;
+  OneDnnConvNet& operator=(const OneDnnConvNet&) = delete;
+
+  /// Runs only the layers the requested `outputs` depend on, on `images` [B, C, H, W] (float; C the
+  /// first layer's input channels), intra-op threads as set by at::set_num_threads in this thread.
+  /// Returns one dense contiguous float tensor [B, out, H', W'] per entry of `outputs`.
+  std::vector<torch::Tensor> run(const torch::Tensor& images, const std::vector<int>& outputs);
+
+  /// oneDNN's implementation of layer i's convolution at the last run ("" if it did not run), e.g.
+  /// "jit_wino_4x3:avx512_core" or "brgconv:avx512_core".
+  std::string implementation(int layer) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dlvins::dnn

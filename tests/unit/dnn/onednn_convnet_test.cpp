@@ -1,0 +1,120 @@
+// The oneDNN convolution graph (Winograd and direct kernels, fused ReLU, 2x2 max-pool, branches)
+// against the same layers written with plain LibTorch ops.
+
+#include "dlvins/dnn/onednn_convnet.h"
+
+#include <cmath>
+#include <iostream>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "dlvins/core/error.h"
+
+namespace dlvins::dnn {
+namespace {
+
+ConvNetLayer layer(int64_t in, int64_t out, int64_t k, int input, bool relu, bool pool, bool wino) {
+  ConvNetLayer l;
+  l.weight = torch::randn({out, in, k, k}) * std::sqrt(2.0 / static_cast<double>(in * k * k));
+  l.bias = torch::randn({out}) * 0.1;
+  l.input = input;
+  l.relu = relu;
+  l.pool2 = pool;
+  l.winograd = wino;
+  return l;
+}
+
+// A SuperPoint-like graph: a stem, a pooled trunk and two heads reading the trunk's last layer.
+std::vector<ConvNetLayer> graph(bool wino) {
+  torch::manual_seed(11);
+  return {layer(1, 16, 3, -1, true, false, false), layer(16, 64, 3, 0, true, true, wino),
+          layer(64, 64, 3, 1, true, false, wino),  layer(64, 32, 1, 2, false, false, false),
+          layer(64, 48, 3, 2, true, false, wino),  layer(48, 8, 1, 4, false, false, false)};
+}
+
+torch::Tensor reference(const std::vector<ConvNetLayer>& g, const torch::Tensor& x, int out) {
+  std::vector<torch::Tensor> y(g.size());
+  for (std::size_t i = 0; i <= static_cast<std::size_t>(out); ++i) {
+    const auto& l = g[i];
+    const auto& in = l.input < 0 ? x : y[static_cast<std::size_t>(l.input)];
+    if (!in.defined()) continue;
+    auto v = torch::conv2d(in, l.weight, l.bias, 1, l.weight.size(2) / 2);
+    if (l.relu) v = v.relu();
+    if (l.pool2) v = torch::max_pool2d(v, 2, 2);
+    y[i] = v;
+  }
+  return y[static_cast<std::size_t>(out)];
+}
+
+double relErr(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a - b).abs().max().item<double>() / std::max(1e-12, b.abs().max().item<double>());
+}
+
+class OneDnnConvNetTest : public ::testing::TestWithParam<bool> {
+ protected:
+  void SetUp() override {
+    if (!oneDnnConvNetAvailable()) GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  }
+};
+
+TEST_P(OneDnnConvNetTest, MatchesPlainLibTorchLayersOnBothHeads) {
+  const bool wino = GetParam();
+  const auto g = graph(wino);
+  OneDnnConvNet net(g);
+  torch::manual_seed(3);
+  const torch::Tensor img = torch::rand({2, 1, 96, 120});
+  const auto out = net.run(img, {3, 5});
+  ASSERT_EQ(out.size(), 2u);
+  torch::NoGradGuard ng;
+  const auto r3 = reference(g, img, 3), r5 = reference(g, img, 5);
+  ASSERT_EQ(out[0].sizes(), r3.sizes());
+  ASSERT_EQ(out[1].sizes(), r5.sizes());
+  std::cout << "layer 1: " << net.implementation(1) << ", layer 2: " << net.implementation(2) << "\n";
+  // Winograd F(4x4, 3x3) rounds differently from direct convolution; both stay near fp32 precision.
+  EXPECT_LT(relErr(out[0], r3), wino ? 1e-4 : 1e-5);
+  EXPECT_LT(relErr(out[1], r5), wino ? 1e-4 : 1e-5);
+  EXPECT_EQ(net.implementation(3).find("wino"), std::string::npos) << "1x1 layers are never Winograd";
+  if (!wino) {
+    EXPECT_EQ(net.implementation(1).find("wino"), std::string::npos);
+  }
+}
+
+TEST_P(OneDnnConvNetTest, RunsOnlyTheRequestedBranchAndReplansOnNewShapes) {
+  const auto g = graph(GetParam());
+  OneDnnConvNet net(g);
+  torch::manual_seed(4);
+  const torch::Tensor a = torch::rand({1, 1, 64, 80}), b = torch::rand({1, 1, 40, 56});
+  const auto both = net.run(a, {3, 5});
+  const auto head = net.run(a, {3});
+  EXPECT_EQ(net.implementation(4), "") << "the other head did not run";
+  EXPECT_TRUE(torch::equal(head[0], both[0]));
+  torch::NoGradGuard ng;
+  for (int rep = 0; rep < 2; ++rep) {  // alternate shapes: each run plans for its own
+    const auto ob = net.run(b, {5});
+    EXPECT_LT(relErr(ob[0], reference(g, b, 5)), 1e-4);
+    const auto oa = net.run(a, {5});
+    EXPECT_TRUE(torch::equal(oa[0], both[1])) << "same input, same output";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Kernels, OneDnnConvNetTest, ::testing::Values(true, false),
+                         [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Winograd" : "Direct"; });
+
+TEST(OneDnnConvNet, BadWiringAndInputsAreInputErrors) {
+  if (!oneDnnConvNetAvailable()) GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  torch::manual_seed(1);
+  EXPECT_THROW(OneDnnConvNet({layer(1, 8, 3, 0, true, false, false)}), InputError);  // reads itself
+  EXPECT_THROW(OneDnnConvNet({layer(1, 8, 3, -1, true, false, false), layer(4, 8, 3, 0, true, false, false)}),
+               InputError);  // 4 input channels after a layer giving 8
+  auto even = layer(1, 8, 3, -1, true, false, false);
+  even.weight = torch::randn({8, 1, 2, 2});
+  EXPECT_THROW(OneDnnConvNet({even}), InputError);
+  OneDnnConvNet net({layer(1, 8, 3, -1, true, false, false)});
+  EXPECT_THROW(net.run(torch::rand({1, 3, 16, 16}), {0}), InputError);  // 3 channels for a 1-channel layer
+  EXPECT_THROW(net.run(torch::rand({1, 1, 16, 16}), {1}), InputError);  // no layer 1
+}
+
+}  // namespace
+}  // namespace dlvins::dnn
