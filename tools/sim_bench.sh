@@ -3,7 +3,8 @@
 # mono on each, ATE (SE3) as a share of the ground-truth path. Usage:
 #   tools/sim_bench.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, build/bench/sim)
 # Sequences are simulated once and kept; delete OUT_DIR to re-render. RUN_FLAGS adds flags to
-# every `dlvins run` (e.g. RUN_FLAGS=--sequential for load-independent, repeatable figures).
+# every `dlvins run` (e.g. RUN_FLAGS=--sequential for load-independent, repeatable figures);
+# MODES picks the modes (default "stereo mono").
 set -u
 B=${1:-build/release}/dlvins
 O=${2:-build/bench/sim}
@@ -28,7 +29,7 @@ for entry in "${PROFILES[@]}"; do
     "$B" simulate --out "$seq" --duration 60 --seed 1 $args > "$O/simulate_$name.log" 2>&1 ||
       { echo "$name: simulate failed, see $O/simulate_$name.log"; continue; }
   fi
-  for mode in stereo mono; do
+  for mode in ${MODES:-stereo mono}; do
     out="$O/run_${name}_$mode"
     # shellcheck disable=SC2086
     "$B" run --dataset "$seq" --mode "$mode" --out "$out" ${RUN_FLAGS:-} > "$out.log" 2>&1 || { echo "$name $mode: run failed, see $out.log"; continue; }

@@ -91,15 +91,29 @@ void Estimator::reset(const std::string& why) {
   prior_.reset();
   ba_prior_.reset();
   last_output_.reset();
+  reanchor_ = last_published_.has_value();
   initialized_ = false;
   td_ = options_.td;  // as VINS-Fusion: a failure may come from a wrong estimate
 }
 
-std::string Estimator::failureReason() const {
+std::string Estimator::stateFailureReason() const {
+  // Also checked on the frame of an initialization, which has no previous output to compare with.
+  for (const auto& f : window_) {
+    if (!f->p().allFinite() || !f->v().allFinite() || !f->q().coeffs().allFinite() || !f->ba().allFinite() ||
+        !f->bg().allFinite())
+      return "non-finite state";
+    // Far beyond any platform's speed or range: a diverged solve (seen as 1e19 m after a bad start).
+    if (f->v().norm() > 1e3 || f->p().norm() > 1e7) return fmt::format("diverged state (|v| {:.3g} m/s)", f->v().norm());
+  }
   const Frame& newest = *window_.back();
-  if (!newest.p().allFinite() || !newest.v().allFinite()) return "non-finite state";
   if (newest.ba().norm() > options_.max_accel_bias || newest.bg().norm() > options_.max_gyro_bias)
     return fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})", newest.ba().norm(), newest.bg().norm());
+  return "";
+}
+
+std::string Estimator::failureReason() const {
+  const Frame& newest = *window_.back();
+  if (std::string why = stateFailureReason(); !why.empty()) return why;
   if (metrics_.tracked_landmarks < options_.min_tracked_landmarks)
     return fmt::format("too few tracked landmarks ({})", metrics_.tracked_landmarks);
   if (last_output_) {
@@ -121,6 +135,21 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   frame->td = td_;
   frame->t = ff.t_ns + fromSeconds(td_);
   const std::vector<ImuSample> imu = takeImuUntil(frame->t);
+  if (last_published_) {
+    // Dead reckoning from the last published state (bridges a reset's gap), mid-point rule.
+    DeadReckoning& d = dead_reckoning_;
+    for (std::size_t k = 1; k < imu.size(); ++k) {
+      const double dt = toSeconds(imu[k].t_ns - imu[k - 1].t_ns);
+      const Eigen::Quaterniond q0 = d.q;
+      d.q = (d.q * so3::expQuat((0.5 * (imu[k].gyr + imu[k - 1].gyr) - last_published_->bg) * dt)).normalized();
+      if (d.dt >= 2.0) continue;  // position held beyond 2 s: the double integral drifts quadratically
+      const Eigen::Vector3d a = 0.5 * (q0 * (imu[k - 1].acc - last_published_->ba) + d.q * (imu[k].acc - last_published_->ba)) +
+                                options_.gravity;
+      d.p += d.v * dt + 0.5 * a * dt * dt;
+      d.v += a * dt;
+      d.dt += dt;
+    }
+  }
   if (!imu.empty() && imu.back().t_ns < frame->t) {
     // The IMU stops short (end of the data): the state lives where the IMU ends.
     frame->t = imu.back().t_ns;
@@ -198,6 +227,10 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     }
     if (!ff.failure.empty()) last_failure_ = ff.failure;
   }
+  if (const std::string why = stateFailureReason(); !why.empty()) {
+    reset(why);
+    return std::nullopt;
+  }
   StateEstimate out;
   Frame& newest = *window_.back();
   out.t_ns = newest.t;
@@ -212,6 +245,21 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   metrics_.bg = out.bg;
   metrics_.td_s = td_;
   last_output_ = out;
+  if (reanchor_) {
+    // First estimate after a reset: a yaw and a translation (both frames are gravity-aligned) put
+    // it where the last published state predicts.
+    const Eigen::Quaterniond q_pred = dead_reckoning_.q;
+    const Eigen::Vector3d p_pred = dead_reckoning_.p;
+    const Eigen::Matrix3d dR = q_pred.toRotationMatrix() * out.T_W_B.rotation().transpose();
+    const double yaw = std::atan2(dR(1, 0) - dR(0, 1), dR(0, 0) + dR(1, 1));
+    const Eigen::Quaterniond q_yaw(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
+    T_out_W_ = SE3(q_yaw, p_pred - q_yaw * out.T_W_B.translation());
+    reanchor_ = false;
+  }
+  out.T_W_B = T_out_W_ * out.T_W_B;
+  out.v_W = T_out_W_.rotation() * out.v_W;
+  last_published_ = out;
+  dead_reckoning_ = {out.T_W_B.quaternion(), out.T_W_B.translation(), out.v_W, 0.0};
   if (static_cast<int>(window_.size()) == options_.window_size + 1) {
     const auto t0 = std::chrono::steady_clock::now();
     marginalizeAndSlide(keyframe);

@@ -103,7 +103,9 @@ class Estimator {
   /// Whether the IMU added so far reaches the IMU time of an image stamped `image_t_ns` (stamp +
   /// the current td): a frame should wait for that before addFrame (VINS-Fusion waits as well).
   bool imuReaches(Timestamp image_t_ns) const;
-  /// Processes a frame; returns the newest state once initialized. Its IMU interval ends at the
+  /// Processes a frame; returns the newest state once initialized. After a reset the estimates
+  /// continue from the last one published, bridged by IMU dead reckoning (position over at most
+  /// 2 s of the gap), not from a new origin. Its IMU interval ends at the
   /// stamp + td, or at the newest IMU sample when the IMU does not reach that far (the frame then
   /// takes the td that this amounts to).
   std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
@@ -140,8 +142,10 @@ class Estimator {
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
   void removeOutliers();
-  /// Why the newest state is not trustworthy, or "" (bias range, jumps, too few tracks).
+  /// Why the newest state is not trustworthy, or "" (stateFailureReason, jumps, too few tracks).
   std::string failureReason() const;
+  /// Non-finite or diverged window states, biases out of range; "" when fine.
+  std::string stateFailureReason() const;
   SE3 poseOf(const Frame& f) const;
   std::vector<ImuSample> takeImuUntil(Timestamp t);
 
@@ -159,7 +163,19 @@ class Estimator {
   int resets_ = 0;
   std::string last_failure_;
   EstimatorMetrics metrics_;
-  std::optional<StateEstimate> last_output_;  ///< for the jump checks
+  std::optional<StateEstimate> last_output_;  ///< for the jump checks (window frame W)
+  // Continuity across resets: outputs are T_out_W_ * (state in W). A re-initialization starts a new
+  // W (origin and yaw of its first frame); it is placed (yaw + translation, both frames gravity-
+  // aligned) where IMU dead reckoning from the last published state puts the body: attitude by the
+  // gyro over the whole gap, position and velocity over its first 2 s at most (held after that).
+  SE3 T_out_W_;
+  std::optional<StateEstimate> last_published_;  ///< in the output frame
+  struct DeadReckoning {
+    Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+    Eigen::Vector3d p = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+    double dt = 0.0;  ///< integrated time since the last published state [s]
+  } dead_reckoning_;  ///< from the last published state, in the output frame
+  bool reanchor_ = false;  ///< the next output follows a reset
 };
 
 }  // namespace dlvins::estimator
