@@ -7,3 +7,8 @@ estimator:
   # the initial gravity within a degree (simulated hand-held: 3 deg without them).
   init_accel_bias_sigma: 0.02
   accel_bias_prior_sigma: 0.15
+  # A mono landmark joins the solve once seen in 4 frames (VINS-Fusion's rule): fewer, better
+  # triangulated points. Sequential 60 s simulations, ATE % of path, 2 -> 4: MH_01 0.156 -> 0.134,
+  # V1_01 0.086 -> 0.080, TUM-VI room1 0.068 -> 0.068, KAIST circle 0.263 -> 0.204, UDel gore
+  # 0.269 -> 0.275, hand-held 1.218 -> 1.215; real clip 0.00633 -> 0.00603 m. (Stereo: no gain.)
+  min_track_observations: 4
