@@ -54,6 +54,7 @@ target_link_libraries(dlvins_factor_checks PUBLIC dlvins_test_support dlvins::es
 dlvins_test(estimator_test
   SOURCES unit/estimator/imu_factor_test.cpp unit/estimator/projection_factor_test.cpp
           unit/estimator/marginalization_test.cpp unit/estimator/feature_manager_test.cpp
+          unit/estimator/gauge_factor_test.cpp
   DEPS dlvins::estimator dlvins::sim dlvins_factor_checks)
 
 dlvins_test(frontend_test

@@ -10,5 +10,6 @@ estimator:
   # A mono landmark joins the solve once seen in 4 frames (VINS-Fusion's rule): fewer, better
   # triangulated points. Sequential 60 s simulations, ATE % of path, 2 -> 4: MH_01 0.156 -> 0.134,
   # V1_01 0.086 -> 0.080, TUM-VI room1 0.068 -> 0.068, KAIST circle 0.263 -> 0.204, UDel gore
-  # 0.269 -> 0.275, hand-held 1.218 -> 1.215; real clip 0.00633 -> 0.00603 m. (Stereo: no gain.)
+  # 0.269 -> 0.275, hand-held 1.218 -> 1.215; real clip 0.00633 -> 0.00603 m (measured before the
+  # gauge factor; stereo: no gain).
   min_track_observations: 4

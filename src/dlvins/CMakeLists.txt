@@ -31,7 +31,7 @@ dlvins_module(frontend
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
-  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp estimator/factors/bias_prior_factor.cpp
+  SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp estimator/factors/bias_prior_factor.cpp estimator/factors/gauge_factor.cpp
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
           estimator/estimator.cpp estimator/estimator_solve.cpp
   DEPS dlvins::core dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
