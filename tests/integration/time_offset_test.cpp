@@ -73,7 +73,10 @@ TEST(TimeOffset, ImagesFifteenMillisecondsLateAreRecoveredAndImproveTheTrajector
   const Outcome estimated = run(seq, true);
   record("fixed", fixed);
   record("estimated", estimated);
-  expectTracked(fixed, "td fixed at 0");
+  // The mis-modelled baseline (15 ms ignored) may reset once: its b_a swings past 2.5 m/s^2 in the
+  // first second (since the gauge factor; it did not before). It must still run through.
+  EXPECT_LE(fixed.failures, 1);
+  EXPECT_GE(fixed.poses, static_cast<std::size_t>(0.75 * static_cast<double>(fixed.frames)));
   expectTracked(estimated, "td estimated");
   EXPECT_EQ(fixed.td_s, 0.0);
   EXPECT_NEAR(estimated.td_s, 0.015, 0.002);
