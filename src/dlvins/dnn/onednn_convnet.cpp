@@ -122,6 +122,7 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
     memory plain_w({w_dims, Type::f32, Tag::oihw}, engine, L.weight.data_ptr<float>());
     s.weights = memory(pd->weights_desc(), engine);
     dnnl::reorder(plain_w, s.weights).execute(stream, plain_w, s.weights);
+    stream.wait();  // plain_w wraps the tensor only for this reorder
     s.bias = memory(pd->bias_desc(), engine);
     std::memcpy(s.bias.get_data_handle(), L.bias.data_ptr<float>(), static_cast<std::size_t>(out_c) * sizeof(float));
     s.dst = memory(pd->dst_desc(), engine);
