@@ -2,7 +2,6 @@
 
 #include <cstring>
 #include <optional>
-#include <stdexcept>
 #include <utility>
 
 #include <fmt/format.h>

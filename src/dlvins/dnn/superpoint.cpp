@@ -57,6 +57,9 @@ SuperPoint::SuperPoint(const StateDict& weights, const std::filesystem::path& ch
 #if defined(__x86_64__) && defined(__GNUC__)
   bf16_ = options_.bfloat16 && mkldnn_ && __builtin_cpu_supports("avx512bf16");
 #endif
+  // fp32 on CPU: the whole network as one oneDNN graph (fused ReLU, Winograd 3x3 layers, buffers
+  // reused across frames); ATen's oneDNN path (weights packed below) only otherwise.
+  const bool graph = device_.is_cpu() && !bf16_ && oneDnnConvNetAvailable();
   convs_.reserve(kLayers.size());
   for (const auto& l : kLayers) {
     const std::string name = l.name;
@@ -68,16 +71,15 @@ SuperPoint::SuperPoint(const StateDict& weights, const std::filesystem::path& ch
     c.padding = l.kernel / 2;
     // Reordering once into oneDNN's blocked layout saves a weight reorder per layer and frame; the
     // whole encoder then stays in oneDNN tensors (no NCHW <-> blocked reorders between layers).
-    if (mkldnn_) {
+    if (mkldnn_ && !graph) {
       const auto type = bf16_ ? torch::kBFloat16 : torch::kFloat;
       c.packed = at::mkldnn_reorder_conv2d_weight(c.weight.to_mkldnn(type), {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
       c.packed_bias = c.bias.to(type);
     }
     convs_.push_back(std::move(c));
   }
-  // fp32 on CPU: the whole network as one oneDNN graph (fused ReLU, Winograd 3x3 layers, buffers
-  // reused across frames). ReLU before the 2x2 max-pool equals ReLU after it (both monotone).
-  if (device_.is_cpu() && !bf16_ && oneDnnConvNetAvailable()) {
+  // ReLU before the 2x2 max-pool equals ReLU after it (both monotone).
+  if (graph) {
     std::vector<ConvNetLayer> layers;
     for (std::size_t i = 0; i < kLayers.size(); ++i) {
       ConvNetLayer l;

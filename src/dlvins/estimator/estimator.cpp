@@ -195,6 +195,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   metrics_.parallax_px = features_.lastParallaxPx();
   const SE3 T_C0_C1 = cameras_[0].T_B_C.inverse() * cameras_[stereo() ? 1 : 0].T_B_C;
 
+  const bool tracking = initialized_;  // else this frame may be the one that initializes
   if (!initialized_ && !stereo()) {
     // Mono: no metric structure before the initialization; it runs on every full window.
     if (index < options_.window_size) return std::nullopt;
@@ -227,7 +228,8 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     }
     if (!ff.failure.empty()) last_failure_ = ff.failure;
   }
-  if (const std::string why = stateFailureReason(); !why.empty()) {
+  // A tracked frame went through failureReason() above; an initializing one is checked here.
+  if (const std::string why = tracking ? std::string() : stateFailureReason(); !why.empty()) {
     reset(why);
     return std::nullopt;
   }
