@@ -1,9 +1,11 @@
-// XFeat stage timings at 752x480 (EuRoC): forward pass variants (channels-last, threads) and the
+// XFeat stage timings at 752x480 (EuRoC): forward pass variants (LibTorch plain or channels-last, the
+// oneDNN graph; 1 and 2 threads) and the
 // keypoint selection. Prints per-configuration medians; the end-to-end figure is `dlvins bench extract`.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <string>
 #include <vector>
 
 #include <ATen/Parallel.h>
@@ -46,9 +48,13 @@ int main(int argc, char** argv) {
   const dlvins::Image8U im = dlvins::io::readGrayImage(image);
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
-    for (bool cl : {false, true}) {
+    for (const std::string variant :
+         {"libtorch", "libtorch channels-last", "onednn blocked", "onednn channels-last"}) {
+      const bool onednn = variant.rfind("onednn", 0) == 0;
       auto net = dlvins::dnn::XFeat::fromFile(weights);
-      net->setChannelsLast(cl);
+      net->setChannelsLast(variant.find("channels-last") != std::string::npos);
+      net->setOneDnn(onednn);
+      if (onednn && net->implementation() != "onednn") continue;
       net->to(torch::kCPU);
       c10::InferenceMode guard;
       dlvins::dnn::InputGeometry g;
@@ -56,7 +62,7 @@ int main(int argc, char** argv) {
       for (int i = 0; i < 3; ++i) net->forward(x);
       const double fwd = timeMs([&] { net->forward(x); }, reps);
       const double det = timeMs([&] { net->detect(x, false); }, reps);
-      std::printf("threads %d channels-last %d: forward %.2f ms, forward + selection %.2f ms\n", threads, cl, fwd, det);
+      std::printf("threads %d %-22s: forward %.2f ms, forward + selection %.2f ms\n", threads, variant.c_str(), fwd, det);
     }
   }
   return 0;

@@ -171,6 +171,65 @@ torch::Tensor XFeat::keypointHeatmap(const torch::Tensor& logits) {
   return torch::pixel_shuffle(p, 8);
 }
 
+std::string XFeat::implementation() const {
+  return onednn_ && oneDnnConvNetAvailable() ? "onednn" : "libtorch";
+}
+
+// XFeatModel.forward as one graph; layer numbers in the comments.
+std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
+  std::vector<ConvNetLayer> g;
+  const auto add = [&](const Conv& c, int input) {
+    ConvNetLayer l;
+    l.weight = c.weight.contiguous();
+    l.bias = c.bias;
+    l.input = input;
+    l.relu = c.relu;
+    l.stride = c.stride;
+    l.padding = c.padding;
+    g.push_back(std::move(l));
+    return static_cast<int>(g.size()) - 1;
+  };
+  const auto chain = [&](const std::vector<Conv>& block, int input) {
+    for (const auto& c : block) input = add(c, input);
+    return input;
+  };
+  // x1 + skip1(avgpool4(x)): the sum fused into block1's last layer (oneDNN has only a reference
+  // kernel for a 1-channel 1x1 convolution with a fused sum: 140 ms).
+  const int skip = add(skip_, -1);
+  g.back().input_avg_pool = 4;
+  const int x1 = chain({block1_.begin(), block1_.end() - 1}, -1);
+  const int sum1 = add(block1_.back(), x1);
+  g.back().add = skip;
+  const int x2 = chain(block2_, sum1);
+  const int x3 = chain(block3_, x2);
+  const int x4 = chain(block4_, x3);
+  const int x5 = chain(block5_, x4);
+  // x3 + up(x4) + up(x5), summed left to right as the official code does.
+  int sum = x3;
+  for (const int level : {x4, x5}) {
+    ConvNetLayer up;
+    up.op = ConvNetLayer::Op::Resize;
+    up.input = level;
+    up.size_of = x3;
+    up.add = sum;
+    g.push_back(std::move(up));
+    sum = static_cast<int>(g.size()) - 1;
+  }
+  const int feats = chain(fusion_, sum);
+  const int heat = chain(heat_head_, feats);
+  g[static_cast<std::size_t>(heat)].sigmoid = true;
+  // keypoint_head.0 (1x1 on _unfold2d(x, 8), channel 8r + s = pixel (8i + r, 8j + s)) is an 8x8
+  // stride-8 convolution of the image with the same weights.
+  Conv cells = kp_head_.front();
+  cells.weight = cells.weight.reshape({cells.weight.size(0), 1, 8, 8});
+  cells.stride = 8;
+  cells.padding = 0;
+  int logits = add(cells, -1);
+  for (std::size_t i = 1; i < kp_head_.size(); ++i) logits = add(kp_head_[i], logits);
+  outputs = {feats, heat, logits};
+  return g;
+}
+
 XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   if (input.dim() != 4 || input.size(2) % 8 || input.size(3) % 8)
     throw InputError("XFeat input must be [B, C, H, W] with H, W multiples of 8", {"", 0, "image"});
@@ -179,6 +238,19 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   const auto mean = x.mean({2, 3}, true);
   const auto var = x.var({2, 3}, /*unbiased=*/false, true);
   x = (x - mean) * (var + kNormEps).rsqrt();
+  if (x.is_cpu() && implementation() == "onednn") {
+    const auto layout = channels_last_ ? OneDnnConvNet::Layout::ChannelsLast : OneDnnConvNet::Layout::Blocked;
+    if (!graph_ || graph_layout_ != layout) {
+      graph_ = std::make_unique<OneDnnConvNet>(graphLayers(graph_outputs_), layout);
+      graph_layout_ = layout;
+    }
+    auto out = graph_->run(x, graph_outputs_);
+    Outputs o;
+    o.feats = std::move(out[0]);
+    o.heatmap = std::move(out[1]);
+    o.logits = std::move(out[2]);
+    return o;
+  }
   const auto fmt_ = channels_last_ && x.is_cpu() ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous;
   const torch::Tensor xs = x.contiguous(fmt_);
   const auto x1 = run(block1_, xs);

@@ -19,6 +19,7 @@
 
 #include "dlvins/dnn/checkpoint.h"
 #include "dlvins/dnn/network.h"
+#include "dlvins/dnn/onednn_convnet.h"
 
 namespace dlvins::dnn {
 
@@ -51,8 +52,14 @@ class XFeat final : public KeypointNetwork {
   /// CPU) into `heat()` and its peaks as (y, x) pairs, in row-major order.
   void selectCandidates(const torch::Tensor& logits_b, int h, int w, std::vector<int64_t>& yx);
   const std::vector<float>& heat() const { return heat_buffer_; }
-  /// Uses channels-last memory format in the backbone (default on; measured faster on CPU).
+  /// Channels-last memory format in the backbone, LibTorch's or the oneDNN graph's (default on;
+  /// measured faster on CPU); off: plain NCHW in LibTorch, 16-channel blocks in oneDNN.
   void setChannelsLast(bool on) { channels_last_ = on; }
+  /// On CPU, runs the whole network as one oneDNN graph (fused activations and sums, buffers reused
+  /// across frames) where the build has oneDNN (default on); off: the LibTorch layers.
+  void setOneDnn(bool on) { onednn_ = on; }
+  /// "onednn" or "libtorch": the path forward() takes for a CPU input.
+  std::string implementation() const;
 
  private:
   struct Conv {
@@ -61,10 +68,16 @@ class XFeat final : public KeypointNetwork {
     bool relu = true;
   };
   torch::Tensor run(const std::vector<Conv>& block, torch::Tensor x) const;
+  /// The graph and the indices of its feats, heatmap and logits layers.
+  std::vector<ConvNetLayer> graphLayers(std::vector<int>& outputs) const;
 
   std::vector<Conv> block1_, block2_, block3_, block4_, block5_, fusion_, heat_head_, kp_head_;
   Conv skip_;
   bool channels_last_ = true;
+  bool onednn_ = true;
+  std::unique_ptr<OneDnnConvNet> graph_;  // made on the first oneDNN forward
+  std::vector<int> graph_outputs_;
+  OneDnnConvNet::Layout graph_layout_ = OneDnnConvNet::Layout::Blocked;
   // Last detect(): the normalised feature map and the input size (for the sampling grid).
   torch::Tensor feats_;
   std::vector<float> heat_buffer_;  // full-resolution keypoint heat, reused across frames

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <torch/nn/functional.h>
 #include <torch/torch.h>
 
 #include "dlvins/core/error.h"
@@ -35,17 +36,70 @@ std::vector<ConvNetLayer> graph(bool wino) {
 }
 
 torch::Tensor reference(const std::vector<ConvNetLayer>& g, const torch::Tensor& x, int out) {
+  namespace F = torch::nn::functional;
   std::vector<torch::Tensor> y(g.size());
   for (std::size_t i = 0; i <= static_cast<std::size_t>(out); ++i) {
     const auto& l = g[i];
-    const auto& in = l.input < 0 ? x : y[static_cast<std::size_t>(l.input)];
+    auto in = l.input < 0 ? x : y[static_cast<std::size_t>(l.input)];
     if (!in.defined()) continue;
-    auto v = torch::conv2d(in, l.weight, l.bias, 1, l.weight.size(2) / 2);
+    torch::Tensor v;
+    if (l.op == ConvNetLayer::Op::Resize) {
+      const auto& ref = y[static_cast<std::size_t>(l.size_of)];
+      v = F::interpolate(in, F::InterpolateFuncOptions()
+                                 .size(std::vector<int64_t>{ref.size(2), ref.size(3)})
+                                 .mode(torch::kBilinear)
+                                 .align_corners(false));
+    } else {
+      if (l.input_avg_pool > 1) in = torch::avg_pool2d(in, l.input_avg_pool, l.input_avg_pool);
+      v = torch::conv2d(in, l.weight, l.bias, l.stride, l.padding >= 0 ? l.padding : l.weight.size(2) / 2);
+    }
     if (l.relu) v = v.relu();
+    if (l.sigmoid) v = v.sigmoid();
+    if (l.add >= 0) v = v + y[static_cast<std::size_t>(l.add)];
     if (l.pool2) v = torch::max_pool2d(v, 2, 2);
     y[i] = v;
   }
   return y[static_cast<std::size_t>(out)];
+}
+
+// An XFeat-like graph: stride-2 convs, a skip branch from the average-pooled image added in,
+// pyramid levels resized bilinearly and summed, a sigmoid head and an 8x8 stride-8 conv of the image.
+std::vector<ConvNetLayer> pyramidGraph() {
+  torch::manual_seed(12);
+  auto conv = [](int64_t in, int64_t out, int64_t k, int input, int stride) {
+    ConvNetLayer l = layer(in, out, k, input, true, false, false);
+    l.stride = stride;
+    return l;
+  };
+  std::vector<ConvNetLayer> g;
+  g.push_back(conv(1, 8, 3, -1, 2));    // 0: H/2
+  g.push_back(conv(8, 24, 3, 0, 2));    // 1: H/4
+  auto skip = conv(1, 24, 1, -1, 1);    // 2: conv(avgpool4(image)) + layer 1
+  skip.relu = false;
+  skip.input_avg_pool = 4;
+  skip.add = 1;
+  g.push_back(skip);
+  g.push_back(conv(24, 32, 3, 2, 2));   // 3: H/8
+  g.push_back(conv(32, 32, 3, 3, 2));   // 4: H/16
+  g.push_back(conv(32, 32, 3, 4, 2));   // 5: H/32
+  ConvNetLayer up4;                      // 6: resize(layer 4) to layer 3's size, + layer 3
+  up4.op = ConvNetLayer::Op::Resize;
+  up4.input = 4;
+  up4.size_of = 3;
+  up4.add = 3;
+  g.push_back(up4);
+  ConvNetLayer up5 = up4;                // 7: resize(layer 5) + layer 6
+  up5.input = 5;
+  up5.add = 6;
+  g.push_back(up5);
+  auto head = conv(32, 1, 1, 7, 1);      // 8: sigmoid head
+  head.relu = false;
+  head.sigmoid = true;
+  g.push_back(head);
+  auto cells = conv(1, 16, 8, -1, 8);    // 9: 8x8 cells of the image
+  cells.padding = 0;
+  g.push_back(cells);
+  return g;
 }
 
 double relErr(const torch::Tensor& a, const torch::Tensor& b) {
@@ -99,6 +153,25 @@ TEST_P(OneDnnConvNetTest, RunsOnlyTheRequestedBranchAndReplansOnNewShapes) {
   }
 }
 
+TEST(OneDnnConvNet, StridesSkipSumsResizesAndSigmoidMatchPlainLibTorch) {
+  if (!oneDnnConvNetAvailable()) GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  const auto g = pyramidGraph();
+  OneDnnConvNet net(g);
+  torch::manual_seed(5);
+  // 200 x 264 is not a multiple of 32: the coarse levels round as the convolutions do.
+  const torch::Tensor img = torch::rand({2, 1, 200, 264});
+  const auto out = net.run(img, {8, 9, 7});
+  torch::NoGradGuard ng;
+  for (std::size_t j = 0; j < 3; ++j) {
+    const int layer_index = std::vector<int>{8, 9, 7}[j];
+    const auto r = reference(g, img, layer_index);
+    ASSERT_EQ(out[j].sizes(), r.sizes()) << "layer " << layer_index;
+    EXPECT_LT(relErr(out[j], r), 1e-5) << "layer " << layer_index << " (" << net.implementation(layer_index) << ")";
+  }
+  EXPECT_GT(out[0].min().item<float>(), 0.0f);
+  EXPECT_LT(out[0].max().item<float>(), 1.0f);
+}
+
 INSTANTIATE_TEST_SUITE_P(Kernels, OneDnnConvNetTest, ::testing::Values(true, false),
                          [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Winograd" : "Direct"; });
 
@@ -110,7 +183,17 @@ TEST(OneDnnConvNet, BadWiringAndInputsAreInputErrors) {
                InputError);  // 4 input channels after a layer giving 8
   auto even = layer(1, 8, 3, -1, true, false, false);
   even.weight = torch::randn({8, 1, 2, 2});
-  EXPECT_THROW(OneDnnConvNet({even}), InputError);
+  EXPECT_THROW(OneDnnConvNet({even}), InputError);  // an even kernel needs its padding given
+  auto g = pyramidGraph();
+  g[6].add = 2;  // adds an H/4 map to an H/8 one
+  OneDnnConvNet mismatched(g);
+  EXPECT_THROW(mismatched.run(torch::rand({1, 1, 64, 64}), {6}), InputError);
+  g = pyramidGraph();
+  g[6].size_of = 7;  // a later layer
+  EXPECT_THROW(OneDnnConvNet{g}, InputError);
+  g = pyramidGraph();
+  g[8].relu = true;  // and sigmoid
+  EXPECT_THROW(OneDnnConvNet{g}, InputError);
   OneDnnConvNet net({layer(1, 8, 3, -1, true, false, false)});
   EXPECT_THROW(net.run(torch::rand({1, 3, 16, 16}), {0}), InputError);  // 3 channels for a 1-channel layer
   EXPECT_THROW(net.run(torch::rand({1, 1, 16, 16}), {1}), InputError);  // no layer 1

@@ -298,6 +298,43 @@ TEST(XFeatReal, FusedSelectionEqualsTensorFormulation) {
   EXPECT_LT((mine - heat[0][0]).abs().max().item<float>(), 1e-6f);
 }
 
+// The oneDNN graph (fused activations, the skip and pyramid sums, the 8x8 stride-8 form of the
+// unfold + 1x1 keypoint layer) against XFeatModel's layers in LibTorch, on a real stereo batch.
+TEST(XFeatReal, OneDnnGraphEqualsLibTorchLayers) {
+  DLVINS_REQUIRE_SHARED();
+  auto net = XFeat::fromFile(t::sharedDir() / "models/xfeat/xfeat_bnfused_from_onnx.pt");
+  if (net->implementation() != "onednn") GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  const Image8U a = dlvins::io::readGrayImage(frames("cam0")[120]);
+  const Image8U b = dlvins::io::readGrayImage(frames("cam1")[120]);
+  InputGeometry g;
+  c10::InferenceMode guard;
+  const auto x = dlvins::dnn::preprocess({&a, &b}, net->preprocessing(), false, torch::kCPU, g);
+  const auto fast = net->forward(x);
+  net->setOneDnn(false);
+  const auto ref = net->forward(x);
+  const auto rel = [](const torch::Tensor& p, const torch::Tensor& q) {
+    return (p - q).abs().max().item<double>() / q.abs().max().item<double>();
+  };
+  ASSERT_EQ(fast.feats.sizes(), ref.feats.sizes());
+  ASSERT_EQ(fast.logits.sizes(), ref.logits.sizes());
+  ASSERT_EQ(fast.heatmap.sizes(), ref.heatmap.sizes());
+  EXPECT_LT(rel(fast.feats, ref.feats), 1e-4);
+  EXPECT_LT(rel(fast.logits, ref.logits), 1e-4);
+  EXPECT_LT(rel(fast.heatmap, ref.heatmap), 1e-4);
+  // The same strongest 256 keypoints on both paths, up to near-ties in the score order.
+  net->setOneDnn(true);
+  const auto kf = net->detect(x, false);
+  net->setOneDnn(false);
+  const auto kr = net->detect(x, false);
+  for (std::size_t i = 0; i < 2; ++i) {
+    ASSERT_GT(kr[i].keypoints.size(0), 256);
+    ASSERT_GT(kf[i].keypoints.size(0), 256);
+    const auto top_f = kf[i].keypoints.narrow(0, 0, 256), top_r = kr[i].keypoints.narrow(0, 0, 256);
+    const auto same = (top_f.unsqueeze(1) - top_r.unsqueeze(0)).abs().sum(2).eq(0).any(1).sum().item<int64_t>();
+    EXPECT_GE(same, 250) << "image " << i;
+  }
+}
+
 TEST(XFeatReal, DeterministicCappedScoredAndNormalised) {
   DLVINS_REQUIRE_SHARED();
   auto x = makeXFeat();
