@@ -4,7 +4,7 @@
 #   tools/sim_bench.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, build/bench/sim)
 # Sequences are simulated once and kept; delete OUT_DIR to re-render. RUN_FLAGS adds flags to
 # every `dlvins run` (e.g. RUN_FLAGS=--sequential for load-independent, repeatable figures);
-# MODES picks the modes (default "stereo mono").
+# MODES picks the modes (default "stereo mono"); SEED the simulator seed (default 1).
 set -u
 B=${1:-build/release}/dlvins
 O=${2:-build/bench/sim}
@@ -26,7 +26,7 @@ for entry in "${PROFILES[@]}"; do
   seq="$O/$name"
   if [ ! -d "$seq/mav0" ]; then
     # shellcheck disable=SC2086
-    "$B" simulate --out "$seq" --duration 60 --seed 1 $args > "$O/simulate_$name.log" 2>&1 ||
+    "$B" simulate --out "$seq" --duration 60 --seed "${SEED:-1}" $args > "$O/simulate_$name.log" 2>&1 ||
       { echo "$name: simulate failed, see $O/simulate_$name.log"; continue; }
   fi
   for mode in ${MODES:-stereo mono}; do

@@ -1,6 +1,12 @@
 # cam0 + IMU: monocular SfM initialization, visual-inertial alignment with scale.
 estimator:
-  window_size: 10
+  # Without stereo depth, a longer window holds the scale and the tilt better: 60 s simulations
+  # (sequential, ATE % of path, seeds 1 / 2, window 10 -> 15): MH_01 0.104 -> 0.125 / 0.083 -> 0.056,
+  # V1_01 0.040 -> 0.035 / 0.058 -> 0.056, TUM-VI room1 0.029 -> 0.034 / 0.100 (1 reset) -> 0.038,
+  # KAIST circle 0.104 -> 0.041 / 0.062 -> 0.066, UDel gore 0.088 -> 0.099 / 0.076 -> 0.080,
+  # hand-held 1.237 -> 0.766 / 0.728 -> 0.655; real clip 0.00658 -> 0.00550 m. It costs about a
+  # fifth of the frames/s.
+  window_size: 15
   pixel_sigma: 1.5
   # Without stereo depth, gravity direction and accelerometer bias trade off in a window that
   # barely rotates: a tight bias prior in the alignment and a weak one on the first window keep
