@@ -1,7 +1,9 @@
 #include "dlvins/dnn/xfeat.h"
 
+#include <algorithm>
 #include <cmath>
 
+#include <ATen/Parallel.h>
 #include <fmt/format.h>
 #include <torch/nn/functional.h>
 
@@ -275,50 +277,64 @@ void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::v
   // softmax over the 65 logits (dustbin last) written to pixel (8i + c/8, 8j + c%8), then pixels
   // with heat > 0.05 that equal the maximum of their 5 x 5 window (clipped at the border, as
   // MaxPool2d's -inf padding) in row-major order (as nonzero()).
+  // Both passes split by rows over the intra-op threads; the peaks of each row block are joined
+  // in order.
   const int hc = h / 8, wc = w / 8;
   const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous();  // [Hc, Wc, 65]
   const float* lp = cells.data_ptr<float>();
   heat_buffer_.resize(static_cast<size_t>(h) * static_cast<size_t>(w));
   float* heat = heat_buffer_.data();
-  for (int i = 0; i < hc; ++i)
-    for (int j = 0; j < wc; ++j) {
-      const float* l = lp + (static_cast<int64_t>(i) * wc + j) * 65;
-      float m = l[0];
-      for (int c = 1; c < 65; ++c) m = std::max(m, l[c]);
-      float e[65];
-      float sum = 0.0f;
-      for (int c = 0; c < 65; ++c) {
-        e[c] = std::exp(l[c] - m);
-        sum += e[c];
+  at::parallel_for(0, hc, 8, [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i)
+      for (int j = 0; j < wc; ++j) {
+        const float* l = lp + (i * wc + j) * 65;
+        float m = l[0];
+        for (int c = 1; c < 65; ++c) m = std::max(m, l[c]);
+        float e[65];
+        float sum = 0.0f;
+        for (int c = 0; c < 65; ++c) {
+          e[c] = std::exp(l[c] - m);
+          sum += e[c];
+        }
+        const float inv = 1.0f / sum;
+        for (int r = 0; r < 8; ++r) {
+          float* row = heat + (8 * i + r) * w + 8 * j;
+          for (int c = 0; c < 8; ++c) row[c] = e[8 * r + c] * inv;
+        }
       }
-      const float inv = 1.0f / sum;
-      for (int r = 0; r < 8; ++r) {
-        float* row = heat + static_cast<int64_t>(8 * i + r) * w + 8 * j;
-        for (int c = 0; c < 8; ++c) row[c] = e[8 * r + c] * inv;
-      }
-    }
-  yx.clear();
+  });
   const int rad = kNmsKernel / 2;
-  for (int y = 0; y < h; ++y) {
-    const float* row = heat + static_cast<int64_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      const float v = row[x];
-      if (!(v > kNmsThreshold)) continue;
-      bool peak = true;
-      for (int yy = std::max(0, y - rad); yy <= std::min(h - 1, y + rad) && peak; ++yy) {
-        const float* r2 = heat + static_cast<int64_t>(yy) * w;
-        for (int xx = std::max(0, x - rad); xx <= std::min(w - 1, x + rad); ++xx)
-          if (r2[xx] > v) {
-            peak = false;
-            break;
+  const int blocks = std::max(1, std::min(at::get_num_threads() * 4, h / 16));
+  std::vector<std::vector<int64_t>> found(static_cast<std::size_t>(blocks));
+  at::parallel_for(0, blocks, 1, [&](int64_t b0, int64_t b1) {
+    for (int64_t b = b0; b < b1; ++b) {
+      auto& out = found[static_cast<std::size_t>(b)];
+      out.clear();
+      const int y0 = static_cast<int>(b * h / blocks), y1 = static_cast<int>((b + 1) * h / blocks);
+      for (int y = y0; y < y1; ++y) {
+        const float* row = heat + static_cast<int64_t>(y) * w;
+        for (int x = 0; x < w; ++x) {
+          const float v = row[x];
+          if (!(v > kNmsThreshold)) continue;
+          bool peak = true;
+          for (int yy = std::max(0, y - rad); yy <= std::min(h - 1, y + rad) && peak; ++yy) {
+            const float* r2 = heat + static_cast<int64_t>(yy) * w;
+            for (int xx = std::max(0, x - rad); xx <= std::min(w - 1, x + rad); ++xx)
+              if (r2[xx] > v) {
+                peak = false;
+                break;
+              }
           }
-      }
-      if (peak) {
-        yx.push_back(y);
-        yx.push_back(x);
+          if (peak) {
+            out.push_back(y);
+            out.push_back(x);
+          }
+        }
       }
     }
-  }
+  });
+  yx.clear();
+  for (const auto& f : found) yx.insert(yx.end(), f.begin(), f.end());
 }
 
 std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_descriptors) {
