@@ -60,6 +60,34 @@ TEST(StereoVio, SimulatedHandheldSequenceWithinHalfAPercentOfThePath) {
   ::testing::Test::RecordProperty("path_m", std::to_string(ate.gt_length_m));
 }
 
+// VINS-Fusion's default: the front-end tracks every frame, the estimator takes every second one.
+TEST(StereoVio, EstimatingEverySecondFrameStillTracksAllAndStaysWithinHalfAPercent) {
+  const fs::path dir = t::makeTempDir("vio_every2");
+  simulateHandheld(dir, 4);
+  RunOptions o;
+  o.sequential = true;
+  o.estimate_every = 2;
+  const RunResult r = runPipeline(dir / "seq", o);
+  writeRunOutputs(r, dir / "out");
+  ASSERT_EQ(r.frames.size(), r.frames_in);
+  std::size_t estimated = 0;
+  for (std::size_t k = 0; k < r.frames.size(); ++k) {
+    EXPECT_EQ(r.frames[k].estimated, k % 2 == 0) << k;
+    EXPECT_GT(r.frames[k].features_cam0, 0u) << "every frame is tracked";
+    estimated += r.frames[k].estimated;
+  }
+  EXPECT_EQ(r.failures, 0);
+  EXPECT_LE(r.odometry.size(), estimated);
+  EXPECT_GE(r.odometry.size(), static_cast<std::size_t>(0.9 * static_cast<double>(estimated)));
+  const io::Trajectory gt = io::readTrajectory(dir / "seq/mav0/state_groundtruth_estimate0/data.csv");
+  const eval::AteResult ate = eval::computeAte(gt, io::readTrajectory(dir / "out/odometry.tum"));
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  EXPECT_LT(ate.stats.rmse, 0.005 * ate.gt_length_m) << "rmse " << ate.stats.rmse << " path " << ate.gt_length_m;
+  ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+  o.estimate_every = 0;
+  EXPECT_THROW(runPipeline(dir / "seq", o), InputError);
+}
+
 TEST(StereoVio, OnlineExtrinsicsRecoverAPerturbedCalibration) {
   // The estimator starts from a cam1 calibration off by 1 cm and 0.5 deg and recovers it.
   const fs::path dir = t::makeTempDir("vio");

@@ -23,6 +23,7 @@ struct Event {
   std::optional<ImuSample> imu;
   frontend::FeatureFrame features;
   double frontend_ms = 0.0;
+  bool estimate = true;  // false: tracked and logged only (estimate_every)
 };
 
 }  // namespace
@@ -66,6 +67,9 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   Timestamp first = -1;
 
   // Stage 1: read and track.
+  if (o.estimate_every < 1)
+    throw InputError(fmt::format("estimate_every must be >= 1, got {}", o.estimate_every), {"", 0, "estimate_every"});
+  std::size_t tracked = 0;
   const auto produce = [&](const auto& emit) {
     while (auto m = reader.next()) {
       if (const auto* imu = std::get_if<ImuSample>(&*m)) {
@@ -79,6 +83,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
       for (const auto& im : frame.images) images.push_back(&im.get());
       e.features = tracker.process(frame.t_ns, frame.seq, images);
       e.frontend_ms = ft.stop();
+      e.estimate = tracked++ % static_cast<std::size_t>(o.estimate_every) == 0;
       if (!emit(std::move(e))) return;
     }
   };
@@ -93,12 +98,17 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     log.frontend_ms = e.frontend_ms;
     log.features_cam0 = features.cameras[0].size();
     log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
+    log.failure = features.failure;
+    if (!e.estimate) {
+      log.estimated = false;
+      r.frames.push_back(log);
+      return;
+    }
     ScopedTimer et(timing, "estimator");
     const auto state = estimator.addFrame(features);
     log.estimator_ms = et.stop();
     log.initialized = state.has_value();
     log.metrics = estimator.lastMetrics();
-    log.failure = features.failure;
     if (estimator.resets() > r.failures) {
       r.failures = estimator.resets();
       r.reset_reasons.push_back(fmt::format("{}: {}", formatSeconds(features.t_ns), estimator.lastFailure()));
@@ -162,6 +172,8 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk, xfeat_lk, superpoint_lk, aliked_lk, raco_lk)");
   r.add("mode", &o.mode, "mono or stereo");
   r.add("sequential", &o.sequential, "all stages on one thread, no solver time cap: the same output every run");
+  r.add("estimate_every", &o.estimate_every,
+        "the estimator takes every n-th tracked frame (VINS-Fusion's default: 2), the front-end tracks all");
   r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
   r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
   r.add("reader.stride", &o.reader.stride, "use every n-th frame");
@@ -242,6 +254,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
                  "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
                  "td_s\n");
   for (const auto& f : r.frames) {
+    if (!f.estimated) continue;
     const auto& e = f.metrics;
     fmt::format_to(std::back_inserter(m), "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:.6f},{:.6f},{:.6f}\n",
                    e.t_ns, e.initialized ? 1 : 0, e.keyframe ? 1 : 0, e.window_frames, e.landmarks, e.tracked_landmarks,

@@ -30,6 +30,9 @@ struct RunOptions {
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
   bool sequential = false;          ///< everything on the caller's thread, no solver time cap (reproducible)
   std::size_t queue_capacity = 16;  ///< front-end -> estimator events in flight
+  /// The estimator takes every n-th tracked frame (the front-end tracks all of them): VINS-Fusion's
+  /// default runs its back-end on every second frame.
+  int estimate_every = 1;
 };
 
 struct FrameLog {
@@ -37,6 +40,7 @@ struct FrameLog {
   std::size_t features_cam0 = 0, features_cam1 = 0;
   double frontend_ms = 0.0, estimator_ms = 0.0;
   bool initialized = false;
+  bool estimated = true;  ///< given to the estimator (see RunOptions::estimate_every)
   std::string failure;
   estimator::EstimatorMetrics metrics;
 };
