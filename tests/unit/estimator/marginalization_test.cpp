@@ -125,6 +125,93 @@ TEST(Marginalization, LinearChainMatchesTheFullProblemExactly) {
   EXPECT_LT((marg->information() - marginal).norm(), 1e-9 * marginal.norm());
 }
 
+/// r = A x_a + a l + B x_b - c (2 rows): a landmark-like scalar l seen from two 3-blocks.
+struct Observation {
+  Eigen::Matrix<double, 2, 3> A, B;
+  Eigen::Vector2d a, c;
+  template <typename T>
+  bool operator()(const T* xa, const T* s, const T* xb, T* r) const {
+    for (int i = 0; i < 2; ++i) {
+      r[i] = a[i] * s[0] - c[i];
+      for (int j = 0; j < 3; ++j) r[i] += A(i, j) * xa[j] + B(i, j) * xb[j];
+    }
+    return true;
+  }
+};
+
+/// r = s_a + 2 s_b - 1: two scalars in one term.
+struct Pair {
+  template <typename T>
+  bool operator()(const T* a, const T* b, T* r) const {
+    r[0] = a[0] + T(2) * b[0] - T(1);
+    return true;
+  }
+};
+
+// Dropped: a 3-block x0 and scalars (inverse depths) seen from x0, x1, x2, two of them sharing a
+// term; kept: x1, x2. The prior's information and gradient equal the dense Schur complement of the
+// linear problem's normal equations.
+TEST(Marginalization, ScalarLandmarksEliminateAsTheDenseSchurComplement) {
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n(0.0, 1.0);
+  double x[3][3] = {{0.1, 0.2, 0.3}, {1, -1, 0.5}, {0, 2, 1}};
+  double s[6] = {0.5, 1.0, 0.2, 0.8, 1.5, 0.3};
+  auto marg = std::make_shared<Marginalization>();
+  // Full-dimensional normal equations over (s0..s5, x0 | x1, x2): 6 + 3 + 6 = 15.
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(15, 15);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(15);  // J^T r
+  std::vector<std::shared_ptr<ceres::CostFunction>> costs;
+  const auto col = [](int block) { return block < 0 ? 6 + 3 * (-block - 1) : block; };  // x_k = -(k + 1)
+  const auto observe = [&](int xa, int si, int xb) {
+    Observation o;
+    for (int i = 0; i < 6; ++i) o.A(i / 3, i % 3) = n(rng), o.B(i / 3, i % 3) = n(rng);
+    o.a = Eigen::Vector2d(n(rng), n(rng)) + Eigen::Vector2d(2, 2);
+    o.c = Eigen::Vector2d(n(rng), n(rng));
+    costs.push_back(std::make_shared<ceres::AutoDiffCostFunction<Observation, 2, 3, 1, 3>>(new Observation(o)));
+    double* pa = x[-xa - 1];
+    double* pb = x[-xb - 1];
+    std::vector<int> dropped = {1};
+    if (xa == -1) dropped.push_back(0);
+    if (xb == -1) dropped.push_back(2);
+    marg->add({costs.back(), nullptr, {pa, &s[si], pb}, dropped});
+    Eigen::Matrix<double, 2, 15> J = Eigen::Matrix<double, 2, 15>::Zero();
+    J.block<2, 3>(0, col(xa)) += o.A;
+    J.col(si) += o.a;
+    J.block<2, 3>(0, col(xb)) += o.B;
+    Eigen::Vector2d r = o.a * s[si] - o.c;
+    r += o.A * Eigen::Map<Eigen::Vector3d>(pa) + o.B * Eigen::Map<Eigen::Vector3d>(pb);
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  };
+  for (int i = 0; i < 5; ++i) observe(-1, i, i % 2 ? -2 : -3);
+  observe(-2, 5, -3);  // a dropped scalar seen from kept blocks only
+  // Two dropped scalars in one term (they are then eliminated jointly).
+  costs.push_back(std::make_shared<ceres::AutoDiffCostFunction<Pair, 1, 1, 1>>(new Pair));
+  marg->add({costs.back(), nullptr, {&s[3], &s[4]}, {0, 1}});
+  {
+    Eigen::Matrix<double, 1, 15> J = Eigen::Matrix<double, 1, 15>::Zero();
+    J(3) = 1, J(4) = 2;
+    H += J.transpose() * J;
+    g += J.transpose() * (s[3] + 2 * s[4] - 1) * Eigen::Matrix<double, 1, 1>::Ones();
+  }
+  ASSERT_TRUE(marg->marginalize());
+  ASSERT_EQ(marg->keptBlocks().size(), 2u);
+  // Kept order: first seen, x2 (-3) is seen before x1 (-2) by the first observation.
+  const bool x2_first = marg->keptBlocks()[0] == x[2];
+  const Eigen::MatrixXd Hdd = H.topLeftCorner(9, 9), Hkd = H.bottomLeftCorner(6, 9);
+  Eigen::MatrixXd schur = H.bottomRightCorner(6, 6) - Hkd * Hdd.inverse() * Hkd.transpose();
+  Eigen::VectorXd gk = g.tail(6) - Hkd * Hdd.inverse() * g.head(9);
+  if (x2_first) {
+    Eigen::PermutationMatrix<6> swap;
+    swap.indices() << 3, 4, 5, 0, 1, 2;
+    schur = swap.transpose() * schur * swap;
+    gk = swap.transpose() * gk;
+  }
+  EXPECT_LT((marg->information() - schur).norm(), 1e-9 * schur.norm());
+  const Eigen::VectorXd prior_gradient = marg->jacobian().transpose() * marg->residual();
+  EXPECT_LT((prior_gradient - gk).norm(), 1e-9 * gk.norm());
+}
+
 TEST(MarginalizationFactor, JacobiansOnPosesMatchNumericDifferentiation) {
   // Prior from two projection terms on (pose_i, pose_j, extrinsics, inverse depth, td),
   // marginalizing the inverse depths.

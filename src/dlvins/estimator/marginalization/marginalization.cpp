@@ -33,8 +33,10 @@ Eigen::VectorXd minus(const double* x, const std::vector<double>& x0, int size) 
 void Marginalization::add(MarginalizationTerm term) { terms_.push_back(std::move(term)); }
 
 bool Marginalization::marginalize() {
-  // Order the blocks: dropped first, then kept, each in first-seen order.
-  std::vector<double*> dropped, kept;
+  // Order the blocks: dropped scalars that share no term with another dropped scalar (landmark
+  // inverse depths: their block of H is diagonal), the other dropped blocks, then the kept ones,
+  // each in first-seen order.
+  std::vector<double*> scalars, dropped, kept;
   std::map<double*, int> sizes;
   std::set<double*> is_dropped;
   for (const auto& t : terms_) {
@@ -42,13 +44,29 @@ bool Marginalization::marginalize() {
     for (std::size_t k = 0; k < t.parameters.size(); ++k) sizes[t.parameters[k]] = bs[k];
     for (const int d : t.dropped) is_dropped.insert(t.parameters[static_cast<std::size_t>(d)]);
   }
+  std::set<double*> coupled;  // dropped scalars that meet another dropped scalar in a term
+  for (const auto& t : terms_) {
+    std::vector<double*> in_term;
+    for (double* p : t.parameters)
+      if (is_dropped.count(p) && sizes[p] == 1) in_term.push_back(p);
+    if (in_term.size() > 1) coupled.insert(in_term.begin(), in_term.end());
+  }
   std::set<double*> seen;
   for (const auto& t : terms_)
     for (double* p : t.parameters)
-      if (seen.insert(p).second) (is_dropped.count(p) ? dropped : kept).push_back(p);
+      if (seen.insert(p).second) {
+        if (!is_dropped.count(p))
+          kept.push_back(p);
+        else if (sizes[p] == 1 && !coupled.count(p))
+          scalars.push_back(p);
+        else
+          dropped.push_back(p);
+      }
   if (kept.empty()) return false;
   std::map<double*, int> offset;
-  int m = 0;
+  const int l = static_cast<int>(scalars.size());
+  for (int i = 0; i < l; ++i) offset[scalars[static_cast<std::size_t>(i)]] = i;
+  int m = l;
   for (double* p : dropped) {
     offset[p] = m;
     m += tangentSize(sizes[p]);
@@ -58,6 +76,13 @@ bool Marginalization::marginalize() {
     offset[p] = m + n;
     n += tangentSize(sizes[p]);
   }
+  // The other blocks each scalar meets in a term: the only non-zero entries of its row of H.
+  std::vector<std::set<double*>> neighbours(static_cast<std::size_t>(l));
+  for (const auto& t : terms_)
+    for (double* p : t.parameters)
+      if (offset[p] < l)
+        for (double* q : t.parameters)
+          if (q != p) neighbours[static_cast<std::size_t>(offset[p])].insert(q);
 
   // Normal equations H dx = b with b = -J^T r, over tangent coordinates.
   Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m + n, m + n);
@@ -102,22 +127,39 @@ bool Marginalization::marginalize() {
     }
   }
 
-  // Schur complement onto the kept blocks.
+  // Schur complement onto the kept blocks, first of the scalars one by one (a rank-one update of
+  // the blocks each one meets: the dense product over all of them took most of the time), then of
+  // the other dropped blocks. Exact as the pseudo-inverse of the whole dropped block when that is
+  // regular; a scalar without information (<= eps) drops out as its zero eigenvalue would.
+  const double eps = 1e-8;
+  for (int i = 0; i < l; ++i) {
+    const double d = H(i, i);
+    if (!(d > eps)) continue;
+    const auto& nb = neighbours[static_cast<std::size_t>(i)];
+    for (double* a : nb) {
+      const int ia = offset[a], na = tangentSize(sizes[a]);
+      const Eigen::VectorXd ha = H.block(ia, i, na, 1) / d;
+      b.segment(ia, na) -= ha * b(i);
+      for (double* c : nb) {
+        const int ic = offset[c], nc = tangentSize(sizes[c]);
+        H.block(ia, ic, na, nc) -= ha * H.block(i, ic, 1, nc);
+      }
+    }
+  }
+  const int q = m - l;  // the other dropped blocks
   Eigen::MatrixXd Hkk = H.bottomRightCorner(n, n);
   Eigen::VectorXd bk = b.tail(n);
-  if (m > 0) {
-    const Eigen::MatrixXd Hmm = 0.5 * (H.topLeftCorner(m, m) + H.topLeftCorner(m, m).transpose());
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hmm);
-    const double eps = 1e-8;
+  if (q > 0) {
+    const Eigen::MatrixXd Hpp = 0.5 * (H.block(l, l, q, q) + H.block(l, l, q, q).transpose());
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Hpp);
     const Eigen::VectorXd inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
-    const Eigen::MatrixXd Hmm_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
-    const Eigen::MatrixXd Hkm = H.bottomLeftCorner(n, m);
-    Hkk -= Hkm * Hmm_inv * H.topRightCorner(m, n);
-    bk -= Hkm * Hmm_inv * b.head(m);
+    const Eigen::MatrixXd Hpp_inv = es.eigenvectors() * inv.asDiagonal() * es.eigenvectors().transpose();
+    const Eigen::MatrixXd Hkp = H.block(m, l, n, q);
+    Hkk -= Hkp * Hpp_inv * H.block(l, m, q, n);
+    bk -= Hkp * Hpp_inv * b.segment(l, q);
   }
   // Factor the prior's information: Hkk = J^T J, b = -J^T r0.
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(0.5 * (Hkk + Hkk.transpose()));
-  const double eps = 1e-8;
   const Eigen::VectorXd S = (es.eigenvalues().array() > eps).select(es.eigenvalues().array(), 0.0);
   const Eigen::VectorXd S_inv = (es.eigenvalues().array() > eps).select(es.eigenvalues().array().inverse(), 0.0);
   J_ = S.cwiseSqrt().asDiagonal() * es.eigenvectors().transpose();
