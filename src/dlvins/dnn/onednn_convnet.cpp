@@ -50,7 +50,6 @@ struct Step {
 
 struct OneDnnConvNet::Impl {
   std::vector<ConvNetLayer> layers;  // weights and biases as contiguous CPU float
-  std::vector<int64_t> channels;     // output channels per layer
   OneDnnConvNet::Layout layout = OneDnnConvNet::Layout::Blocked;
   dnnl::engine engine{dnnl::engine::kind::cpu, 0};
   dnnl::stream stream{engine};
@@ -196,7 +195,7 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
       s.dst = memory(pd->dst_desc(), engine);
     } else {
       // A resize's sum always runs on its own: oneDNN 2.6 drops to a reference resampling with a
-      // binary post-op, and that one gave wrong sums (on blocked and channels-last layouts).
+      // binary post-op, and that one gave wrong sums here (16-channel blocked layout, 16 and 32 channels).
       const dnnl::resampling_forward::desc d(dnnl::prop_kind::forward_inference, dnnl::algorithm::resampling_linear,
                                              conv_in.get_desc(), dstFor(false));
       const dnnl::resampling_forward::primitive_desc rpd(d, attrFor(false), engine);
@@ -279,7 +278,6 @@ OneDnnConvNet::OneDnnConvNet(std::vector<ConvNetLayer> layers, Layout layout) : 
     channels.push_back(L.weight.size(0));
   }
   impl_->layers = std::move(layers);
-  impl_->channels = std::move(channels);
 }
 
 OneDnnConvNet::~OneDnnConvNet() = default;
