@@ -128,8 +128,8 @@ bool Marginalization::marginalize() {
   }
 
   // Schur complement onto the kept blocks, first of the scalars one by one (a rank-one update of
-  // the blocks each one meets: the dense product over all of them took most of the time), then of
-  // the other dropped blocks. Exact as the pseudo-inverse of the whole dropped block when that is
+  // only the blocks each one meets, instead of dense products over all of them), then of the other
+  // dropped blocks. Exact as the pseudo-inverse of the whole dropped block when that is
   // regular; a scalar without information (<= eps) drops out as its zero eigenvalue would.
   const double eps = 1e-8;
   for (int i = 0; i < l; ++i) {
