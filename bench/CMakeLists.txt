@@ -8,11 +8,15 @@ target_compile_definitions(frontend_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_S
 add_executable(aliked_bench aliked_bench.cpp)
 target_link_libraries(aliked_bench PRIVATE dlvins::dnn dlvins::io benchmark::benchmark dlvins_warnings)
 target_compile_definitions(aliked_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-if(DLVINS_JEMALLOC)
-  target_link_libraries(aliked_bench PRIVATE ${DLVINS_JEMALLOC})
-  target_compile_definitions(aliked_bench PRIVATE DLVINS_WITH_JEMALLOC=1)
-endif()
 
 add_executable(xfeat_bench xfeat_bench.cpp)
 target_link_libraries(xfeat_bench PRIVATE dlvins::dnn dlvins::io dlvins_warnings)
 target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The allocator the CLI runs with (page faults are expensive here: figures without it mislead).
+if(DLVINS_JEMALLOC)
+  foreach(b render_bench frontend_bench aliked_bench xfeat_bench)
+    target_sources(${b} PRIVATE jemalloc_conf.cpp)
+    target_link_libraries(${b} PRIVATE ${DLVINS_JEMALLOC})
+  endforeach()
+endif()

@@ -26,13 +26,6 @@
 #include "dlvins/dnn/superpoint.h"
 #include "dlvins/io/image_io.h"
 
-#ifdef DLVINS_WITH_JEMALLOC
-// jemalloc's options (as the CLI sets them): keep freed pages instead of returning them.
-extern "C" {
-const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
-}
-#endif
-
 namespace {
 
 namespace fs = std::filesystem;
