@@ -27,7 +27,6 @@ using Type = memory::data_type;
 // One planned layer: optional average-pool of its input, optional reorder into the layout the
 // convolution wants, the convolution (or resize) with its fused post-ops, an optional max-pool.
 struct Step {
-  int layer = -1;
   memory producer;  // the output it reads (the image memory for the first layer)
   std::optional<dnnl::pooling_forward> in_pool;
   memory in_pooled;
@@ -87,7 +86,6 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
     if (!needed[i]) continue;
     const auto& L = layers[i];
     Step s;
-    s.layer = static_cast<int>(i);
     s.producer = L.input < 0 ? input : outOf(L.input);
     memory::dims in_dims = s.producer.get_desc().dims();
     memory conv_in = s.producer;

@@ -173,11 +173,11 @@ torch::Tensor XFeat::keypointHeatmap(const torch::Tensor& logits) {
   return torch::pixel_shuffle(p, 8);
 }
 
-std::string XFeat::implementation() const {
-  return onednn_ && oneDnnConvNetAvailable() ? "onednn" : "libtorch";
-}
+bool XFeat::usesOneDnn() const { return onednn_ && oneDnnConvNetAvailable(); }
 
-// XFeatModel.forward as one graph; layer numbers in the comments.
+std::string XFeat::implementation() const { return usesOneDnn() ? "onednn" : "libtorch"; }
+
+// XFeatModel.forward as one graph.
 std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
   std::vector<ConvNetLayer> g;
   const auto add = [&](const Conv& c, int input) {
@@ -240,7 +240,7 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   const auto mean = x.mean({2, 3}, true);
   const auto var = x.var({2, 3}, /*unbiased=*/false, true);
   x = (x - mean) * (var + kNormEps).rsqrt();
-  if (x.is_cpu() && implementation() == "onednn") {
+  if (x.is_cpu() && usesOneDnn()) {
     const auto layout = channels_last_ ? OneDnnConvNet::Layout::ChannelsLast : OneDnnConvNet::Layout::Blocked;
     if (!graph_ || graph_layout_ != layout) {
       graph_ = std::make_unique<OneDnnConvNet>(graphLayers(graph_outputs_), layout);

@@ -68,6 +68,7 @@ class XFeat final : public KeypointNetwork {
     bool relu = true;
   };
   torch::Tensor run(const std::vector<Conv>& block, torch::Tensor x) const;
+  bool usesOneDnn() const;
   /// The graph and the indices of its feats, heatmap and logits layers.
   std::vector<ConvNetLayer> graphLayers(std::vector<int>& outputs) const;
 

@@ -31,6 +31,8 @@ struct Event {
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
   if (o.mode != "stereo" && o.mode != "mono")
     throw InputError(fmt::format("unknown mode '{}' (known: mono, stereo)", o.mode), {"", 0, "--mode"});
+  if (o.estimate_every < 1)
+    throw InputError(fmt::format("estimate_every must be >= 1, got {}", o.estimate_every), {"", 0, "estimate_every"});
   const bool mono = o.mode == "mono";
   dnn::registerLearnedExtractors();
   const std::string suffix = "_lk";
@@ -67,8 +69,6 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   Timestamp first = -1;
 
   // Stage 1: read and track.
-  if (o.estimate_every < 1)
-    throw InputError(fmt::format("estimate_every must be >= 1, got {}", o.estimate_every), {"", 0, "estimate_every"});
   std::size_t tracked = 0;
   const auto produce = [&](const auto& emit) {
     while (auto m = reader.next()) {
