@@ -212,6 +212,54 @@ TEST(Marginalization, ScalarLandmarksEliminateAsTheDenseSchurComplement) {
   EXPECT_LT((prior_gradient - gk).norm(), 1e-9 * gk.norm());
 }
 
+// Only relative terms: the kept information has the 3-dimensional translation gauge as its null
+// space. The factorization keeps J^T J and J^T r of the dense Schur complement, finite, with the
+// gauge as zero rows (rank 3 of 6).
+TEST(Marginalization, GaugeFreedomGivesARankDeficientPriorWithoutLoss) {
+  std::mt19937 rng(4);
+  std::normal_distribution<double> n(0.0, 1.0);
+  double x[3][3] = {{0.1, 0.2, 0.3}, {1, -1, 0.5}, {0, 2, 1}};
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(9, 9);  // over x0 | x1, x2
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(9);
+  auto marg = std::make_shared<Marginalization>();
+  std::vector<std::shared_ptr<ceres::CostFunction>> costs;
+  const auto relate = [&](int a, int b) {
+    Linear l;
+    for (int i = 0; i < 9; ++i) l.A(i / 3, i % 3) = n(rng);
+    l.d = Eigen::Vector3d(n(rng), n(rng), n(rng));
+    costs.push_back(between(l));
+    std::vector<int> dropped;
+    if (a == 0) dropped.push_back(0);
+    marg->add({costs.back(), nullptr, {x[a], x[b]}, dropped});
+    Eigen::Matrix<double, 3, 9> J = Eigen::Matrix<double, 3, 9>::Zero();
+    J.block<3, 3>(0, 3 * a) = -l.A;
+    J.block<3, 3>(0, 3 * b) = l.A;
+    const Eigen::Vector3d r =
+        l.A * (Eigen::Map<Eigen::Vector3d>(x[b]) - Eigen::Map<Eigen::Vector3d>(x[a]) - l.d);
+    H += J.transpose() * J;
+    g += J.transpose() * r;
+  };
+  relate(0, 1);
+  relate(0, 2);
+  relate(1, 2);
+  ASSERT_TRUE(marg->marginalize());
+  ASSERT_EQ(marg->keptBlocks()[0], x[1]);
+  const Eigen::MatrixXd Hdd = H.topLeftCorner(3, 3), Hkd = H.bottomLeftCorner(6, 3);
+  const Eigen::MatrixXd schur = H.bottomRightCorner(6, 6) - Hkd * Hdd.inverse() * Hkd.transpose();
+  const Eigen::VectorXd gk = g.tail(6) - Hkd * Hdd.inverse() * g.head(3);
+  ASSERT_TRUE(marg->jacobian().allFinite());
+  ASSERT_TRUE(marg->residual().allFinite());
+  EXPECT_LT((marg->information() - schur).norm(), 1e-9 * schur.norm());
+  EXPECT_LT((marg->jacobian().transpose() * marg->residual() - gk).norm(), 1e-9 * gk.norm());
+  Eigen::FullPivLU<Eigen::MatrixXd> lu(marg->jacobian());
+  lu.setThreshold(1e-9);
+  EXPECT_EQ(lu.rank(), 3);
+  // The gauge direction (x1 and x2 moved together) costs nothing.
+  Eigen::VectorXd shift(6);
+  shift << 1, 2, 3, 1, 2, 3;
+  EXPECT_LT((marg->jacobian() * shift).norm(), 1e-9 * marg->jacobian().norm());
+}
+
 TEST(MarginalizationFactor, JacobiansOnPosesMatchNumericDifferentiation) {
   // Prior from two projection terms on (pose_i, pose_j, extrinsics, inverse depth, td),
   // marginalizing the inverse depths.
