@@ -38,7 +38,10 @@ void LkTrackerOptions::validate() const {
 struct LkTracker::State {
   bool has_previous = false;
   Timestamp t_prev = 0;
-  cv::Mat prev_image;  // cam0, owned copy
+  // LK pyramids with Scharr derivatives, built once per image and reused by every LK call that
+  // reads the image (cam0's serves the next frame as the previous one): a call given plain
+  // images builds both pyramids and the derivatives itself, 8 pyramids per stereo frame.
+  std::vector<cv::Mat> prev_pyr, cur_pyr, right_pyr;
   std::vector<Track> tracks;
   std::uint64_t next_id = 0;
   // Normalized coordinates of each id in the previous frame, per camera, for velocities.
@@ -69,6 +72,11 @@ FeatureFrame LkTracker::process(Timestamp t_ns, std::uint64_t seq, const std::ve
   State& s = *state_;
   const cv::Mat cur = wrap(*images[0]);
   const cv::Size win(options_.window_px, options_.window_px);
+  const auto pyramid = [&](const cv::Mat& img, std::vector<cv::Mat>& pyr) {
+    cv::buildOpticalFlowPyramid(img, pyr, win, options_.pyramid_levels, true, cv::BORDER_REFLECT_101, cv::BORDER_CONSTANT,
+                                false);
+  };
+  pyramid(cur, s.cur_pyr);
   const auto criteria = cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
   const auto inside = [&](const cv::Point2f& p, const cv::Mat& img) {
     const float b = static_cast<float>(options_.border_px);
@@ -82,10 +90,10 @@ FeatureFrame LkTracker::process(Timestamp t_ns, std::uint64_t seq, const std::ve
     for (const auto& t : s.tracks) prev_pts.push_back(t.px);
     std::vector<uchar> status, back_status;
     std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(s.prev_image, cur, prev_pts, next_pts, status, err, win, options_.pyramid_levels,
+    cv::calcOpticalFlowPyrLK(s.prev_pyr, s.cur_pyr, prev_pts, next_pts, status, err, win, options_.pyramid_levels,
                              criteria);
     back_pts = prev_pts;
-    cv::calcOpticalFlowPyrLK(cur, s.prev_image, next_pts, back_pts, back_status, err, win, options_.pyramid_levels,
+    cv::calcOpticalFlowPyrLK(s.cur_pyr, s.prev_pyr, next_pts, back_pts, back_status, err, win, options_.pyramid_levels,
                              criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
     std::vector<Track> kept;
     std::vector<cv::Point2f> kept_prev;
@@ -199,11 +207,12 @@ FeatureFrame LkTracker::process(Timestamp t_ns, std::uint64_t seq, const std::ve
     }
     std::vector<uchar> status, back_status;
     std::vector<float> err;
-    cv::calcOpticalFlowPyrLK(cur, right, left_pts, right_pts, status, err, win, options_.pyramid_levels, criteria,
-                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    pyramid(right, s.right_pyr);
+    cv::calcOpticalFlowPyrLK(s.cur_pyr, s.right_pyr, left_pts, right_pts, status, err, win, options_.pyramid_levels,
+                             criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
     back_pts = left_pts;
-    cv::calcOpticalFlowPyrLK(right, cur, right_pts, back_pts, back_status, err, win, options_.pyramid_levels, criteria,
-                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    cv::calcOpticalFlowPyrLK(s.right_pyr, s.cur_pyr, right_pts, back_pts, back_status, err, win, options_.pyramid_levels,
+                             criteria, cv::OPTFLOW_USE_INITIAL_FLOW);
     for (std::size_t k = 0; k < s.tracks.size(); ++k) {
       if (!status[k] || !back_status[k] || !inside(right_pts[k], right)) continue;
       if (cv::norm(back_pts[k] - left_pts[k]) > options_.fb_threshold_px) continue;
@@ -221,7 +230,7 @@ FeatureFrame LkTracker::process(Timestamp t_ns, std::uint64_t seq, const std::ve
     frame.failure = fmt::format("too few tracks: {}", frame.cameras[0].size());
 
   // 6. Remember this frame.
-  cur.copyTo(s.prev_image);
+  std::swap(s.prev_pyr, s.cur_pyr);  // the buffers are reused by the next frame
   s.t_prev = t_ns;
   s.has_previous = true;
   for (std::size_t c = 0; c < frame.cameras.size(); ++c) {
