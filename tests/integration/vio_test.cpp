@@ -1,4 +1,5 @@
 // End to end: simulator -> GFTT/LK -> sliding-window stereo VIO -> evaluation, and the real clip.
+#include <algorithm>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -206,6 +207,37 @@ TEST(MonoVio, SimulatedHandheldInitializesWithScaleAndGravityThenStaysWithinOneP
   ::testing::Test::RecordProperty("init_scale_error", std::to_string(std::abs(early.scale - 1.0)));
   ::testing::Test::RecordProperty("init_gravity_error_deg", std::to_string(gravity_deg));
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
+}
+
+// A corrupt image mid-sequence: the run stops with an InputError naming the file, whether the
+// images are decoded by the front-end, by the decode-ahead thread, or on one thread.
+TEST(StereoVio, ACorruptImageIsAnErrorNamingItsFileOnEveryThreadLayout) {
+  const fs::path dir = t::makeTempDir("vio_corrupt");
+  sim::SimulationOptions so;
+  so.motion.preset = "handheld";
+  so.motion.duration_s = 2.0;
+  so.seed = 5;
+  sim::simulateSequence(dir / "seq", so);
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir / "seq/mav0/cam1/data")) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  ASSERT_GT(files.size(), 20u);
+  const fs::path bad = files[20];
+  std::ofstream(bad, std::ios::binary | std::ios::trunc) << "not a png";
+  for (const auto& [sequential, decode_ahead] : {std::pair{false, 4}, std::pair{false, 0}, std::pair{true, 4}}) {
+    RunOptions o;
+    o.sequential = sequential;
+    o.decode_ahead = decode_ahead;
+    try {
+      runPipeline(dir / "seq", o);
+      ADD_FAILURE() << "no error (sequential " << sequential << ", decode_ahead " << decode_ahead << ")";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(bad.filename().string()), std::string::npos) << e.what();
+    }
+  }
+  RunOptions negative;
+  negative.decode_ahead = -1;
+  EXPECT_THROW(runPipeline(dir / "seq", negative), InputError);
 }
 
 TEST(StereoVio, LosingTheImagesResetsAndReinitializes) {

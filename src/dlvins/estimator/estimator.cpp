@@ -93,6 +93,7 @@ void Estimator::reset(const std::string& why) {
   last_output_.reset();
   reanchor_ = last_published_.has_value();
   initialized_ = false;
+  last_init_attempt_.reset();
   td_ = options_.td;  // as VINS-Fusion: a failure may come from a wrong estimate
 }
 
@@ -199,7 +200,10 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   if (!initialized_ && !stereo()) {
     // Mono: no metric structure before the initialization; it runs on every full window.
     if (index < options_.window_size) return std::nullopt;
-    if (!tryInitializeMono()) {
+    const bool attempt = !last_init_attempt_ ||
+                         toSeconds(window_.back()->t - *last_init_attempt_) >= options_.init_retry_interval_s - 1e-3;
+    if (attempt) last_init_attempt_ = window_.back()->t;
+    if (!attempt || !tryInitializeMono()) {
       // Keep keyframes with parallax in the window, as after initialization.
       if (keyframe) {
         dropOldestBeforeInit();

@@ -34,6 +34,12 @@ struct EstimatorOptions {
   std::string robust_loss = "huber";  ///< huber | cauchy (VINS-Fusion's choice)
   int max_iterations = 8;             ///< per solve
   double max_solver_time_s = 0.04;    ///< per solve [s]; 0 = none (runs repeat exactly)
+  /// A solve stops when the cost changes by less than this fraction. Ceres's default is 1e-6; the
+  /// window is solved again at every frame, and 1e-4 halves the iterations (clip mono 4.3 -> 2.0,
+  /// solve 17.1 -> 10.2 ms; stereo 4.7 -> 2.3, 19.9 -> 10.4 ms) at the same accuracy: clip ATE
+  /// 0.005511 -> 0.005512 m (mono), 0.005400 -> 0.005394 m (stereo); 60 s simulations, two
+  /// seeds, both modes: within 0.02 % of path of the 1e-6 figures, no reset.
+  double function_tolerance = 1e-4;
   double outlier_threshold_px = 3.0;  ///< mean reprojection error that removes a landmark
   Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
   imu::PreintegrationOptions imu;
@@ -46,6 +52,11 @@ struct EstimatorOptions {
   /// Landmarks without a stereo observation enter the optimization once seen in this many frames.
   int min_track_observations = 2;
   init::SfmOptions sfm;  ///< mono initialization
+  /// Mono: after a failed initialization, the next attempt waits this long [s]; 0 = every frame.
+  /// Each attempt runs a bundle adjustment of the window (about 60-100 ms here). VINS-Fusion's
+  /// 0.1 s saves 0.45 s of the real clip's 1.3 s before initialization, but on the simulated
+  /// hand-held start it skipped the window that initializes best: gravity 1.8 deg off (< 1 with 0).
+  double init_retry_interval_s = 0.0;
   init::AlignmentOptions alignment;  ///< visual-inertial alignment (gravity magnitude from `gravity`)
   /// Estimate the camera-IMU extrinsics T_B_C (both cameras) online.
   bool estimate_extrinsics = false;
@@ -159,6 +170,7 @@ class Estimator {
   double ex_[2][7];  ///< T_B_C of cam0 and cam1 as parameter blocks
   double td_ = 0.0;
   double init_scale_ = 1.0;
+  std::optional<Timestamp> last_init_attempt_;  ///< mono: the frame of the last failed attempt
   bool initialized_ = false;
   int resets_ = 0;
   std::string last_failure_;

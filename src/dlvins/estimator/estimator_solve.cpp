@@ -132,6 +132,7 @@ void Estimator::optimize() {
   so.max_num_iterations = options_.max_iterations;
   if (options_.max_solver_time_s > 0.0) so.max_solver_time_in_seconds = options_.max_solver_time_s;
   so.num_threads = 1;
+  so.function_tolerance = options_.function_tolerance;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);
   metrics_.landmarks = 0;

@@ -238,6 +238,7 @@ std::optional<SfmResult> solveMonoSfm(const std::vector<SfmTrack>& input, int nu
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.max_num_iterations = 50;
   so.max_solver_time_in_seconds = 0.5;
+  so.function_tolerance = o.ba_function_tolerance;
   so.num_threads = 1;
   ceres::Solver::Summary summary;
   ceres::Solve(so, &problem, &summary);

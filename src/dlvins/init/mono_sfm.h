@@ -31,6 +31,10 @@ struct SfmOptions {
   int min_inliers = 12;
   int min_pnp_points = 10;
   double max_ba_rms_px = 2.0;         ///< the adjustment's RMS reprojection error must stay below [px]
+  /// The adjustment stops when the cost changes by less than this fraction (Ceres's default is
+  /// 1e-6; the window is re-solved right after, and on the real clip 1e-4 takes 25 -> 19
+  /// iterations with the same ATE).
+  double ba_function_tolerance = 1e-4;
 };
 
 struct SfmResult {

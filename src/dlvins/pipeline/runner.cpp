@@ -3,6 +3,7 @@
 #include <chrono>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -31,6 +32,8 @@ struct Event {
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
   if (o.mode != "stereo" && o.mode != "mono")
     throw InputError(fmt::format("unknown mode '{}' (known: mono, stereo)", o.mode), {"", 0, "--mode"});
+  if (o.decode_ahead < 0)
+    throw InputError(fmt::format("decode_ahead must be >= 0, got {}", o.decode_ahead), {"", 0, "decode_ahead"});
   if (o.estimate_every < 1)
     throw InputError(fmt::format("estimate_every must be >= 1, got {}", o.estimate_every), {"", 0, "estimate_every"});
   const bool mono = o.mode == "mono";
@@ -68,10 +71,11 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   r.odometry.source = "dlvins";
   Timestamp first = -1;
 
-  // Stage 1: read and track.
+  // Stage 1: read and track. `source` is the reader, or in threaded runs the decode-ahead stage.
+  std::function<std::optional<io::Measurement>()> source = [&] { return reader.next(); };
   std::size_t tracked = 0;
   const auto produce = [&](const auto& emit) {
-    while (auto m = reader.next()) {
+    while (auto m = source()) {
       if (const auto* imu = std::get_if<ImuSample>(&*m)) {
         if (!emit(Event{*imu, {}, 0.0})) return;
         continue;
@@ -142,6 +146,33 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     finish();
   } else {
     BoundedQueue<Event> queue(std::max<std::size_t>(1, o.queue_capacity));
+    // Decode-ahead: a frame's images are decoded here, then queued with the IMU samples around
+    // it. A decoding error is left for the front-end to raise again at that frame, in order.
+    BoundedQueue<io::Measurement> decoded(16 * static_cast<std::size_t>(std::max(1, o.decode_ahead)));
+    std::exception_ptr loader_error;
+    std::jthread loader;
+    if (o.decode_ahead > 0) {
+      loader = std::jthread([&] {
+        try {
+          while (auto m = reader.next()) {
+            if (const auto* frame = std::get_if<ImageFrame>(&*m))
+              for (const auto& im : frame->images) try {
+                  (void)im.get();
+                } catch (...) {
+                }
+            if (!decoded.push(std::move(*m))) break;
+          }
+        } catch (...) {
+          loader_error = std::current_exception();
+        }
+        decoded.close();
+      });
+      source = [&]() -> std::optional<io::Measurement> {
+        auto m = decoded.pop();
+        if (!m && loader_error) std::rethrow_exception(loader_error);
+        return m;
+      };
+    }
     std::exception_ptr producer_error;
     std::jthread producer([&] {
       try {
@@ -149,6 +180,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
       } catch (...) {
         producer_error = std::current_exception();
       }
+      decoded.close();  // unblocks the loader, which then ends
       queue.close();
     });
     try {
@@ -171,6 +203,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk, xfeat_lk, superpoint_lk, aliked_lk, raco_lk)");
   r.add("mode", &o.mode, "mono or stereo");
+  r.add("decode_ahead", &o.decode_ahead, "threaded runs: frames decoded ahead on their own thread, 0 = off");
   r.add("sequential", &o.sequential, "all stages on one thread, no solver time cap: the same output every run");
   r.add("estimate_every", &o.estimate_every,
         "the estimator takes every n-th tracked frame (VINS-Fusion's default: 2), the front-end tracks all");
@@ -199,6 +232,8 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.window_size", &o.estimator.window_size, "keyframes in the window");
   r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
   r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none; --sequential runs without it");
+  r.add("estimator.function_tolerance", &o.estimator.function_tolerance,
+        "a solve stops when the cost changes by less than this fraction");
   r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
   r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "robust loss scale (whitened residual)");
   r.add("estimator.max_keyframe_interval_s", &o.estimator.max_keyframe_interval_s,
@@ -210,6 +245,8 @@ void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
   r.add("estimator.max_rotation_jump_deg", &o.estimator.max_rotation_jump_deg, "reset above this attitude change per frame [deg]");
   r.add("estimator.min_tracked_landmarks", &o.estimator.min_tracked_landmarks, "reset below this many tracked landmarks");
   r.add("estimator.min_track_observations", &o.estimator.min_track_observations, "frames a mono landmark needs");
+  r.add("estimator.init_retry_interval_s", &o.estimator.init_retry_interval_s,
+        "mono: wait this long after a failed initialization attempt [s]");
   r.add("estimator.init_accel_bias", &o.estimator.alignment.estimate_accel_bias, "estimate b_a in the initial alignment");
   r.add("estimator.init_accel_bias_sigma", &o.estimator.alignment.accel_bias_prior_sigma, "prior on that b_a [m/s^2]");
   r.add("estimator.accel_bias_prior_sigma", &o.estimator.accel_bias_prior_sigma, "b_a prior after initialization [m/s^2], 0 = none");

@@ -1,8 +1,8 @@
 #pragma once
 /// \file
 /// Runs reader -> front-end -> estimator and collects the outputs: on one thread (`sequential`),
-/// or with the front-end and the estimator on their own threads joined by a bounded queue. Both
-/// give the same result: the estimator sees the same events in the same order.
+/// or with image decoding, the front-end and the estimator on their own threads joined by bounded
+/// queues. Both give the same result: the estimator sees the same events in the same order.
 
 #include <filesystem>
 #include <map>
@@ -30,6 +30,9 @@ struct RunOptions {
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
   bool sequential = false;          ///< everything on the caller's thread, no solver time cap (reproducible)
   std::size_t queue_capacity = 16;  ///< front-end -> estimator events in flight
+  /// Threaded runs: image frames decoded ahead of the front-end on a thread of their own; 0 = the
+  /// front-end decodes (PNG decoding takes about 4.5 ms per 752x480 image here).
+  int decode_ahead = 4;
   /// The estimator takes every n-th tracked frame (the front-end tracks all of them): VINS-Fusion's
   /// default runs its back-end on every second frame.
   int estimate_every = 1;
