@@ -27,6 +27,14 @@ struct Event {
   bool estimate = true;  // false: tracked and logged only (estimate_every)
 };
 
+/// Decodes now; an error is left for the next get(), which raises it again (LazyImage retries).
+void decodeQuietly(const LazyImage& image) {
+  try {
+    (void)image.get();
+  } catch (...) {
+  }
+}
+
 }  // namespace
 
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
@@ -156,10 +164,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
         try {
           while (auto m = reader.next()) {
             if (const auto* frame = std::get_if<ImageFrame>(&*m))
-              for (const auto& im : frame->images) try {
-                  (void)im.get();
-                } catch (...) {
-                }
+              for (const auto& im : frame->images) decodeQuietly(im);
             if (!decoded.push(std::move(*m))) break;
           }
         } catch (...) {
