@@ -166,8 +166,7 @@ bool Marginalization::marginalize() {
   const Eigen::MatrixXd Hs = 0.5 * (Hkk + Hkk.transpose());
   const Eigen::LDLT<Eigen::MatrixXd> ldlt(Hs);
   const Eigen::VectorXd D = ldlt.vectorD();
-  const Eigen::ArrayXd keep = (D.array() > eps).cast<double>();
-  const Eigen::VectorXd sqrt_d = keep * D.array().max(0.0).sqrt();
+  const Eigen::VectorXd sqrt_d = (D.array() > eps).select(D.array().max(eps).sqrt(), 0.0);
   const Eigen::VectorXd inv_sqrt_d = (D.array() > eps).select(D.array().max(eps).rsqrt(), 0.0);
   const Eigen::PermutationMatrix<Eigen::Dynamic> P(ldlt.transpositionsP());
   J_ = sqrt_d.asDiagonal() * Eigen::MatrixXd(ldlt.matrixU()) * P;
