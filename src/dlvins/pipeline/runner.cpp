@@ -79,7 +79,10 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   r.odometry.source = "dlvins";
   Timestamp first = -1;
 
-  // Stage 1: read and track. `source` is the reader, or in threaded runs the decode-ahead stage.
+  // Stage 1: read and track. `source` is the reader, or in threaded runs the decode-ahead stage,
+  // whose queue holds about 16 measurements per frame (EuRoC: 10 IMU samples and the frame).
+  BoundedQueue<io::Measurement> decoded(16 * static_cast<std::size_t>(std::max(1, o.decode_ahead)));
+  std::exception_ptr loader_error;
   std::function<std::optional<io::Measurement>()> source = [&] { return reader.next(); };
   std::size_t tracked = 0;
   const auto produce = [&](const auto& emit) {
@@ -156,8 +159,6 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     BoundedQueue<Event> queue(std::max<std::size_t>(1, o.queue_capacity));
     // Decode-ahead: a frame's images are decoded here, then queued with the IMU samples around
     // it. A decoding error is left for the front-end to raise again at that frame, in order.
-    BoundedQueue<io::Measurement> decoded(16 * static_cast<std::size_t>(std::max(1, o.decode_ahead)));
-    std::exception_ptr loader_error;
     std::jthread loader;
     if (o.decode_ahead > 0) {
       loader = std::jthread([&] {
