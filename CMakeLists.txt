@@ -29,6 +29,10 @@ find_package(Threads REQUIRED)
 find_package(Ceres 2 REQUIRED)
 # LibTorch: Debian's libtorch-dev (CPU), or any LibTorch (CUDA too) through -DTorch_DIR=...
 find_package(Torch REQUIRED CONFIG)
+# OpenMP for dnn/: ATen's at::parallel_for is a header template that splits work with
+# `#pragma omp parallel` when LibTorch is built on OpenMP (Debian's is): compiled without
+# -fopenmp, every parallel_for of our own kernels would run on one thread.
+find_package(OpenMP COMPONENTS CXX)
 # oneDNN's own API (libdnnl-dev: the library Debian's LibTorch runs its CPU convolutions on) for
 # Winograd convolutions and fused ReLU in SuperPoint; without it SuperPoint stays on LibTorch's path.
 find_package(dnnl CONFIG QUIET)

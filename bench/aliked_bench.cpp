@@ -6,13 +6,13 @@
 // DLVINS_MODEL (one ALIKED model or "superpoint"), DLVINS_STAGES_ONLY=1 (skip the benchmarks).
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
-#include <map>
-#include <memory>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
+#include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -41,12 +41,14 @@ struct Input {
 const Input& input() {
   static const Input in = [] {
     std::vector<fs::path> files;
-    for (const auto& e : fs::directory_iterator(shared() / "data/euroc_MH_01_easy_clip/mav0/cam0/data")) files.push_back(e.path());
+    for (const auto& e : fs::directory_iterator(shared() / "data/euroc_MH_01_easy_clip/mav0/cam0/data"))
+      files.push_back(e.path());
     std::sort(files.begin(), files.end());
     const auto img = dlvins::io::readGrayImage(files[100]);
-    auto t = torch::from_blob(const_cast<std::uint8_t*>(img.pixels.data()), {1, 1, img.height, img.width}, torch::kUInt8)
-                 .to(torch::kFloat32)
-                 .div(255.0);
+    auto t =
+        torch::from_blob(const_cast<std::uint8_t*>(img.pixels.data()), {1, 1, img.height, img.width}, torch::kUInt8)
+            .to(torch::kFloat32)
+            .div(255.0);
     t = at::replication_pad2d(t, {8, 8, 0, 0}).expand({1, 3, -1, -1}).contiguous();
     return Input{t, {8, 0, img.width, img.height}};
   }();
@@ -92,7 +94,8 @@ const dlvins::dnn::Raco& raco() {
     torch::manual_seed(1);
     dlvins::dnn::StateDict d;
     for (const auto& s : dlvins::dnn::racoTensorSpecs(true))
-      d["model." + s.key] = s.key.find("running_var") != std::string::npos ? torch::ones(s.shape) : torch::randn(s.shape) * 0.1;
+      d["model." + s.key] =
+          s.key.find("running_var") != std::string::npos ? torch::ones(s.shape) : torch::randn(s.shape) * 0.1;
     return dlvins::dnn::Raco(d, "random", true);
   }();
   return net;
@@ -111,11 +114,12 @@ void BM_Raco(benchmark::State& state) {
 }
 BENCHMARK(BM_Raco)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
-
 // Process CPU time [ms] (all threads): what a stage costs, robust to other processes' load.
+// Process CPU time, or the wall clock with DLVINS_WALL_CLOCK=1 (as the encoder's stage clock).
 double cpuMs() {
+  static const clockid_t clock = std::getenv("DLVINS_WALL_CLOCK") ? CLOCK_MONOTONIC : CLOCK_PROCESS_CPUTIME_ID;
   timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  clock_gettime(clock, &ts);
   return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
@@ -161,8 +165,10 @@ void printStages() {
         st[k].push_back(times[k].second);
       }
     }
-    std::printf("%-14s (median of %d, CPU ms) encoder %6.1f ms  DKD(th) %5.1f ms  DKD(1000) %5.1f ms  SDDH(1000) %5.1f ms\n",
-                name.c_str(), reps, median(te), median(tdth), median(td), median(ts));
+    std::printf(
+        "%-14s (median of %d, %s ms) encoder %6.1f ms  DKD(th) %5.1f ms  DKD(1000) %5.1f ms  SDDH(1000) %5.1f ms\n",
+        name.c_str(), reps, std::getenv("DLVINS_WALL_CLOCK") ? "wall" : "CPU", median(te), median(tdth), median(td),
+        median(ts));
     for (std::size_t k = 0; k < st.size(); ++k) std::printf("    %-20s %7.2f ms\n", names[k].c_str(), median(st[k]));
   }
 }
@@ -192,7 +198,8 @@ dlvins::dnn::SuperPoint& superPoint() {
 }
 
 const torch::Tensor& greyFrame() {
-  static const torch::Tensor t = input().batch.narrow(1, 0, 1).narrow(3, input().region.x0, input().region.width).contiguous();
+  static const torch::Tensor t =
+      input().batch.narrow(1, 0, 1).narrow(3, input().region.x0, input().region.width).contiguous();
   return t;
 }
 
@@ -214,9 +221,10 @@ void printSuperPoint() {
     const auto raw = superPoint().forwardRaw(greyFrame(), false);
     if (i > 0) net.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count());
   }
-  std::printf("superpoint     (median of %d) 752x480, 256 kpts, no desc: CPU %6.1f ms  wall %6.1f ms (network %.1f ms; "
-              "conv1b %s)\n",
-              reps, median(cpu), median(wall), median(net), superPoint().implementation(1).c_str());
+  std::printf(
+      "superpoint     (median of %d) 752x480, 256 kpts, no desc: CPU %6.1f ms  wall %6.1f ms (network %.1f ms; "
+      "conv1b %s)\n",
+      reps, median(cpu), median(wall), median(net), superPoint().implementation(1).c_str());
 }
 
 void BM_SuperPoint(benchmark::State& state) {

@@ -1,6 +1,7 @@
 #include "dlvins/dnn/aliked_ops.h"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 
@@ -8,22 +9,18 @@
 #include <ATen/Parallel.h>
 #include <cmath>
 
-// The hand-vectorised loops below get AVX-512 and AVX2 clones picked at load time (GCC's ifunc
-// dispatch; the build itself targets baseline x86-64). Elsewhere: one plain version.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
-#define DLVINS_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#else
-#define DLVINS_VECTOR_CLONES
-#endif
+#include "dlvins/dnn/vector_clones.h"
 
 namespace dlvins::dnn {
 
 namespace {
 // Process CPU time (all threads): robust to other processes' load, equal to the wall time on an
-// otherwise idle core with 1 intra-op thread.
+// otherwise idle core with 1 intra-op thread. DLVINS_WALL_CLOCK=1 takes the wall clock instead
+// (what a stage costs in latency with several threads, their waits included).
 int64_t nowNs() {
+  static const clockid_t clock = std::getenv("DLVINS_WALL_CLOCK") ? CLOCK_MONOTONIC : CLOCK_PROCESS_CPUTIME_ID;
   timespec ts{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  clock_gettime(clock, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
 }  // namespace
@@ -64,7 +61,8 @@ ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, i
 }
 
 torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
-  return at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), c.weight, c.bias, {c.padding, c.padding}, {1, 1}, {1, 1}, 1);
+  return at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), c.weight, c.bias, {c.padding, c.padding},
+                                {1, 1}, {1, 1}, 1);
 }
 
 torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset, const torch::Tensor& weight,
@@ -99,7 +97,7 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
                                         StageTimes* times) {
   StageClock clock(times);
   const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3), O = bias.size(0);
-  const auto xin = x.permute({0, 2, 3, 1}).contiguous();    // [B, H, W, C]
+  const auto xin = x.permute({0, 2, 3, 1}).contiguous();       // [B, H, W, C]
   const auto off = offset.permute({0, 2, 3, 1}).contiguous();  // [B, H, W, 18]
   auto cols = torch::empty({B, H * W, 9 * C});
   const float* xp = xin.data_ptr<float>();
@@ -138,7 +136,8 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
   // The product with the weights as a 1x1 oneDNN convolution of the columns seen as a
   // channels-last [B, 9C, H, W] map (a view): oneDNN's GEMM, not the generic BLAS.
   const auto cols_map = cols.view({B, H, W, 9 * C}).permute({0, 3, 1, 2});
-  auto out = at::mkldnn_convolution(cols_map, weight_cols.t().reshape({O, 9 * C, 1, 1}), bias, {0, 0}, {1, 1}, {1, 1}, 1);
+  auto out =
+      at::mkldnn_convolution(cols_map, weight_cols.t().reshape({O, 9 * C, 1, 1}), bias, {0, 0}, {1, 1}, {1, 1}, 1);
   clock.mark("  dcn matmul");
   return out;  // channels-last [B, O, H, W]
 }
@@ -162,7 +161,7 @@ namespace {
 /// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
 /// padding), separable: rows then columns. `tmp` has the map's size.
 inline __attribute__((always_inline)) void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w,
-                                                    int64_t r) {
+                                                     int64_t r) {
   // Rows: t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
   for (int64_t y = 0; y < h; ++y) {
     const float* row = in + y * w;
@@ -208,9 +207,8 @@ std::vector<UpTap> upTaps(int64_t in, int64_t out) {
 }
 
 // One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1).
-DLVINS_VECTOR_CLONES void addUpsampledRow(
-    float* row, int64_t width, int64_t channels, const float* r0, const float* r1, float ly0, float ly1,
-    const UpTap* tx) {
+DLVINS_VECTOR_CLONES void addUpsampledRow(float* row, int64_t width, int64_t channels, const float* r0, const float* r1,
+                                          float ly0, float ly1, const UpTap* tx) {
   for (int64_t x = 0; x < width; ++x) {
     const UpTap& t = tx[x];
     const float* a00 = r0 + t.i0 * channels;
@@ -307,8 +305,8 @@ namespace {
 // pixels keep the accumulators of all COUT channels in registers.
 template <int COUT>
 inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64_t cin, int64_t plane, int64_t wp,
-                                                          int64_t width, const float* w, const float* bias,
-                                                          float* out, int64_t out_plane) {
+                                                          int64_t width, const float* w, const float* bias, float* out,
+                                                          int64_t out_plane) {
   // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
   using V = float __attribute__((vector_size(64)));
   constexpr int64_t kBlock = 16;
@@ -336,15 +334,13 @@ inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64
   }
 }
 
-DLVINS_VECTOR_CLONES void conv3x3Row4(
-    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
-    float* out, int64_t out_plane) {
+DLVINS_VECTOR_CLONES void conv3x3Row4(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
+                                      const float* w, const float* bias, float* out, int64_t out_plane) {
   conv3x3RowImpl<4>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
 
-DLVINS_VECTOR_CLONES void conv3x3Row1(
-    const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w, const float* bias,
-    float* out, int64_t out_plane) {
+DLVINS_VECTOR_CLONES void conv3x3Row1(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
+                                      const float* w, const float* bias, float* out, int64_t out_plane) {
   conv3x3RowImpl<1>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
 
@@ -421,9 +417,8 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
 namespace {
 
 // simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers.
-DLVINS_VECTOR_CLONES void nmsPlane(
-    const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx, float* tmp, float* mask, float* dil,
-    float* supp) {
+DLVINS_VECTOR_CLONES void nmsPlane(const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx,
+                                   float* tmp, float* mask, float* dil, float* supp) {
   const auto n = h * w;
   maxFilter(s, mx, tmp, h, w, radius);
   for (int64_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
@@ -474,7 +469,8 @@ torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy) 
   return out.view({map.size(0), P}).t();
 }
 
-torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels, const torch::Tensor& xy) {
+torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels,
+                              const torch::Tensor& xy) {
   const int64_t q = x1.size(0), H = x1.size(1), W = x1.size(2);
   const auto xc = xy.select(1, 0).clamp(0, W - 1), yc = xy.select(1, 1).clamp(0, H - 1);
   const auto idx = yc * W + xc;

@@ -218,7 +218,8 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
 
     if (L.pool2) {
       const memory::dims pooled_dims{out_dims[0], out_dims[1], out_dims[2] / 2, out_dims[3] / 2};
-      const int64_t pad_b = (pooled_dims[2] - 1) * 2 + 2 - out_dims[2], pad_r = (pooled_dims[3] - 1) * 2 + 2 - out_dims[3];
+      const int64_t pad_b = (pooled_dims[2] - 1) * 2 + 2 - out_dims[2],
+                    pad_r = (pooled_dims[3] - 1) * 2 + 2 - out_dims[3];
       const dnnl::pooling_forward::desc pool_d(dnnl::prop_kind::forward_inference, dnnl::algorithm::pooling_max,
                                                s.dst.get_desc(), any(pooled_dims), {2, 2}, {2, 2}, {0, 0},
                                                {pad_b, pad_r});
@@ -243,7 +244,8 @@ OneDnnConvNet::OneDnnConvNet(std::vector<ConvNetLayer> layers, Layout layout) : 
   for (std::size_t i = 0; i < layers.size(); ++i) {
     auto& L = layers[i];
     if (!earlier(L.input, i, true))
-      throw InputError(fmt::format("conv net layer {}: input {} is not an earlier layer", i, L.input), {"", 0, "input"});
+      throw InputError(fmt::format("conv net layer {}: input {} is not an earlier layer", i, L.input),
+                       {"", 0, "input"});
     if (L.add != -1 && !earlier(L.add, i, false))
       throw InputError(fmt::format("conv net layer {}: add {} is not an earlier layer", i, L.add), {"", 0, "add"});
     if (L.relu && L.sigmoid)
@@ -285,8 +287,7 @@ std::vector<torch::Tensor> OneDnnConvNet::run(const torch::Tensor& images, const
   if (m.layers.empty()) throw InputError("conv net has no layers", {"", 0, "layers"});
   const int64_t in_c = m.layers.front().weight.size(1);  // the first layer is a conv of the image
   if (!images.defined() || images.dim() != 4 || images.size(1) != in_c)
-    throw InputError(fmt::format("conv net expects images [B, {}, H, W]", in_c),
-                     {"", 0, "image"});
+    throw InputError(fmt::format("conv net expects images [B, {}, H, W]", in_c), {"", 0, "image"});
   for (int o : outputs)
     if (o < 0 || o >= static_cast<int>(m.layers.size()))
       throw InputError(fmt::format("conv net has no layer {}", o), {"", 0, "outputs"});
@@ -316,8 +317,12 @@ std::vector<torch::Tensor> OneDnnConvNet::run(const torch::Tensor& images, const
   for (int o : outputs) {
     memory src = m.steps[static_cast<std::size_t>(m.step_of[static_cast<std::size_t>(o)])].out();
     const memory::dims d = src.get_desc().dims();
-    torch::Tensor t = torch::empty({d[0], d[1], d[2], d[3]}, torch::kFloat);
-    memory plain({d, Type::f32, Tag::nchw}, m.engine, t.data_ptr<float>());
+    const bool nhwc = m.layout == OneDnnConvNet::Layout::ChannelsLast;
+    torch::Tensor t =
+        torch::empty({d[0], d[1], d[2], d[3]},
+                     torch::TensorOptions(torch::kFloat)
+                         .memory_format(nhwc ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous));
+    memory plain({d, Type::f32, nhwc ? Tag::nhwc : Tag::nchw}, m.engine, t.data_ptr<float>());
     dnnl::reorder(src, plain).execute(m.stream, src, plain);
     result.push_back(std::move(t));
   }
@@ -327,7 +332,8 @@ std::vector<torch::Tensor> OneDnnConvNet::run(const torch::Tensor& images, const
 
 std::string OneDnnConvNet::implementation(int layer) const {
   const auto& m = *impl_;
-  if (layer < 0 || layer >= static_cast<int>(m.step_of.size()) || m.step_of[static_cast<std::size_t>(layer)] < 0) return "";
+  if (layer < 0 || layer >= static_cast<int>(m.step_of.size()) || m.step_of[static_cast<std::size_t>(layer)] < 0)
+    return "";
   return m.steps[static_cast<std::size_t>(m.step_of[static_cast<std::size_t>(layer)])].impl;
 }
 

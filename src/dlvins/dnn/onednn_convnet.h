@@ -56,7 +56,9 @@ class OneDnnConvNet {
 
   /// Runs only the layers the requested `outputs` depend on, on `images` [B, C, H, W] (float; C the
   /// first layer's input channels), intra-op threads as set by at::set_num_threads in this thread.
-  /// Returns one dense contiguous float tensor [B, out, H', W'] per entry of `outputs`.
+  /// Returns one dense float tensor [B, out, H', W'] per entry of `outputs`, in the graph's layout:
+  /// contiguous (NCHW) for Blocked, torch's channels-last memory format (NHWC bytes, no reorder) for
+  /// ChannelsLast.
   std::vector<torch::Tensor> run(const torch::Tensor& images, const std::vector<int>& outputs);
 
   /// oneDNN's implementation of layer i's convolution at the last run ("" if it did not run), e.g.

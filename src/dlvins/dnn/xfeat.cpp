@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 
 #include <ATen/Parallel.h>
 #include <fmt/format.h>
 #include <torch/nn/functional.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/vector_clones.h"
 
 namespace dlvins::dnn {
 namespace {
@@ -58,6 +61,7 @@ constexpr double kBnEps = 1e-5;    // nn.BatchNorm2d default
 constexpr double kNormEps = 1e-5;  // nn.InstanceNorm2d default
 constexpr float kNmsThreshold = 0.05f;
 constexpr int kNmsKernel = 5;
+constexpr int kNmsRadius = kNmsKernel / 2;
 
 /// Sampling positions as InterpolateSparse2d builds them: 2 * x / (W - 1) - 1 ([1, N, 1, 2]).
 torch::Tensor officialGrid(const torch::Tensor& xy, int h, int w) {
@@ -69,6 +73,52 @@ torch::Tensor officialGrid(const torch::Tensor& xy, int h, int w) {
 enum class Sampling : int64_t { Bilinear = 0, Nearest = 1, Bicubic = 2 };
 torch::Tensor sample(const torch::Tensor& map, const torch::Tensor& xy, int h, int w, Sampling mode) {
   return torch::grid_sampler(map, officialGrid(xy, h, w), static_cast<int64_t>(mode), 0, false);
+}
+
+/// out[x] = max(out[x], row[x]).
+DLVINS_VECTOR_CLONES void maxInto(float* __restrict out, const float* __restrict row, int w) {
+  for (int x = 0; x < w; ++x) out[x] = out[x] > row[x] ? out[x] : row[x];
+}
+
+/// out[x] = the maximum of in[x - 2 .. x + 2] clipped to [0, w).
+static_assert(kNmsRadius == 2, "windowMax5 is the 5-wide window");
+DLVINS_VECTOR_CLONES void windowMax5(float* __restrict out, const float* __restrict in, int w) {
+  const auto mx = [](float a, float b) { return a > b ? a : b; };
+  for (int x = 2; x < w - 2; ++x) out[x] = mx(mx(mx(in[x - 2], in[x - 1]), mx(in[x], in[x + 1])), in[x + 2]);
+  for (int x : {0, 1, w - 2, w - 1}) {
+    if (x < 0 || x >= w) continue;
+    float m = in[x];
+    for (int k = std::max(0, x - 2); k <= std::min(w - 1, x + 2); ++k) m = mx(m, in[k]);
+    out[x] = m;
+  }
+}
+
+/// flags[x] = row[x] is a peak: above the threshold and not below its window's maximum.
+DLVINS_VECTOR_CLONES void peakFlags(uint8_t* __restrict flags, const float* __restrict row,
+                                    const float* __restrict winmax, float threshold, int w) {
+  for (int x = 0; x < w; ++x) flags[x] = static_cast<uint8_t>((row[x] > threshold) & (row[x] >= winmax[x]));
+}
+
+/// The peaks of heat row y ((y, x) pairs appended in order); 5 x 5 window clipped at the borders.
+/// `flags` has w + 8 bytes, the last 8 zero (read 8 at a time).
+void nmsRow(const float* heat, int h, int w, int y, float threshold, float* colmax, float* winmax, uint8_t* flags,
+            std::vector<int64_t>& out) {
+  const float* row = heat + static_cast<int64_t>(y) * w;
+  std::memcpy(colmax, row, static_cast<std::size_t>(w) * sizeof(float));
+  for (int yy = std::max(0, y - kNmsRadius); yy <= std::min(h - 1, y + kNmsRadius); ++yy)
+    if (yy != y) maxInto(colmax, heat + static_cast<int64_t>(yy) * w, w);
+  windowMax5(winmax, colmax, w);
+  peakFlags(flags, row, winmax, threshold, w);
+  for (int x = 0; x < w; x += 8) {
+    uint64_t chunk;
+    std::memcpy(&chunk, flags + x, sizeof chunk);
+    if (!chunk) continue;
+    for (int k = x; k < std::min(w, x + 8); ++k)
+      if (flags[k]) {
+        out.push_back(y);
+        out.push_back(k);
+      }
+  }
 }
 
 }  // namespace
@@ -273,64 +323,37 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
 }
 
 void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::vector<int64_t>& yx) {
-  // get_kpts_heatmap + NMS of the official code, fused in one pass over the cells: per cell a
-  // softmax over the 65 logits (dustbin last) written to pixel (8i + c/8, 8j + c%8), then pixels
-  // with heat > 0.05 that equal the maximum of their 5 x 5 window (clipped at the border, as
-  // MaxPool2d's -inf padding) in row-major order (as nonzero()).
-  // Both passes split by rows over the intra-op threads; the peaks of each row block are joined
-  // in order.
+  // get_kpts_heatmap + NMS of the official code: a softmax over each cell's 65 logits (dustbin
+  // last; ATen's vectorised kernel, the one the official code runs on CPU), channel c written to
+  // pixel (8i + c/8, 8j + c%8); then the pixels with heat > 0.05 that equal the maximum of their
+  // 5 x 5 window (clipped at the border, as MaxPool2d's -inf padding), in row-major order (as
+  // nonzero()). Both passes split by rows over the intra-op threads; the peaks of each row block
+  // are joined in order.
   const int hc = h / 8, wc = w / 8;
-  const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous();  // [Hc, Wc, 65]
-  const float* lp = cells.data_ptr<float>();
+  // [Hc, Wc, 65]: no copy when the logits come channels-last (the oneDNN graph's layout).
+  const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous().view({hc * wc, 65});
+  const torch::Tensor prob = at::softmax(cells, 1);
+  const float* pp = prob.data_ptr<float>();
   heat_buffer_.resize(static_cast<size_t>(h) * static_cast<size_t>(w));
   float* heat = heat_buffer_.data();
   at::parallel_for(0, hc, 8, [&](int64_t i0, int64_t i1) {
     for (int64_t i = i0; i < i1; ++i)
-      for (int j = 0; j < wc; ++j) {
-        const float* l = lp + (i * wc + j) * 65;
-        float m = l[0];
-        for (int c = 1; c < 65; ++c) m = std::max(m, l[c]);
-        float e[65];
-        float sum = 0.0f;
-        for (int c = 0; c < 65; ++c) {
-          e[c] = std::exp(l[c] - m);
-          sum += e[c];
-        }
-        const float inv = 1.0f / sum;
-        for (int r = 0; r < 8; ++r) {
-          float* row = heat + (8 * i + r) * w + 8 * j;
-          for (int c = 0; c < 8; ++c) row[c] = e[8 * r + c] * inv;
-        }
+      for (int r = 0; r < 8; ++r) {
+        float* row = heat + (8 * i + r) * w;
+        for (int j = 0; j < wc; ++j) std::memcpy(row + 8 * j, pp + (i * wc + j) * 65 + 8 * r, 8 * sizeof(float));
       }
   });
-  const int rad = kNmsKernel / 2;
   const int blocks = std::max(1, std::min(at::get_num_threads() * 4, h / 16));
   std::vector<std::vector<int64_t>> found(static_cast<std::size_t>(blocks));
   at::parallel_for(0, blocks, 1, [&](int64_t b0, int64_t b1) {
+    std::vector<float> colmax(static_cast<std::size_t>(w)), winmax(static_cast<std::size_t>(w));
+    std::vector<uint8_t> flags(static_cast<std::size_t>(w) + 8, 0);
     for (int64_t b = b0; b < b1; ++b) {
       auto& out = found[static_cast<std::size_t>(b)];
       out.clear();
       const int y0 = static_cast<int>(b * h / blocks), y1 = static_cast<int>((b + 1) * h / blocks);
-      for (int y = y0; y < y1; ++y) {
-        const float* row = heat + static_cast<int64_t>(y) * w;
-        for (int x = 0; x < w; ++x) {
-          const float v = row[x];
-          if (!(v > kNmsThreshold)) continue;
-          bool peak = true;
-          for (int yy = std::max(0, y - rad); yy <= std::min(h - 1, y + rad) && peak; ++yy) {
-            const float* r2 = heat + static_cast<int64_t>(yy) * w;
-            for (int xx = std::max(0, x - rad); xx <= std::min(w - 1, x + rad); ++xx)
-              if (r2[xx] > v) {
-                peak = false;
-                break;
-              }
-          }
-          if (peak) {
-            out.push_back(y);
-            out.push_back(x);
-          }
-        }
-      }
+      for (int y = y0; y < y1; ++y)
+        nmsRow(heat, h, w, y, kNmsThreshold, colmax.data(), winmax.data(), flags.data(), out);
     }
   });
   yx.clear();

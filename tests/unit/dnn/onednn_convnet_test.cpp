@@ -172,6 +172,25 @@ TEST(OneDnnConvNet, StridesSkipSumsResizesAndSigmoidMatchPlainLibTorch) {
   EXPECT_LT(out[0].max().item<float>(), 1.0f);
 }
 
+// Channels-last graphs hand their outputs back in torch's channels-last format (the NHWC bytes,
+// no reorder), with the same values as plain LibTorch layers.
+TEST(OneDnnConvNet, ChannelsLastGraphReturnsChannelsLastTensors) {
+  if (!oneDnnConvNetAvailable()) GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  const auto g = pyramidGraph();
+  OneDnnConvNet net(g, OneDnnConvNet::Layout::ChannelsLast);
+  torch::manual_seed(6);
+  const torch::Tensor img = torch::rand({2, 1, 200, 264});
+  const auto out = net.run(img, {8, 7});
+  torch::NoGradGuard ng;
+  for (std::size_t j = 0; j < 2; ++j) {
+    const int layer_index = std::vector<int>{8, 7}[j];
+    const auto r = reference(g, img, layer_index);
+    ASSERT_EQ(out[j].sizes(), r.sizes()) << "layer " << layer_index;
+    EXPECT_TRUE(out[j].is_contiguous(torch::MemoryFormat::ChannelsLast)) << "layer " << layer_index;
+    EXPECT_LT(relErr(out[j], r), 1e-5) << "layer " << layer_index << " (" << net.implementation(layer_index) << ")";
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Kernels, OneDnnConvNetTest, ::testing::Values(true, false),
                          [](const ::testing::TestParamInfo<bool>& p) { return p.param ? "Winograd" : "Direct"; });
 
