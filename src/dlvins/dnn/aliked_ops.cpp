@@ -158,12 +158,11 @@ torch::Tensor DeformUnit::forward(const torch::Tensor& x, StageTimes* times) con
 
 namespace {
 
-/// out = max over the (2r+1)^2 window (values outside the map ignored, as max_pool2d's -inf
-/// padding), separable: rows then columns. `tmp` has the map's size.
-inline __attribute__((always_inline)) void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w,
-                                                     int64_t r) {
-  // Rows: t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
-  for (int64_t y = 0; y < h; ++y) {
+// The separable (2r+1)^2 max filter (values outside the map ignored, as max_pool2d's -inf
+// padding) in two passes, each over a range of rows: rows into `tmp`, then columns of `tmp`.
+DLVINS_VECTOR_CLONES void maxFilterRows(const float* in, float* tmp, int64_t y0, int64_t y1, int64_t w, int64_t r) {
+  // t[x] = max(in[x - r .. x + r] within the row), one shifted max per offset (vectorisable).
+  for (int64_t y = y0; y < y1; ++y) {
     const float* row = in + y * w;
     float* t = tmp + y * w;
     std::copy(row, row + w, t);
@@ -172,7 +171,11 @@ inline __attribute__((always_inline)) void maxFilter(const float* in, float* out
       for (int64_t x = d; x < w; ++x) t[x] = std::max(t[x], row[x - d]);
     }
   }
-  for (int64_t y = 0; y < h; ++y) {
+}
+
+DLVINS_VECTOR_CLONES void maxFilterCols(const float* tmp, float* out, int64_t y0, int64_t y1, int64_t h, int64_t w,
+                                        int64_t r) {
+  for (int64_t y = y0; y < y1; ++y) {
     const int64_t a = std::max<int64_t>(0, y - r), b = std::min<int64_t>(h - 1, y + r);
     float* o = out + y * w;
     std::copy(tmp + a * w, tmp + a * w + w, o);
@@ -181,6 +184,13 @@ inline __attribute__((always_inline)) void maxFilter(const float* in, float* out
       for (int64_t x = 0; x < w; ++x) o[x] = std::max(o[x], t[x]);
     }
   }
+}
+
+/// out = the max filter of the h x w map `in`; `tmp` has the map's size. Rows split over the
+/// intra-op threads.
+void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+  at::parallel_for(0, h, 16, [&](int64_t y0, int64_t y1) { maxFilterRows(in, tmp, y0, y1, w, r); });
+  at::parallel_for(0, h, 16, [&](int64_t y0, int64_t y1) { maxFilterCols(tmp, out, y0, y1, h, w, r); });
 }
 
 }  // namespace
@@ -299,49 +309,66 @@ torch::Tensor& seluInPlaceFast(torch::Tensor& x) {
 
 namespace {
 
+// Pixels [x0, x0 + n) (n <= 16 NB) of one output row of a 3x3 convolution (see conv3x3RowImpl).
+template <int COUT, int NB>
+inline __attribute__((always_inline)) void conv3x3Blocks(const float* in, int64_t cin, int64_t plane, int64_t wp,
+                                                         int64_t x0, int64_t n, const float* w, const float* bias,
+                                                         float* out, int64_t out_plane) {
+  // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
+  // NB blocks of 16 pixels share each broadcast weight: COUT * NB accumulators in registers.
+  using V = float __attribute__((vector_size(64)));
+  constexpr int64_t kBlock = 16;
+  V acc[COUT][NB];
+  for (int o = 0; o < COUT; ++o)
+    for (int j = 0; j < NB; ++j) acc[o][j] = V{} + bias[o];
+  for (int64_t c = 0; c < cin; ++c)
+    for (int ky = 0; ky < 3; ++ky) {
+      const float* r = in + c * plane + ky * wp + x0;
+      const float* wk = w + c * 9 + ky * 3;
+      for (int kx = 0; kx < 3; ++kx) {
+        V v[NB];
+        for (int j = 0; j < NB; ++j) std::memcpy(&v[j], r + kx + j * kBlock, sizeof(V));
+        for (int o = 0; o < COUT; ++o) {
+          const float wo = wk[o * cin * 9 + kx];
+          for (int j = 0; j < NB; ++j) acc[o][j] += wo * v[j];
+        }
+      }
+    }
+  for (int o = 0; o < COUT; ++o)
+    for (int j = 0; j < NB; ++j) {
+      const int64_t xs = x0 + j * kBlock, m = std::min(kBlock, x0 + n - xs);
+      if (m == kBlock) {
+        std::memcpy(out + o * out_plane + xs, &acc[o][j], sizeof(V));
+      } else {
+        for (int64_t i = 0; i < m; ++i) out[o * out_plane + xs + i] = acc[o][j][i];
+      }
+    }
+}
+
 // One output row of a 3x3 convolution over planar, zero-bordered inputs: `in` points at the
 // padded row above the output row of channel 0 (planes `plane` apart, rows `wp` apart), `w` is
-// [cout][cin][3][3], `out` the output row of channel 0 (planes `out_plane` apart). Blocks of 16
-// pixels keep the accumulators of all COUT channels in registers.
-template <int COUT>
+// [cout][cin][3][3], `out` the output row of channel 0 (planes `out_plane` apart). NB blocks of
+// 16 pixels at a time, then single blocks (the last may read up to 18 floats past the row).
+template <int COUT, int NB>
 inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64_t cin, int64_t plane, int64_t wp,
                                                           int64_t width, const float* w, const float* bias, float* out,
                                                           int64_t out_plane) {
-  // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
-  using V = float __attribute__((vector_size(64)));
   constexpr int64_t kBlock = 16;
-  for (int64_t x0 = 0; x0 < width; x0 += kBlock) {
-    V acc[COUT];
-    for (int o = 0; o < COUT; ++o) acc[o] = V{} + bias[o];
-    for (int64_t c = 0; c < cin; ++c)
-      for (int ky = 0; ky < 3; ++ky) {
-        const float* r = in + c * plane + ky * wp + x0;
-        const float* wk = w + c * 9 + ky * 3;
-        for (int kx = 0; kx < 3; ++kx) {
-          V v;
-          std::memcpy(&v, r + kx, sizeof(V));
-          for (int o = 0; o < COUT; ++o) acc[o] += wk[o * cin * 9 + kx] * v;
-        }
-      }
-    const int64_t n = std::min(kBlock, width - x0);
-    for (int o = 0; o < COUT; ++o) {
-      if (n == kBlock) {
-        std::memcpy(out + o * out_plane + x0, &acc[o], sizeof(V));
-      } else {
-        for (int64_t i = 0; i < n; ++i) out[o * out_plane + x0 + i] = acc[o][i];
-      }
-    }
-  }
+  int64_t x0 = 0;
+  for (; x0 + NB * kBlock <= width; x0 += NB * kBlock)
+    conv3x3Blocks<COUT, NB>(in, cin, plane, wp, x0, NB * kBlock, w, bias, out, out_plane);
+  for (; x0 < width; x0 += kBlock)
+    conv3x3Blocks<COUT, 1>(in, cin, plane, wp, x0, std::min(kBlock, width - x0), w, bias, out, out_plane);
 }
 
 DLVINS_VECTOR_CLONES void conv3x3Row4(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
                                       const float* w, const float* bias, float* out, int64_t out_plane) {
-  conv3x3RowImpl<4>(in, cin, plane, wp, width, w, bias, out, out_plane);
+  conv3x3RowImpl<4, 2>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
 
 DLVINS_VECTOR_CLONES void conv3x3Row1(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
                                       const float* w, const float* bias, float* out, int64_t out_plane) {
-  conv3x3RowImpl<1>(in, cin, plane, wp, width, w, bias, out, out_plane);
+  conv3x3RowImpl<1, 4>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
 
 }  // namespace
@@ -416,19 +443,39 @@ torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const 
 
 namespace {
 
-// simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers.
-DLVINS_VECTOR_CLONES void nmsPlane(const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx,
-                                   float* tmp, float* mask, float* dil, float* supp) {
+// simple_nms's element-wise steps on [i0, i1).
+DLVINS_VECTOR_CLONES void nmsMaxMask(const float* s, const float* mx, float* mask, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+}
+
+DLVINS_VECTOR_CLONES void nmsSuppress(const float* s, const float* dil, float* supp, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+}
+
+DLVINS_VECTOR_CLONES void nmsAddMaxima(const float* dil, const float* supp, const float* mx, float* mask, int64_t i0,
+                                       int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) mask[i] = (dil[i] <= 0 && supp[i] == mx[i]) ? 1.f : mask[i];
+}
+
+DLVINS_VECTOR_CLONES void nmsKeep(const float* s, const float* mask, float* res, int64_t i0, int64_t i1) {
+  for (int64_t i = i0; i < i1; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+}
+
+// simple_nms of one [h, w] plane `s` into `res`; `mx` .. `supp` are h * w scratch buffers. Every
+// pass is split over the intra-op threads.
+void nmsPlane(const float* s, float* res, int64_t h, int64_t w, int64_t radius, float* mx, float* tmp, float* mask,
+              float* dil, float* supp) {
   const auto n = h * w;
+  constexpr int64_t kGrain = 1 << 14;
   maxFilter(s, mx, tmp, h, w, radius);
-  for (int64_t i = 0; i < n; ++i) mask[i] = s[i] == mx[i] ? 1.f : 0.f;
+  at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsMaxMask(s, mx, mask, i0, i1); });
   for (int it = 0; it < 2; ++it) {
     maxFilter(mask, dil, tmp, h, w, radius);
-    for (int64_t i = 0; i < n; ++i) supp[i] = dil[i] > 0 ? 0.f : s[i];
+    at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsSuppress(s, dil, supp, i0, i1); });
     maxFilter(supp, mx, tmp, h, w, radius);
-    for (int64_t i = 0; i < n; ++i) mask[i] = (dil[i] <= 0 && supp[i] == mx[i]) ? 1.f : mask[i];
+    at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsAddMaxima(dil, supp, mx, mask, i0, i1); });
   }
-  for (int64_t i = 0; i < n; ++i) res[i] = mask[i] > 0 ? s[i] : 0.f;
+  at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsKeep(s, mask, res, i0, i1); });
 }
 
 }  // namespace

@@ -246,9 +246,14 @@ std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
     return input;
   };
   // x1 + skip1(avgpool4(x)): the sum fused into block1's last layer (oneDNN has only a reference
-  // kernel for a 1-channel 1x1 convolution with a fused sum: 140 ms).
-  const int skip = add(skip_, -1);
-  g.back().input_avg_pool = 4;
+  // kernel for a 1-channel 1x1 convolution with a fused sum: 140 ms). The 1x1 convolution of the
+  // one-channel 4x4 average is a 4x4 stride-4 convolution with weights w / 16 (oneDNN's pooling of
+  // a one-channel image is a plain-C kernel: 0.34 ms of 0.5).
+  Conv pooled_skip = skip_;
+  pooled_skip.weight = (skip_.weight / 16.0f).expand({skip_.weight.size(0), 1, 4, 4}).contiguous();
+  pooled_skip.stride = 4;
+  pooled_skip.padding = 0;
+  const int skip = add(pooled_skip, -1);
   const int x1 = chain({block1_.begin(), block1_.end() - 1}, -1);
   const int sum1 = add(block1_.back(), x1);
   g.back().add = skip;
