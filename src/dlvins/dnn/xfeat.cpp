@@ -390,16 +390,28 @@ std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_desc
     const auto heat = torch::from_blob(heat_buffer_.data(), {1, 1, h, w}, torch::kFloat32).to(batch.device());
     const auto k_heat = sample(heat, xy, h, w, Sampling::Nearest);
     const auto rel = sample(reliability[b].unsqueeze(0), xy, h, w, Sampling::Bilinear);
-    auto scores = (k_heat * rel).view({-1});
-    // The official code marks the (0, 0) padding rows of its batched tensor with -1; a genuine
-    // peak at (0, 0) gets the same treatment to match it.
-    scores =
-        torch::where(yx.select(1, 0).eq(0).logical_and(yx.select(1, 1).eq(0)), torch::full_like(scores, -1.0f), scores);
-    const auto order = std::get<1>(scores.sort(/*stable=*/true, 0, /*descending=*/true));
-    auto sorted = scores.index_select(0, order);
-    const auto valid = (sorted > 0).sum().item<int64_t>();
-    d.keypoints = xy.index_select(0, order).narrow(0, 0, valid).contiguous();
-    d.scores = sorted.narrow(0, 0, valid).contiguous();
+    const torch::Tensor scores = (k_heat * rel).view({-1}).to(torch::kCPU).contiguous();
+    const float* sp = scores.data_ptr<float>();
+    // A stable sort by descending score (torch.sort(stable=True, descending=True)), then the
+    // positive scores. The official code marks the (0, 0) padding rows of its batched tensor with
+    // -1; a genuine peak at (0, 0) gets the same treatment to match it.
+    const auto score = [&](int64_t i) { return yx_buf[2 * i] == 0 && yx_buf[2 * i + 1] == 0 ? -1.0f : sp[i]; };
+    order_buf_.resize(static_cast<std::size_t>(n));
+    for (int64_t i = 0; i < n; ++i) order_buf_[static_cast<std::size_t>(i)] = i;
+    std::stable_sort(order_buf_.begin(), order_buf_.end(), [&](int64_t a, int64_t c) { return score(a) > score(c); });
+    int64_t valid = 0;
+    while (valid < n && score(order_buf_[static_cast<std::size_t>(valid)]) > 0) ++valid;
+    torch::Tensor kp = torch::empty({valid, 2}, torch::kFloat32), sc = torch::empty({valid}, torch::kFloat32);
+    float* kpp = kp.data_ptr<float>();
+    float* scp = sc.data_ptr<float>();
+    for (int64_t k = 0; k < valid; ++k) {
+      const int64_t i = order_buf_[static_cast<std::size_t>(k)];
+      kpp[2 * k] = static_cast<float>(yx_buf[2 * i + 1]);
+      kpp[2 * k + 1] = static_cast<float>(yx_buf[2 * i]);
+      scp[k] = sp[i];
+    }
+    d.keypoints = kp.to(batch.device());
+    d.scores = sc.to(batch.device());
     out.push_back(d);
   }
   return out;
