@@ -186,14 +186,12 @@ DLVINS_VECTOR_CLONES void maxFilterCols(const float* tmp, float* out, int64_t y0
   }
 }
 
-/// out = the max filter of the h x w map `in`; `tmp` has the map's size. Rows split over the
-/// intra-op threads.
-void maxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
+}  // namespace
+
+void separableMaxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r) {
   at::parallel_for(0, h, 16, [&](int64_t y0, int64_t y1) { maxFilterRows(in, tmp, y0, y1, w, r); });
   at::parallel_for(0, h, 16, [&](int64_t y0, int64_t y1) { maxFilterCols(tmp, out, y0, y1, h, w, r); });
 }
-
-}  // namespace
 
 namespace {
 
@@ -467,12 +465,12 @@ void nmsPlane(const float* s, float* res, int64_t h, int64_t w, int64_t radius, 
               float* dil, float* supp) {
   const auto n = h * w;
   constexpr int64_t kGrain = 1 << 14;
-  maxFilter(s, mx, tmp, h, w, radius);
+  separableMaxFilter(s, mx, tmp, h, w, radius);
   at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsMaxMask(s, mx, mask, i0, i1); });
   for (int it = 0; it < 2; ++it) {
-    maxFilter(mask, dil, tmp, h, w, radius);
+    separableMaxFilter(mask, dil, tmp, h, w, radius);
     at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsSuppress(s, dil, supp, i0, i1); });
-    maxFilter(supp, mx, tmp, h, w, radius);
+    separableMaxFilter(supp, mx, tmp, h, w, radius);
     at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsAddMaxima(dil, supp, mx, mask, i0, i1); });
   }
   at::parallel_for(0, n, kGrain, [&](int64_t i0, int64_t i1) { nmsKeep(s, mask, res, i0, i1); });

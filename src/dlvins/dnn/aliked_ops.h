@@ -89,8 +89,8 @@ torch::Tensor deformConv3x3(const torch::Tensor& x, const torch::Tensor& offset,
 /// ALIKED's DCN layer: offsets from a regular 3x3 conv, clamped to +-max(H, W)/4, then
 /// deformConv3x3 with the (BN-folded) main weights.
 struct DeformUnit {
-  ConvUnit offset;  ///< 3x3 conv C -> 18, bias
-  ConvUnit main;    ///< [O, C, 3, 3] + folded BN
+  ConvUnit offset;            ///< 3x3 conv C -> 18, bias
+  ConvUnit main;              ///< [O, C, 3, 3] + folded BN
   torch::Tensor weight_cols;  ///< main.weight as [(tap, c), O] for the channels-last path
   void prepare();
   torch::Tensor forward(const torch::Tensor& x, StageTimes* times = nullptr) const;
@@ -106,6 +106,11 @@ torch::Tensor deformConv3x3ChannelsLast(const torch::Tensor& x, const torch::Ten
 /// pass (no upsampled map is built). `acc` is a channels-last float [B, C, H, W]; each level
 /// [B, C, h, w] (any layout).
 void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels);
+
+/// out = the maximum over each pixel's (2r+1)^2 window of the h x w float map `in` (values
+/// outside the map ignored, as max_pool2d's -inf padding); separable, vectorised, rows split over
+/// the intra-op threads. `tmp` has the map's size. Also XFeat's 5x5 NMS window.
+void separableMaxFilter(const float* in, float* out, float* tmp, int64_t h, int64_t w, int64_t r);
 
 /// SELU in place on a float tensor that is contiguous in some memory format (else at::selu_):
 /// a vectorised exp (Cephes polynomial, ~1 ulp) with AVX-512/AVX2 clones; equals at::selu_ up to
@@ -131,6 +136,7 @@ torch::Tensor sampleBilinear(const torch::Tensor& map, const torch::Tensor& xy);
 /// The multi-scale concatenation [x1, up(x2), up(x3), up(x4)] (bilinear, align_corners=True, to
 /// x1's size) read at integer pixels `xy` [P, 2] (long, clamped into the map) without building it:
 /// [P, 4 * q]. x1 is [q, H, W], the others [q, h_l, w_l].
-torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels, const torch::Tensor& xy);
+torch::Tensor pyramidFeatures(const torch::Tensor& x1, const std::vector<torch::Tensor>& levels,
+                              const torch::Tensor& xy);
 
 }  // namespace dlvins::dnn

@@ -10,6 +10,7 @@
 #include <torch/nn/functional.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/aliked_ops.h"
 #include "dlvins/dnn/vector_clones.h"
 
 namespace dlvins::dnn {
@@ -61,7 +62,6 @@ constexpr double kBnEps = 1e-5;    // nn.BatchNorm2d default
 constexpr double kNormEps = 1e-5;  // nn.InstanceNorm2d default
 constexpr float kNmsThreshold = 0.05f;
 constexpr int kNmsKernel = 5;
-constexpr int kNmsRadius = kNmsKernel / 2;
 
 /// Sampling positions as InterpolateSparse2d builds them: 2 * x / (W - 1) - 1 ([1, N, 1, 2]).
 torch::Tensor officialGrid(const torch::Tensor& xy, int h, int w) {
@@ -75,39 +75,16 @@ torch::Tensor sample(const torch::Tensor& map, const torch::Tensor& xy, int h, i
   return torch::grid_sampler(map, officialGrid(xy, h, w), static_cast<int64_t>(mode), 0, false);
 }
 
-/// out[x] = max(out[x], row[x]).
-DLVINS_VECTOR_CLONES void maxInto(float* __restrict out, const float* __restrict row, int w) {
-  for (int x = 0; x < w; ++x) out[x] = out[x] > row[x] ? out[x] : row[x];
-}
-
-/// out[x] = the maximum of in[x - 2 .. x + 2] clipped to [0, w).
-static_assert(kNmsRadius == 2, "windowMax5 is the 5-wide window");
-DLVINS_VECTOR_CLONES void windowMax5(float* __restrict out, const float* __restrict in, int w) {
-  const auto mx = [](float a, float b) { return a > b ? a : b; };
-  for (int x = 2; x < w - 2; ++x) out[x] = mx(mx(mx(in[x - 2], in[x - 1]), mx(in[x], in[x + 1])), in[x + 2]);
-  for (int x : {0, 1, w - 2, w - 1}) {
-    if (x < 0 || x >= w) continue;
-    float m = in[x];
-    for (int k = std::max(0, x - 2); k <= std::min(w - 1, x + 2); ++k) m = mx(m, in[k]);
-    out[x] = m;
-  }
-}
-
 /// flags[x] = row[x] is a peak: above the threshold and not below its window's maximum.
 DLVINS_VECTOR_CLONES void peakFlags(uint8_t* __restrict flags, const float* __restrict row,
                                     const float* __restrict winmax, float threshold, int w) {
   for (int x = 0; x < w; ++x) flags[x] = static_cast<uint8_t>((row[x] > threshold) & (row[x] >= winmax[x]));
 }
 
-/// The peaks of heat row y ((y, x) pairs appended in order); 5 x 5 window clipped at the borders.
+/// The peaks of heat row y ((y, x) pairs appended in order), given its window maxima.
 /// `flags` has w + 8 bytes, the last 8 zero (read 8 at a time).
-void nmsRow(const float* heat, int h, int w, int y, float threshold, float* colmax, float* winmax, uint8_t* flags,
-            std::vector<int64_t>& out) {
-  const float* row = heat + static_cast<int64_t>(y) * w;
-  std::memcpy(colmax, row, static_cast<std::size_t>(w) * sizeof(float));
-  for (int yy = std::max(0, y - kNmsRadius); yy <= std::min(h - 1, y + kNmsRadius); ++yy)
-    if (yy != y) maxInto(colmax, heat + static_cast<int64_t>(yy) * w, w);
-  windowMax5(winmax, colmax, w);
+void peaksOfRow(const float* row, const float* winmax, int y, int w, float threshold, uint8_t* flags,
+                std::vector<int64_t>& out) {
   peakFlags(flags, row, winmax, threshold, w);
   for (int x = 0; x < w; x += 8) {
     uint64_t chunk;
@@ -332,8 +309,8 @@ void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::v
   // last; ATen's vectorised kernel, the one the official code runs on CPU), channel c written to
   // pixel (8i + c/8, 8j + c%8); then the pixels with heat > 0.05 that equal the maximum of their
   // 5 x 5 window (clipped at the border, as MaxPool2d's -inf padding), in row-major order (as
-  // nonzero()). Both passes split by rows over the intra-op threads; the peaks of each row block
-  // are joined in order.
+  // nonzero()). Every pass (heat, window maxima, peaks) is split by rows over the intra-op
+  // threads; the peaks of each row block are joined in order.
   const int hc = h / 8, wc = w / 8;
   // [Hc, Wc, 65]: no copy when the logits come channels-last (the oneDNN graph's layout).
   const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous().view({hc * wc, 65});
@@ -348,17 +325,22 @@ void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::v
         for (int j = 0; j < wc; ++j) std::memcpy(row + 8 * j, pp + (i * wc + j) * 65 + 8 * r, 8 * sizeof(float));
       }
   });
+  const std::size_t n_px = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
+  winmax_buffer_.resize(n_px);
+  scratch_buffer_.resize(n_px);
+  float* winmax = winmax_buffer_.data();
+  separableMaxFilter(heat, winmax, scratch_buffer_.data(), h, w, kNmsKernel / 2);
   const int blocks = std::max(1, std::min(at::get_num_threads() * 4, h / 16));
   std::vector<std::vector<int64_t>> found(static_cast<std::size_t>(blocks));
   at::parallel_for(0, blocks, 1, [&](int64_t b0, int64_t b1) {
-    std::vector<float> colmax(static_cast<std::size_t>(w)), winmax(static_cast<std::size_t>(w));
     std::vector<uint8_t> flags(static_cast<std::size_t>(w) + 8, 0);
     for (int64_t b = b0; b < b1; ++b) {
       auto& out = found[static_cast<std::size_t>(b)];
       out.clear();
       const int y0 = static_cast<int>(b * h / blocks), y1 = static_cast<int>((b + 1) * h / blocks);
       for (int y = y0; y < y1; ++y)
-        nmsRow(heat, h, w, y, kNmsThreshold, colmax.data(), winmax.data(), flags.data(), out);
+        peaksOfRow(heat + static_cast<int64_t>(y) * w, winmax + static_cast<int64_t>(y) * w, y, w, kNmsThreshold,
+                   flags.data(), out);
     }
   });
   yx.clear();
