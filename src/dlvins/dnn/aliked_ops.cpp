@@ -214,18 +214,17 @@ std::vector<UpTap> upTaps(int64_t in, int64_t out) {
   return t;
 }
 
-// One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1).
+// One output row: row[x, c] += bilinear of the source rows r0, r1 (weights ly0, ly1), separably:
+// the two rows blended into `blend` (the source width x channels), then two taps per pixel.
 DLVINS_VECTOR_CLONES void addUpsampledRow(float* row, int64_t width, int64_t channels, const float* r0, const float* r1,
-                                          float ly0, float ly1, const UpTap* tx) {
+                                          int64_t src_width, float ly0, float ly1, const UpTap* tx, float* blend) {
+  for (int64_t i = 0; i < src_width * channels; ++i) blend[i] = ly0 * r0[i] + ly1 * r1[i];
   for (int64_t x = 0; x < width; ++x) {
     const UpTap& t = tx[x];
-    const float* a00 = r0 + t.i0 * channels;
-    const float* a01 = r0 + t.i1 * channels;
-    const float* a10 = r1 + t.i0 * channels;
-    const float* a11 = r1 + t.i1 * channels;
+    const float* a0 = blend + t.i0 * channels;
+    const float* a1 = blend + t.i1 * channels;
     float* o = row + x * channels;
-    for (int64_t c = 0; c < channels; ++c)
-      o[c] += ly0 * (t.l0 * a00[c] + t.l1 * a01[c]) + ly1 * (t.l0 * a10[c] + t.l1 * a11[c]);
+    for (int64_t c = 0; c < channels; ++c) o[c] += t.l0 * a0[c] + t.l1 * a1[c];
   }
 }
 
@@ -247,13 +246,17 @@ void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) 
                   upTaps(l.size(2), H), upTaps(l.size(3), W)});
   }
   float* out = acc.data_ptr<float>();
+  int64_t widest = 0;
+  for (const auto& L : ls) widest = std::max(widest, L.w);
   at::parallel_for(0, B * H, 16, [&](int64_t begin, int64_t end) {
+    std::vector<float> blend(static_cast<std::size_t>(widest * C));
     for (int64_t by = begin; by < end; ++by) {
       const int64_t b = by / H, y = by % H;
       for (const auto& L : ls) {
         const UpTap& ty = L.ty[static_cast<std::size_t>(y)];
         const float* m = L.map.data_ptr<float>() + b * L.h * L.w * C;
-        addUpsampledRow(out + by * W * C, W, C, m + ty.i0 * L.w * C, m + ty.i1 * L.w * C, ty.l0, ty.l1, L.tx.data());
+        addUpsampledRow(out + by * W * C, W, C, m + ty.i0 * L.w * C, m + ty.i1 * L.w * C, L.w, ty.l0, ty.l1,
+                        L.tx.data(), blend.data());
       }
     }
   });
