@@ -9,7 +9,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -115,13 +114,8 @@ void BM_Raco(benchmark::State& state) {
 BENCHMARK(BM_Raco)->Args({0, 0})->Args({1, 0})->Args({0, 1})->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 // Process CPU time [ms] (all threads): what a stage costs, robust to other processes' load.
-// Process CPU time, or the wall clock with DLVINS_WALL_CLOCK=1 (as the encoder's stage clock).
-double cpuMs() {
-  static const clockid_t clock = std::getenv("DLVINS_WALL_CLOCK") ? CLOCK_MONOTONIC : CLOCK_PROCESS_CPUTIME_ID;
-  timespec ts{};
-  clock_gettime(clock, &ts);
-  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
-}
+// The encoder's profiling clock (process CPU time, or the wall clock with DLVINS_WALL_CLOCK=1) [ms].
+double cpuMs() { return static_cast<double>(dlvins::dnn::profileClockNs()) * 1e-6; }
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

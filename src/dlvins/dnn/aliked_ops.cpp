@@ -13,25 +13,20 @@
 
 namespace dlvins::dnn {
 
-namespace {
-// Process CPU time (all threads): robust to other processes' load, equal to the wall time on an
-// otherwise idle core with 1 intra-op thread. DLVINS_WALL_CLOCK=1 takes the wall clock instead
-// (what a stage costs in latency with several threads, their waits included).
-int64_t nowNs() {
+int64_t profileClockNs() {
   static const clockid_t clock = std::getenv("DLVINS_WALL_CLOCK") ? CLOCK_MONOTONIC : CLOCK_PROCESS_CPUTIME_ID;
   timespec ts{};
   clock_gettime(clock, &ts);
   return static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
 }
-}  // namespace
 
 StageClock::StageClock(StageTimes* times) : times_(times) {
-  if (times_) last_ns_ = nowNs();
+  if (times_) last_ns_ = profileClockNs();
 }
 
 void StageClock::mark(const char* name) {
   if (!times_) return;
-  const int64_t t = nowNs();
+  const int64_t t = profileClockNs();
   times_->emplace_back(name, static_cast<double>(t - last_ns_) * 1e-6);
   last_ns_ = t;
 }

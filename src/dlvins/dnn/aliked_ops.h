@@ -2,8 +2,8 @@
 /// \file
 /// Building blocks shared by the ALIKED and RaCo networks (internal to dnn/, includes torch):
 /// convolutions with BatchNorm folded in, the deformable 3x3 convolution (torchvision's
-/// deform_conv2d semantics, written with grid_sample), SuperPoint-style iterated NMS, and the
-/// per-image result type.
+/// deform_conv2d semantics, written with grid_sample), SuperPoint-style iterated NMS (whose
+/// separable max filter XFeat's NMS uses too), and the per-image result type.
 
 #include <cstdint>
 #include <filesystem>
@@ -21,7 +21,12 @@ namespace dlvins::dnn {
 /// benchmarks; nullptr = not recorded (no cost).
 using StageTimes = std::vector<std::pair<const char*, double>>;
 
-/// Appends the process CPU time since the previous mark (or construction) to `times` when it is not null.
+/// The profiling clock [ns]: process CPU time (all threads), or the wall clock with
+/// DLVINS_WALL_CLOCK=1 (a stage's latency with several threads, their waits included).
+int64_t profileClockNs();
+
+/// Appends the profiling clock's time since the previous mark (or construction) to `times` when
+/// it is not null.
 class StageClock {
  public:
   explicit StageClock(StageTimes* times);

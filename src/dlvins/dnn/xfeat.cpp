@@ -352,6 +352,8 @@ std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_desc
   const int h = static_cast<int>(batch.size(2)), w = static_cast<int>(batch.size(3));
   in_h_ = h;
   in_w_ = w;
+  // NCHW (a copy of the graph's channels-last map): bicubic grid_sample rounds differently on
+  // channels-last input, and the descriptors would change in their last bits.
   feats_ = with_descriptors ? F::normalize(o.feats.contiguous(), F::NormalizeFuncOptions().dim(1)) : torch::Tensor();
   const torch::Tensor logits = o.logits.to(torch::kCPU);
   const auto reliability = o.heatmap.contiguous();
@@ -377,12 +379,15 @@ std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_desc
     // A stable sort by descending score (torch.sort(stable=True, descending=True)), then the
     // positive scores. The official code marks the (0, 0) padding rows of its batched tensor with
     // -1; a genuine peak at (0, 0) gets the same treatment to match it.
-    const auto score = [&](int64_t i) { return yx_buf[2 * i] == 0 && yx_buf[2 * i + 1] == 0 ? -1.0f : sp[i]; };
+    keys_buf_.resize(static_cast<std::size_t>(n));
+    for (int64_t i = 0; i < n; ++i)
+      keys_buf_[static_cast<std::size_t>(i)] = yx_buf[2 * i] == 0 && yx_buf[2 * i + 1] == 0 ? -1.0f : sp[i];
+    const auto key = [&](int64_t i) { return keys_buf_[static_cast<std::size_t>(i)]; };
     order_buf_.resize(static_cast<std::size_t>(n));
     for (int64_t i = 0; i < n; ++i) order_buf_[static_cast<std::size_t>(i)] = i;
-    std::stable_sort(order_buf_.begin(), order_buf_.end(), [&](int64_t a, int64_t c) { return score(a) > score(c); });
+    std::stable_sort(order_buf_.begin(), order_buf_.end(), [&](int64_t a, int64_t c) { return key(a) > key(c); });
     int64_t valid = 0;
-    while (valid < n && score(order_buf_[static_cast<std::size_t>(valid)]) > 0) ++valid;
+    while (valid < n && key(order_buf_[static_cast<std::size_t>(valid)]) > 0) ++valid;
     torch::Tensor kp = torch::empty({valid, 2}, torch::kFloat32), sc = torch::empty({valid}, torch::kFloat32);
     float* kpp = kp.data_ptr<float>();
     float* scp = sc.data_ptr<float>();

@@ -81,7 +81,8 @@ class XFeat final : public KeypointNetwork {
   OneDnnConvNet::Layout graph_layout_ = OneDnnConvNet::Layout::Blocked;
   // Last detect(): the normalised feature map and the input size (for the sampling grid).
   torch::Tensor feats_;
-  std::vector<int64_t> order_buf_;                     // detect's score order, reused across frames
+  std::vector<int64_t> order_buf_;  // detect's score order and sort keys, reused across frames
+  std::vector<float> keys_buf_;
   std::vector<float> winmax_buffer_, scratch_buffer_;  // the NMS's window maxima and its scratch
   std::vector<float> heat_buffer_;                     // full-resolution keypoint heat, reused across frames
   int in_h_ = 0, in_w_ = 0;
