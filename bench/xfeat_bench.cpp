@@ -13,6 +13,7 @@
 
 #include "dlvins/dnn/learned_extractor.h"
 #include "dlvins/dnn/xfeat.h"
+#include "dlvins/dnn/xfeat_stem.h"
 #include "dlvins/io/image_io.h"
 
 namespace {
@@ -48,12 +49,13 @@ int main(int argc, char** argv) {
   const dlvins::Image8U im = dlvins::io::readGrayImage(image);
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
-    for (const std::string variant :
-         {"libtorch", "libtorch channels-last", "onednn blocked", "onednn channels-last"}) {
+    for (const std::string variant : {"libtorch", "libtorch channels-last", "onednn blocked", "onednn channels-last",
+                                      "onednn channels-last, its block1"}) {
       const bool onednn = variant.rfind("onednn", 0) == 0;
       auto net = dlvins::dnn::XFeat::fromFile(weights);
       net->setChannelsLast(variant.find("channels-last") != std::string::npos);
       net->setOneDnn(onednn);
+      net->setFusedStem(variant.find("its block1") == std::string::npos);
       if (onednn && net->implementation() != "onednn") continue;
       net->to(torch::kCPU);
       c10::InferenceMode guard;
@@ -62,7 +64,33 @@ int main(int argc, char** argv) {
       for (int i = 0; i < 3; ++i) net->forward(x);
       const double fwd = timeMs([&] { net->forward(x); }, reps);
       const double det = timeMs([&] { net->detect(x, false); }, reps);
-      std::printf("threads %d %-22s: forward %.2f ms, forward + selection %.2f ms\n", threads, variant.c_str(), fwd, det);
+      std::printf("threads %d %-32s: forward %.2f ms, forward + selection %.2f ms\n", threads, variant.c_str(), fwd,
+                  det);
+    }
+  }
+  // block1 + skip1 alone (XFeatStem; random weights of the official shapes: the time does not
+  // depend on the values) and the instance norm before it.
+  {
+    c10::InferenceMode guard;
+    torch::manual_seed(1);
+    const int ch[5] = {1, 4, 8, 8, 24};
+    std::vector<std::pair<torch::Tensor, torch::Tensor>> b1;
+    for (int l = 0; l < 4; ++l)
+      b1.emplace_back(torch::randn({ch[l + 1], ch[l], 3, 3}) * 0.3, torch::randn({ch[l + 1]}) * 0.1);
+    dlvins::dnn::XFeatStem stem(b1, torch::randn({24, 1, 1, 1}), torch::randn({24}));
+    const auto x = torch::randn({1, 1, 480, 752});
+    for (int threads : {1, 2}) {
+      at::set_num_threads(threads);
+      for (int i = 0; i < 3; ++i) stem.run(x);
+      const double t_stem = timeMs([&] { stem.run(x); }, reps);
+      const double t_norm = timeMs(
+          [&] {
+            const auto mean = x.mean({2, 3}, true);
+            const auto var = x.var({2, 3}, false, true);
+            const auto y = (x - mean) * (var + 1e-5).rsqrt();
+          },
+          reps);
+      std::printf("threads %d stem (block1 + skip1) %.2f ms, instance norm %.2f ms\n", threads, t_stem, t_norm);
     }
   }
   return 0;

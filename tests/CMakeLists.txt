@@ -109,6 +109,6 @@ dlvins_test(dnn_aliked_test
 dlvins_use_jemalloc(dnn_aliked_test)
 
 dlvins_test(dnn_test
-  SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp
+  SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp unit/dnn/xfeat_stem_test.cpp
   DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo opencv_core opencv_calib3d)
 dlvins_use_jemalloc(dnn_test)

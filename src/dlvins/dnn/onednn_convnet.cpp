@@ -55,14 +55,15 @@ struct OneDnnConvNet::Impl {
   // The plan of the last shape and output set.
   std::vector<int64_t> shape;
   std::vector<int> outputs;
-  memory input;  // plain NCHW, its handle set per run
+  bool input_nhwc = false;
+  memory input;  // NCHW or NHWC, its handle set per run
   std::vector<Step> steps;
   std::vector<int> step_of;  // layer -> index in steps, -1 = not run
 
-  void plan(const std::vector<int64_t>& dims, const std::vector<int>& wanted);
+  void plan(const std::vector<int64_t>& dims, const std::vector<int>& wanted, bool nhwc_input);
 };
 
-void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vector<int>& wanted) {
+void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vector<int>& wanted, bool nhwc_input) {
   steps.clear();
   step_of.assign(layers.size(), -1);
   std::vector<bool> needed(layers.size(), false);
@@ -76,7 +77,8 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
 
   const bool nhwc = layout == OneDnnConvNet::Layout::ChannelsLast;
   // One channel: NCHW and NHWC are the same bytes.
-  input = memory({dims, Type::f32, nhwc && dims[1] == 1 ? Tag::nhwc : Tag::nchw}, engine, DNNL_MEMORY_NONE);
+  input =
+      memory({dims, Type::f32, nhwc_input || (nhwc && dims[1] == 1) ? Tag::nhwc : Tag::nchw}, engine, DNNL_MEMORY_NONE);
   const auto any = [](const memory::dims& d) { return memory::desc(d, Type::f32, Tag::any); };
   const auto srcFor = [&](const memory::dims& d) { return nhwc ? memory::desc(d, Type::f32, Tag::nhwc) : any(d); };
   const auto outOf = [&](int layer) -> const memory& {
@@ -233,6 +235,7 @@ void OneDnnConvNet::Impl::plan(const std::vector<int64_t>& dims, const std::vect
   stream.wait();
   shape = dims;
   outputs = wanted;
+  input_nhwc = nhwc_input;
 }
 
 OneDnnConvNet::OneDnnConvNet(std::vector<ConvNetLayer> layers, Layout layout) : impl_(std::make_unique<Impl>()) {
@@ -291,9 +294,12 @@ std::vector<torch::Tensor> OneDnnConvNet::run(const torch::Tensor& images, const
   for (int o : outputs)
     if (o < 0 || o >= static_cast<int>(m.layers.size()))
       throw InputError(fmt::format("conv net has no layer {}", o), {"", 0, "outputs"});
-  const torch::Tensor x = images.to(torch::kCPU, torch::kFloat).contiguous();
+  // Channels-last images are read as they are (no copy).
+  const torch::Tensor cpu = images.to(torch::kCPU, torch::kFloat);
+  const bool nhwc_input = !cpu.is_contiguous() && cpu.is_contiguous(torch::MemoryFormat::ChannelsLast);
+  const torch::Tensor x = nhwc_input ? cpu : cpu.contiguous();
   const std::vector<int64_t> dims(x.sizes().begin(), x.sizes().end());
-  if (dims != m.shape || outputs != m.outputs) m.plan(dims, outputs);
+  if (dims != m.shape || outputs != m.outputs || nhwc_input != m.input_nhwc) m.plan(dims, outputs, nhwc_input);
 
   m.input.set_data_handle(x.data_ptr<float>());
   for (auto& s : m.steps) {

@@ -1,11 +1,11 @@
 #pragma once
 /// \file
 /// Small convolution networks (convs with fused ReLU / sigmoid / residual sums, pooling, bilinear
-/// resizes, branches) run through oneDNN's own API: Debian's libdnnl, the same library LibTorch runs its CPU convolutions on. ATen only
-/// reaches oneDNN's direct convolution; this calls its Winograd F(4x4, 3x3) kernels, which need 2.25x
-/// fewer multiplications for 3x3 layers (measured here: 64->64 at 752x480 in 44 ms against 69 ms
-/// direct, 2 threads), and fuses each ReLU into its convolution. Primitives, reordered weights and
-/// every intermediate buffer are made once per input shape and reused across frames.
+/// resizes, branches) run through oneDNN's own API: Debian's libdnnl, the same library LibTorch runs its CPU
+/// convolutions on. ATen only reaches oneDNN's direct convolution; this calls its Winograd F(4x4, 3x3) kernels, which
+/// need 2.25x fewer multiplications for 3x3 layers (measured here: 64->64 at 752x480 in 44 ms against 69 ms direct, 2
+/// threads), and fuses each ReLU into its convolution. Primitives, reordered weights and every intermediate buffer are
+/// made once per input shape and reused across frames.
 ///
 /// Built when CMake finds oneDNN (libdnnl-dev); otherwise `oneDnnConvNetAvailable()` is false and
 /// the callers keep their LibTorch path. Internal to dnn/ (includes torch). Not thread-safe.
@@ -55,7 +55,8 @@ class OneDnnConvNet {
   OneDnnConvNet& operator=(const OneDnnConvNet&) = delete;
 
   /// Runs only the layers the requested `outputs` depend on, on `images` [B, C, H, W] (float; C the
-  /// first layer's input channels), intra-op threads as set by at::set_num_threads in this thread.
+  /// first layer's input channels; contiguous or channels-last, the latter read without a copy),
+  /// intra-op threads as set by at::set_num_threads in this thread.
   /// Returns one dense float tensor [B, out, H', W'] per entry of `outputs`, in the graph's layout:
   /// contiguous (NCHW) for Blocked, torch's channels-last memory format (NHWC bytes, no reorder) for
   /// ChannelsLast.

@@ -98,6 +98,20 @@ void peaksOfRow(const float* row, const float* winmax, int y, int w, float thres
   }
 }
 
+/// Appends conv `c` (XFeat's Conv) reading layer `input` to a oneDNN graph; returns its index.
+template <class ConvT>
+int appendConv(std::vector<ConvNetLayer>& g, const ConvT& c, int input) {
+  ConvNetLayer l;
+  l.weight = c.weight.contiguous();
+  l.bias = c.bias;
+  l.input = input;
+  l.relu = c.relu;
+  l.stride = c.stride;
+  l.padding = c.padding;
+  g.push_back(std::move(l));
+  return static_cast<int>(g.size()) - 1;
+}
+
 }  // namespace
 
 std::vector<std::pair<std::string, std::vector<int64_t>>> XFeat::parameterShapes() {
@@ -204,20 +218,10 @@ bool XFeat::usesOneDnn() const { return onednn_ && oneDnnConvNetAvailable(); }
 
 std::string XFeat::implementation() const { return usesOneDnn() ? "onednn" : "libtorch"; }
 
-// XFeatModel.forward as one graph.
-std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
+// XFeatModel.forward as one graph (or, from the stem, all but block1, skip1 and the keypoint head).
+std::vector<ConvNetLayer> XFeat::graphLayers(bool from_stem, std::vector<int>& outputs) const {
   std::vector<ConvNetLayer> g;
-  const auto add = [&](const Conv& c, int input) {
-    ConvNetLayer l;
-    l.weight = c.weight.contiguous();
-    l.bias = c.bias;
-    l.input = input;
-    l.relu = c.relu;
-    l.stride = c.stride;
-    l.padding = c.padding;
-    g.push_back(std::move(l));
-    return static_cast<int>(g.size()) - 1;
-  };
+  const auto add = [&](const Conv& c, int input) { return appendConv(g, c, input); };
   const auto chain = [&](const std::vector<Conv>& block, int input) {
     for (const auto& c : block) input = add(c, input);
     return input;
@@ -226,14 +230,17 @@ std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
   // kernel for a 1-channel 1x1 convolution with a fused sum: 140 ms). The 1x1 convolution of the
   // one-channel 4x4 average is a 4x4 stride-4 convolution with weights w / 16 (oneDNN's pooling of
   // a one-channel image is a plain-C kernel: 0.34 ms of 0.5).
-  Conv pooled_skip = skip_;
-  pooled_skip.weight = (skip_.weight / 16.0f).expand({skip_.weight.size(0), 1, 4, 4}).contiguous();
-  pooled_skip.stride = 4;
-  pooled_skip.padding = 0;
-  const int skip = add(pooled_skip, -1);
-  const int x1 = chain({block1_.begin(), block1_.end() - 1}, -1);
-  const int sum1 = add(block1_.back(), x1);
-  g.back().add = skip;
+  int sum1 = -1;  // the stem's output is the graph's input
+  if (!from_stem) {
+    Conv pooled_skip = skip_;
+    pooled_skip.weight = (skip_.weight / 16.0f).expand({skip_.weight.size(0), 1, 4, 4}).contiguous();
+    pooled_skip.stride = 4;
+    pooled_skip.padding = 0;
+    const int skip = add(pooled_skip, -1);
+    const int x1 = chain({block1_.begin(), block1_.end() - 1}, -1);
+    sum1 = add(block1_.back(), x1);
+    g.back().add = skip;
+  }
   const int x2 = chain(block2_, sum1);
   const int x3 = chain(block3_, x2);
   const int x4 = chain(block4_, x3);
@@ -252,6 +259,21 @@ std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
   const int feats = chain(fusion_, sum);
   const int heat = chain(heat_head_, feats);
   g[static_cast<std::size_t>(heat)].sigmoid = true;
+  outputs = {feats, heat};
+  if (from_stem) return g;
+  const auto kp = keypointGraphLayers();
+  const int base = static_cast<int>(g.size());
+  for (auto l : kp) {
+    if (l.input >= 0) l.input += base;
+    g.push_back(std::move(l));
+  }
+  outputs.push_back(static_cast<int>(g.size()) - 1);
+  return g;
+}
+
+std::vector<ConvNetLayer> XFeat::keypointGraphLayers() const {
+  std::vector<ConvNetLayer> g;
+  const auto add = [&](const Conv& c, int input) { return appendConv(g, c, input); };
   // keypoint_head.0 (1x1 on _unfold2d(x, 8), channel 8r + s = pixel (8i + r, 8j + s)) is an 8x8
   // stride-8 convolution of the image with the same weights.
   Conv cells = kp_head_.front();
@@ -260,7 +282,6 @@ std::vector<ConvNetLayer> XFeat::graphLayers(std::vector<int>& outputs) const {
   cells.padding = 0;
   int logits = add(cells, -1);
   for (std::size_t i = 1; i < kp_head_.size(); ++i) logits = add(kp_head_[i], logits);
-  outputs = {feats, heat, logits};
   return g;
 }
 
@@ -274,15 +295,29 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   x = (x - mean) * (var + kNormEps).rsqrt();
   if (x.is_cpu() && usesOneDnn()) {
     const auto layout = channels_last_ ? OneDnnConvNet::Layout::ChannelsLast : OneDnnConvNet::Layout::Blocked;
-    if (!graph_ || graph_layout_ != layout) {
-      graph_ = std::make_unique<OneDnnConvNet>(graphLayers(graph_outputs_), layout);
+    if (!graph_ || graph_layout_ != layout || graph_from_stem_ != fused_stem_) {
+      graph_ = std::make_unique<OneDnnConvNet>(graphLayers(fused_stem_, graph_outputs_), layout);
+      kp_graph_ = fused_stem_ ? std::make_unique<OneDnnConvNet>(keypointGraphLayers(), layout) : nullptr;
       graph_layout_ = layout;
+      graph_from_stem_ = fused_stem_;
     }
-    auto out = graph_->run(x, graph_outputs_);
     Outputs o;
-    o.feats = std::move(out[0]);
-    o.heatmap = std::move(out[1]);
-    o.logits = std::move(out[2]);
+    if (fused_stem_) {
+      if (!stem_) {
+        std::vector<std::pair<torch::Tensor, torch::Tensor>> b1;
+        for (const auto& c : block1_) b1.emplace_back(c.weight, c.bias);
+        stem_ = std::make_unique<XFeatStem>(b1, skip_.weight, skip_.bias);
+      }
+      auto out = graph_->run(stem_->run(x), graph_outputs_);
+      o.feats = std::move(out[0]);
+      o.heatmap = std::move(out[1]);
+      o.logits = std::move(kp_graph_->run(x, {static_cast<int>(kp_head_.size()) - 1})[0]);
+    } else {
+      auto out = graph_->run(x, graph_outputs_);
+      o.feats = std::move(out[0]);
+      o.heatmap = std::move(out[1]);
+      o.logits = std::move(out[2]);
+    }
     return o;
   }
   const auto fmt_ = channels_last_ && x.is_cpu() ? torch::MemoryFormat::ChannelsLast : torch::MemoryFormat::Contiguous;

@@ -20,6 +20,7 @@
 #include "dlvins/dnn/checkpoint.h"
 #include "dlvins/dnn/network.h"
 #include "dlvins/dnn/onednn_convnet.h"
+#include "dlvins/dnn/xfeat_stem.h"
 
 namespace dlvins::dnn {
 
@@ -58,6 +59,9 @@ class XFeat final : public KeypointNetwork {
   /// On CPU, runs the whole network as one oneDNN graph (fused activations and sums, buffers reused
   /// across frames) where the build has oneDNN (default on); off: the LibTorch layers.
   void setOneDnn(bool on) { onednn_ = on; }
+  /// With oneDNN: block1 + skip1 by our fused streaming kernels (XFeatStem; default on), the rest
+  /// by oneDNN; off: the whole network in the oneDNN graph.
+  void setFusedStem(bool on) { fused_stem_ = on; }
   /// "onednn" or "libtorch": the path forward() takes for a CPU input.
   std::string implementation() const;
 
@@ -69,16 +73,23 @@ class XFeat final : public KeypointNetwork {
   };
   torch::Tensor run(const std::vector<Conv>& block, torch::Tensor x) const;
   bool usesOneDnn() const;
-  /// The graph and the indices of its feats, heatmap and logits layers.
-  std::vector<ConvNetLayer> graphLayers(std::vector<int>& outputs) const;
+  /// The oneDNN graph and the indices of its feats, heatmap and logits layers. With `from_stem`,
+  /// it starts at block2 on the stem's output and has no keypoint head (no logits index).
+  std::vector<ConvNetLayer> graphLayers(bool from_stem, std::vector<int>& outputs) const;
+  /// The keypoint head on the image (its last layer gives the logits).
+  std::vector<ConvNetLayer> keypointGraphLayers() const;
 
   std::vector<Conv> block1_, block2_, block3_, block4_, block5_, fusion_, heat_head_, kp_head_;
   Conv skip_;
   bool channels_last_ = true;
   bool onednn_ = true;
-  std::unique_ptr<OneDnnConvNet> graph_;  // made on the first oneDNN forward
+  bool fused_stem_ = true;
+  std::unique_ptr<OneDnnConvNet> graph_;     // made on the first oneDNN forward
+  std::unique_ptr<OneDnnConvNet> kp_graph_;  // the keypoint head, when the stem runs block1
+  std::unique_ptr<XFeatStem> stem_;
   std::vector<int> graph_outputs_;
   OneDnnConvNet::Layout graph_layout_ = OneDnnConvNet::Layout::Blocked;
+  bool graph_from_stem_ = false;
   // Last detect(): the normalised feature map and the input size (for the sampling grid).
   torch::Tensor feats_;
   std::vector<int64_t> order_buf_;  // detect's score order and sort keys, reused across frames

@@ -72,31 +72,31 @@ std::vector<ConvNetLayer> pyramidGraph() {
     return l;
   };
   std::vector<ConvNetLayer> g;
-  g.push_back(conv(1, 8, 3, -1, 2));    // 0: H/2
-  g.push_back(conv(8, 24, 3, 0, 2));    // 1: H/4
-  auto skip = conv(1, 24, 1, -1, 1);    // 2: conv(avgpool4(image)) + layer 1
+  g.push_back(conv(1, 8, 3, -1, 2));  // 0: H/2
+  g.push_back(conv(8, 24, 3, 0, 2));  // 1: H/4
+  auto skip = conv(1, 24, 1, -1, 1);  // 2: conv(avgpool4(image)) + layer 1
   skip.relu = false;
   skip.input_avg_pool = 4;
   skip.add = 1;
   g.push_back(skip);
-  g.push_back(conv(24, 32, 3, 2, 2));   // 3: H/8
-  g.push_back(conv(32, 32, 3, 3, 2));   // 4: H/16
-  g.push_back(conv(32, 32, 3, 4, 2));   // 5: H/32
-  ConvNetLayer up4;                      // 6: resize(layer 4) to layer 3's size, + layer 3
+  g.push_back(conv(24, 32, 3, 2, 2));  // 3: H/8
+  g.push_back(conv(32, 32, 3, 3, 2));  // 4: H/16
+  g.push_back(conv(32, 32, 3, 4, 2));  // 5: H/32
+  ConvNetLayer up4;                    // 6: resize(layer 4) to layer 3's size, + layer 3
   up4.op = ConvNetLayer::Op::Resize;
   up4.input = 4;
   up4.size_of = 3;
   up4.add = 3;
   g.push_back(up4);
-  ConvNetLayer up5 = up4;                // 7: resize(layer 5) + layer 6
+  ConvNetLayer up5 = up4;  // 7: resize(layer 5) + layer 6
   up5.input = 5;
   up5.add = 6;
   g.push_back(up5);
-  auto head = conv(32, 1, 1, 7, 1);      // 8: sigmoid head
+  auto head = conv(32, 1, 1, 7, 1);  // 8: sigmoid head
   head.relu = false;
   head.sigmoid = true;
   g.push_back(head);
-  auto cells = conv(1, 16, 8, -1, 8);    // 9: 8x8 cells of the image
+  auto cells = conv(1, 16, 8, -1, 8);  // 9: 8x8 cells of the image
   cells.padding = 0;
   g.push_back(cells);
   return g;
@@ -188,6 +188,29 @@ TEST(OneDnnConvNet, ChannelsLastGraphReturnsChannelsLastTensors) {
     ASSERT_EQ(out[j].sizes(), r.sizes()) << "layer " << layer_index;
     EXPECT_TRUE(out[j].is_contiguous(torch::MemoryFormat::ChannelsLast)) << "layer " << layer_index;
     EXPECT_LT(relErr(out[j], r), 1e-5) << "layer " << layer_index << " (" << net.implementation(layer_index) << ")";
+  }
+}
+
+// A many-channel image handed over channels-last (as XFeat's stem writes it) gives the same
+// outputs as its contiguous copy, in both layouts, and alternating the two formats replans.
+TEST(OneDnnConvNet, ChannelsLastImagesEqualTheirContiguousCopy) {
+  if (!oneDnnConvNetAvailable()) GTEST_SKIP() << "built without oneDNN (libdnnl-dev)";
+  torch::manual_seed(7);
+  const std::vector<ConvNetLayer> g = {layer(24, 32, 3, -1, true, false, false),
+                                       layer(32, 16, 1, 0, false, false, false)};
+  const torch::Tensor plain = torch::rand({2, 24, 30, 47});
+  const torch::Tensor nhwc = plain.contiguous(torch::MemoryFormat::ChannelsLast);
+  ASSERT_FALSE(nhwc.is_contiguous());
+  torch::NoGradGuard ng;
+  const auto r = reference(g, plain, 1);
+  for (const auto layout : {OneDnnConvNet::Layout::Blocked, OneDnnConvNet::Layout::ChannelsLast}) {
+    OneDnnConvNet net(g, layout);
+    for (int rep = 0; rep < 2; ++rep) {
+      const auto a = net.run(nhwc, {1});
+      const auto b = net.run(plain, {1});
+      EXPECT_LT(relErr(a[0], r), 1e-5);
+      EXPECT_TRUE(torch::equal(a[0], b[0]));
+    }
   }
 }
 

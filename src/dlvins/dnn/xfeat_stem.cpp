@@ -1,0 +1,313 @@
+#include "dlvins/dnn/xfeat_stem.h"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+#include <ATen/Parallel.h>
+
+#include "dlvins/dnn/vector_clones.h"
+
+namespace dlvins::dnn {
+namespace {
+
+// 16 floats as a GCC vector: one AVX-512 register (two AVX2, four SSE ones in the other clones).
+using V = float __attribute__((vector_size(64)));
+constexpr int64_t kLanes = 16;
+
+// A de-interleaved row of logical width 2n (see the header): per channel `half` floats of odd
+// columns, O[0] = column -1 (zero), O[1 + k] = column 2k + 1, then `half` floats of even ones,
+// E[k] = column 2k, E[n] = column 2n (zero). The slack past n absorbs the last vector's lanes.
+int64_t halfOf(int64_t n) { return (n + 31) / 32 * 32 + 32; }
+
+// One output row of a 3x3 stride-1 convolution + bias + ReLU from and to de-interleaved rows of
+// the same width (rows[dy]: input rows y - 1, y, y + 1; channels `cs` apart, parts `half` apart).
+template <int CIN, int COUT>
+inline __attribute__((always_inline)) void convS1(const float* const* rows, int64_t cs, int64_t half, int64_t n,
+                                                  const float* w, const float* b, float* out) {
+  for (int64_t k0 = 0; k0 < n; k0 += kLanes) {
+    V ev[COUT], od[COUT];  // outputs 2k and 2k + 1, k = k0 .. k0 + 15
+    for (int o = 0; o < COUT; ++o) ev[o] = od[o] = V{} + b[o];
+    for (int c = 0; c < CIN; ++c)
+      for (int dy = 0; dy < 3; ++dy) {
+        const float* op = rows[dy] + c * cs + k0;  // op[k] = column 2k - 1
+        const float* ep = op + half;               // ep[k] = column 2k
+        V o0, o1, e0, e1;
+        std::memcpy(&o0, op, sizeof(V));
+        std::memcpy(&o1, op + 1, sizeof(V));
+        std::memcpy(&e0, ep, sizeof(V));
+        std::memcpy(&e1, ep + 1, sizeof(V));
+        for (int o = 0; o < COUT; ++o) {
+          const float* wk = w + (o * CIN + c) * 9 + dy * 3;
+          ev[o] += wk[0] * o0;
+          ev[o] += wk[1] * e0;
+          ev[o] += wk[2] * o1;
+          od[o] += wk[0] * e0;
+          od[o] += wk[1] * o1;
+          od[o] += wk[2] * e1;
+        }
+      }
+    for (int o = 0; o < COUT; ++o) {
+      const V z{};
+      ev[o] = ev[o] > z ? ev[o] : z;
+      od[o] = od[o] > z ? od[o] : z;
+      std::memcpy(out + o * cs + half + k0, &ev[o], sizeof(V));
+      std::memcpy(out + o * cs + 1 + k0, &od[o], sizeof(V));
+    }
+  }
+  for (int o = 0; o < COUT; ++o) out[o * cs + half + n] = 0.0f;  // column 2n: padding again
+}
+
+// One output row of a 3x3 stride-2 convolution + bias + ReLU from de-interleaved rows (width 2n)
+// to a de-interleaved row of width n (n / 2 per part): 32 outputs per step.
+template <int CIN, int COUT>
+inline __attribute__((always_inline)) void convS2Deinterleaved(const float* const* rows, int64_t cs, int64_t half,
+                                                               int64_t n, const float* w, const float* b, float* out,
+                                                               int64_t out_cs, int64_t out_half) {
+  for (int64_t k0 = 0; k0 < n; k0 += 2 * kLanes) {
+    V acc[COUT][2];
+    for (int o = 0; o < COUT; ++o) acc[o][0] = acc[o][1] = V{} + b[o];
+    for (int c = 0; c < CIN; ++c)
+      for (int dy = 0; dy < 3; ++dy) {
+        const float* op = rows[dy] + c * cs + k0;  // output k reads columns 2k - 1, 2k, 2k + 1
+        const float* ep = op + half;
+        V o0[2], e0[2], o1[2];
+        for (int j = 0; j < 2; ++j) {
+          std::memcpy(&o0[j], op + j * kLanes, sizeof(V));
+          std::memcpy(&e0[j], ep + j * kLanes, sizeof(V));
+          std::memcpy(&o1[j], op + j * kLanes + 1, sizeof(V));
+        }
+        for (int o = 0; o < COUT; ++o) {
+          const float* wk = w + (o * CIN + c) * 9 + dy * 3;
+          for (int j = 0; j < 2; ++j) {
+            acc[o][j] += wk[0] * o0[j];
+            acc[o][j] += wk[1] * e0[j];
+            acc[o][j] += wk[2] * o1[j];
+          }
+        }
+      }
+    for (int o = 0; o < COUT; ++o) {
+      float t[2 * kLanes];
+      const V z{};
+      for (int j = 0; j < 2; ++j) {
+        const V r = acc[o][j] > z ? acc[o][j] : z;
+        std::memcpy(t + j * kLanes, &r, sizeof(V));
+      }
+      float* oo = out + o * out_cs + 1 + k0 / 2;
+      float* oe = out + o * out_cs + out_half + k0 / 2;
+      for (int i = 0; i < kLanes; ++i) {
+        oe[i] = t[2 * i];
+        oo[i] = t[2 * i + 1];
+      }
+    }
+  }
+  for (int o = 0; o < COUT; ++o) out[o * out_cs + out_half + n / 2] = 0.0f;
+}
+
+// One output row of block1's last layer (3x3 stride 2 + bias + ReLU) plus skip1 (w * avg + b)
+// written channels-last (`out`: n pixels x COUT), output channels in groups of G.
+template <int CIN, int COUT, int G>
+inline __attribute__((always_inline)) void convS2Skip(const float* const* rows, int64_t cs, int64_t half, int64_t n,
+                                                      const float* w, const float* b, const float* avg, const float* sw,
+                                                      const float* sb, float* out) {
+  for (int64_t k0 = 0; k0 < n; k0 += kLanes) {
+    V a;
+    std::memcpy(&a, avg + k0, sizeof(V));
+    const int64_t m = std::min(kLanes, n - k0);
+    for (int g = 0; g < COUT; g += G) {
+      V acc[G];
+      for (int o = 0; o < G; ++o) acc[o] = V{} + b[g + o];
+      for (int c = 0; c < CIN; ++c)
+        for (int dy = 0; dy < 3; ++dy) {
+          const float* op = rows[dy] + c * cs + k0;
+          const float* ep = op + half;
+          V o0, e0, o1;
+          std::memcpy(&o0, op, sizeof(V));
+          std::memcpy(&e0, ep, sizeof(V));
+          std::memcpy(&o1, op + 1, sizeof(V));
+          for (int o = 0; o < G; ++o) {
+            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
+            acc[o] += wk[0] * o0;
+            acc[o] += wk[1] * e0;
+            acc[o] += wk[2] * o1;
+          }
+        }
+      float t[G * kLanes];
+      for (int o = 0; o < G; ++o) {
+        const V z{};
+        const V r = (acc[o] > z ? acc[o] : z) + (sw[g + o] * a + sb[g + o]);
+        std::memcpy(t + o * kLanes, &r, sizeof(V));
+      }
+      for (int64_t p = 0; p < m; ++p)
+        for (int o = 0; o < G; ++o) out[(k0 + p) * COUT + g + o] = t[o * kLanes + p];
+    }
+  }
+}
+
+DLVINS_VECTOR_CLONES void stemLayer0(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
+                                     int64_t n, const float* w, const float* b, float* out) {
+  const float* rows[3] = {r0, r1, r2};
+  convS1<1, 4>(rows, cs, half, n, w, b, out);
+}
+
+DLVINS_VECTOR_CLONES void stemLayer1(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
+                                     int64_t n, const float* w, const float* b, float* out, int64_t out_cs,
+                                     int64_t out_half) {
+  const float* rows[3] = {r0, r1, r2};
+  convS2Deinterleaved<4, 8>(rows, cs, half, n, w, b, out, out_cs, out_half);
+}
+
+DLVINS_VECTOR_CLONES void stemLayer2(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
+                                     int64_t n, const float* w, const float* b, float* out) {
+  const float* rows[3] = {r0, r1, r2};
+  convS1<8, 8>(rows, cs, half, n, w, b, out);
+}
+
+DLVINS_VECTOR_CLONES void stemLayer3(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
+                                     int64_t n, const float* w, const float* b, const float* avg, const float* sw,
+                                     const float* sb, float* out) {
+  const float* rows[3] = {r0, r1, r2};
+  convS2Skip<8, 24, 12>(rows, cs, half, n, w, b, avg, sw, sb, out);
+}
+
+// Image row (w floats) into a de-interleaved one-channel row.
+void deinterleaveRow(const float* src, int64_t w, int64_t half, float* dst) {
+  const int64_t n = w / 2;
+  dst[0] = 0.0f;
+  for (int64_t k = 0; k < n; ++k) {
+    dst[1 + k] = src[2 * k + 1];
+    dst[half + k] = src[2 * k];
+  }
+  dst[half + n] = 0.0f;
+}
+
+// AvgPool2d(4, 4) of image rows 4r .. 4r + 3 (w floats each, `stride` apart): w / 4 values.
+void poolRow(const float* src, int64_t stride, int64_t w, float* dst) {
+  for (int64_t k = 0; k < w / 4; ++k) {
+    float s = 0.0f;
+    for (int i = 0; i < 4; ++i)
+      for (int j = 0; j < 4; ++j) s += src[i * stride + 4 * k + j];
+    dst[k] = s * (1.0f / 16.0f);
+  }
+}
+
+constexpr int kChannels[5] = {1, 4, 8, 8, 24};  // block1's channels, image to output
+
+}  // namespace
+
+XFeatStem::XFeatStem(const std::vector<std::pair<torch::Tensor, torch::Tensor>>& block1,
+                     const torch::Tensor& skip_weight, const torch::Tensor& skip_bias) {
+  if (block1.size() != 4) throw std::invalid_argument("XFeatStem: block1 has four convolutions");
+  const auto copy = [](const torch::Tensor& t, std::vector<int64_t> shape, std::vector<float>& dst) {
+    if (!t.defined() || t.sizes() != at::IntArrayRef(shape))
+      throw std::invalid_argument("XFeatStem: unexpected weight shape");
+    const auto c = t.to(torch::kCPU, torch::kFloat32).contiguous();
+    dst.assign(c.data_ptr<float>(), c.data_ptr<float>() + c.numel());
+  };
+  for (int l = 0; l < 4; ++l) {
+    copy(block1[static_cast<std::size_t>(l)].first, {kChannels[l + 1], kChannels[l], 3, 3}, w_[l]);
+    copy(block1[static_cast<std::size_t>(l)].second, {kChannels[l + 1]}, b_[l]);
+  }
+  copy(skip_weight, {24, 1, 1, 1}, skip_w_);
+  copy(skip_bias, {24}, skip_b_);
+}
+
+torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
+  if (!x_in.defined() || x_in.dim() != 4 || x_in.size(1) != 1 || x_in.size(2) % 4 || x_in.size(3) % 4 ||
+      x_in.size(2) < 4 || x_in.size(3) < 4)
+    throw std::invalid_argument("XFeatStem: input must be [B, 1, H, W], H and W multiples of 4");
+  const torch::Tensor x = x_in.to(torch::kCPU, torch::kFloat32).contiguous();
+  const int64_t B = x.size(0), H = x.size(2), W = x.size(3);
+  const int64_t H1 = H / 2, H3 = H / 4, W3 = W / 4;
+  // Row geometry: the image and layer 0 at width W, layers 1 and 2 at W / 2.
+  const int64_t n0 = W / 2, half0 = halfOf(n0), cs0 = 2 * half0;
+  const int64_t n1 = W / 4, half1 = halfOf(n1), cs1 = 2 * half1;
+  const int64_t in_row = cs0, l0_row = 4 * cs0, l1_row = 8 * cs1;  // floats per ring row
+
+  if (!out_.defined() || out_.size(0) != B || out_.size(2) != H3 || out_.size(3) != W3)
+    out_ = torch::empty({B, 24, H3, W3},
+                        torch::TensorOptions(torch::kFloat32).memory_format(at::MemoryFormat::ChannelsLast));
+  const std::size_t zero_size = static_cast<std::size_t>(std::max(l0_row, l1_row) + W3 + 64);
+  if (zeros_.size() < zero_size) zeros_.assign(zero_size, 0.0f);
+
+  // Bands of output rows: one per thread and image, at least 4 rows each.
+  const int64_t bands = std::max<int64_t>(1, std::min<int64_t>(at::get_num_threads(), H3 / 4));
+  const int64_t tasks = B * bands;
+  if (static_cast<int64_t>(scratch_.size()) < tasks) scratch_.resize(static_cast<std::size_t>(tasks));
+  for (int64_t t = 0; t < tasks; ++t) {
+    auto& s = scratch_[static_cast<std::size_t>(t)];
+    // value-initialised: the slack lanes are computed on (and discarded), never on garbage
+    const auto fit = [](std::vector<float>& v, int64_t size) {
+      if (static_cast<int64_t>(v.size()) != size) v.assign(static_cast<std::size_t>(size), 0.0f);
+    };
+    fit(s.in, 4 * in_row);
+    fit(s.l0, 4 * l0_row);
+    fit(s.l1, 4 * l1_row);
+    fit(s.l2, 4 * l1_row);
+    fit(s.avg, W3 + kLanes);
+  }
+
+  const float* img_all = x.data_ptr<float>();
+  float* out_all = out_.data_ptr<float>();
+  const float* zeros = zeros_.data();
+  at::parallel_for(0, tasks, 1, [&](int64_t t0, int64_t t1) {
+    for (int64_t t = t0; t < t1; ++t) {
+      const int64_t b = t / bands, band = t % bands;
+      const int64_t r0 = band * H3 / bands, r1 = (band + 1) * H3 / bands;
+      const float* img = img_all + b * H * W;
+      float* out = out_all + b * H3 * W3 * 24;
+      auto& s = scratch_[static_cast<std::size_t>(t)];
+      // Row r of a map with `rows` rows in its ring; rows outside the map read as zeros.
+      const auto rowOf = [&](const std::vector<float>& ring, int64_t row_size, int64_t r,
+                             int64_t rows) -> const float* {
+        return r < 0 || r >= rows ? zeros : ring.data() + (r & 3) * row_size;
+      };
+      const auto slot = [](std::vector<float>& ring, int64_t row_size, int64_t r) {
+        return ring.data() + (r & 3) * row_size;
+      };
+      // Next row to compute per map; the band starts a few rows early (its receptive field).
+      int64_t next2 = std::max<int64_t>(0, 2 * r0 - 1);
+      int64_t next1 = std::max<int64_t>(0, next2 - 1);
+      int64_t next0 = std::max<int64_t>(0, 2 * next1 - 1);
+      int64_t next_in = std::max<int64_t>(0, next0 - 1);
+      const auto needIn = [&](int64_t r) {
+        for (r = std::min(r, H - 1); next_in <= r; ++next_in)
+          deinterleaveRow(img + next_in * W, W, half0, slot(s.in, in_row, next_in));
+      };
+      const auto need0 = [&](int64_t r) {
+        for (r = std::min(r, H - 1); next0 <= r; ++next0) {
+          needIn(next0 + 1);
+          stemLayer0(rowOf(s.in, in_row, next0 - 1, H), rowOf(s.in, in_row, next0, H),
+                     rowOf(s.in, in_row, next0 + 1, H), cs0, half0, n0, w_[0].data(), b_[0].data(),
+                     slot(s.l0, l0_row, next0));
+        }
+      };
+      const auto need1 = [&](int64_t r) {
+        for (r = std::min(r, H1 - 1); next1 <= r; ++next1) {
+          const int64_t c = 2 * next1;
+          need0(c + 1);
+          stemLayer1(rowOf(s.l0, l0_row, c - 1, H), rowOf(s.l0, l0_row, c, H), rowOf(s.l0, l0_row, c + 1, H), cs0,
+                     half0, n0, w_[1].data(), b_[1].data(), slot(s.l1, l1_row, next1), cs1, half1);
+        }
+      };
+      const auto need2 = [&](int64_t r) {
+        for (r = std::min(r, H1 - 1); next2 <= r; ++next2) {
+          need1(next2 + 1);
+          stemLayer2(rowOf(s.l1, l1_row, next2 - 1, H1), rowOf(s.l1, l1_row, next2, H1),
+                     rowOf(s.l1, l1_row, next2 + 1, H1), cs1, half1, n1, w_[2].data(), b_[2].data(),
+                     slot(s.l2, l1_row, next2));
+        }
+      };
+      for (int64_t r = r0; r < r1; ++r) {
+        need2(2 * r + 1);
+        poolRow(img + 4 * r * W, W, W, s.avg.data());
+        stemLayer3(rowOf(s.l2, l1_row, 2 * r - 1, H1), rowOf(s.l2, l1_row, 2 * r, H1),
+                   rowOf(s.l2, l1_row, 2 * r + 1, H1), cs1, half1, n1, w_[3].data(), b_[3].data(), s.avg.data(),
+                   skip_w_.data(), skip_b_.data(), out + r * W3 * 24);
+      }
+    }
+  });
+  return out_;
+}
+
+}  // namespace dlvins::dnn
