@@ -51,8 +51,9 @@ ImageRegion wholeIfEmpty(const ImageRegion& r, int64_t h, int64_t w) {
 const AlikedConfig& alikedConfig(const std::string& name) {
   for (const auto& c : configs())
     if (c.name == name) return c;
-  throw InputError(fmt::format("unknown ALIKED model '{}' (known: aliked-t16, aliked-n16, aliked-n16rot, aliked-n32)", name),
-                   {"", 0, "model"});
+  throw InputError(
+      fmt::format("unknown ALIKED model '{}' (known: aliked-t16, aliked-n16, aliked-n16rot, aliked-n32)", name),
+      {"", 0, "model"});
 }
 
 std::vector<std::string> alikedModelNames() {
@@ -150,6 +151,29 @@ Aliked::Aliked(const std::string& model_name, const StateDict& dict, const std::
   agg_w_ = r.get("desc_head.agg_weights", {c.M, c.dim, c.dim}).reshape({c.M * c.dim, c.dim});
 }
 
+void Aliked::to(const torch::Device& device) {
+  for (auto* c : {&b1c1_, &b1c2_, &b2c1_, &b2c2_, &b2down_, &b3down_, &b4down_, &agg1_, &agg2_, &agg3_, &agg4_,
+                  &score1_, &score2_, &score3_})
+    c->to(device);
+  for (auto* d : {&b3c1_, &b3c2_, &b4c1_, &b4c2_}) d->to(device);
+  for (auto& c : score0_parts_) c.to(device);
+}
+
+AlikedDense Aliked::onCpu(const AlikedDense& dense, bool features) {
+  AlikedDense d = dense;
+  const auto cpu = [](const torch::Tensor& t) { return t.defined() ? t.to(torch::kCPU) : t; };
+  d.score = cpu(dense.score);
+  if (features) {
+    d.x1 = cpu(dense.x1);
+    d.x2 = cpu(dense.x2);
+    d.x3 = cpu(dense.x3);
+    d.x4 = cpu(dense.x4);
+  } else {
+    d.x1 = d.x2 = d.x3 = d.x4 = torch::Tensor();
+  }
+  return d;
+}
+
 AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const {
   if (batch.dim() != 4 || batch.size(1) != 3 || batch.size(2) % kGridMultiple != 0 ||
       batch.size(3) % kGridMultiple != 0)
@@ -190,8 +214,8 @@ AlikedDense Aliked::encode(const torch::Tensor& batch, StageTimes* times) const 
   // bilinear upsampling, so it runs at each scale's own resolution on 8 channels.
   auto s = applyConv(d.x1, score0_parts_[0]);
   clock.mark("score0 x1");
-  addUpsampled(s, {applyConv(d.x2, score0_parts_[1]), applyConv(d.x3, score0_parts_[2]),
-                   applyConv(d.x4, score0_parts_[3])});
+  addUpsampled(
+      s, {applyConv(d.x2, score0_parts_[1]), applyConv(d.x3, score0_parts_[2]), applyConv(d.x4, score0_parts_[3])});
   clock.mark("score0 up+add");
   d.score = smallConvStack(s, {&score1_, &score2_, &score3_});  // = scoreHeadTail(s), planar loops
   clock.mark("score tail");
@@ -226,8 +250,8 @@ torch::Tensor Aliked::pixelFeatures(const AlikedDense& d, int64_t b, const torch
                                     const ImageRegion& region_in) const {
   const auto region = wholeIfEmpty(region_in, d.height, d.width);
   const auto x = xy.select(1, 0), y = xy.select(1, 1);
-  const auto inside = (x >= region.x0) & (x < region.x0 + region.width) & (y >= region.y0) &
-                      (y < region.y0 + region.height);
+  const auto inside =
+      (x >= region.x0) & (x < region.x0 + region.width) & (y >= region.y0) & (y < region.y0 + region.height);
   auto f = normalizeRows(pyramidFeatures(d.x1[b], {d.x2[b], d.x3[b], d.x4[b]}, xy));
   return f * inside.unsqueeze(1).to(f.scalar_type());
 }
@@ -300,7 +324,7 @@ torch::Tensor Aliked::sddh(const torch::Tensor& patches, const torch::Tensor& kp
   const int64_t n = kpts_rel.size(0), m = cfg_.M, c = cfg_.dim;
   auto off = at::addmm(off0_b_, patches, off0_w_.t());
   off = at::addmm(off1_b_, at::selu(off), off1_w_.t()).clamp_(-max_offset, max_offset);  // [N, 2M]
-  const auto offset = at::stack({off.narrow(1, 0, m), off.narrow(1, m, m)}, 2);           // [N, M, 2]
+  const auto offset = at::stack({off.narrow(1, 0, m), off.narrow(1, m, m)}, 2);          // [N, M, 2]
   const auto pos = kpts_rel.unsqueeze(1) + offset;
   const auto feats = features_at(pos.reshape({n * m, 2}));  // [N*M, C]
   const auto s = at::selu(at::mm(feats, sf_w_.t()));
@@ -339,8 +363,7 @@ torch::Tensor Aliked::describeDense(const torch::Tensor& fmap, const torch::Tens
   const auto ci = keypoints.to(torch::kLong);
   std::vector<torch::Tensor> patch_list;
   const auto acc = ci.accessor<int64_t, 2>();
-  for (int64_t i = 0; i < n; ++i)
-    patch_list.push_back(padded.narrow(1, acc[i][1], k).narrow(2, acc[i][0], k));
+  for (int64_t i = 0; i < n; ++i) patch_list.push_back(padded.narrow(1, acc[i][1], k).narrow(2, acc[i][0], k));
   const auto patch = at::stack(patch_list, 0);  // [N, C, K, K]
   auto off = at::conv2d(patch, off0_conv_w_, off0_b_);
   off = at::conv2d(at::selu(off), off1_w_.view({2 * m, 2 * m, 1, 1}), off1_b_);
@@ -357,8 +380,8 @@ torch::Tensor Aliked::describeDense(const torch::Tensor& fmap, const torch::Tens
 }
 
 std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int64_t b, const DkdOptions& dkd,
-                                                       const ImageRegion& region_in,
-                                                       const torch::Tensor& allowed, StageTimes* times) const {
+                                                       const ImageRegion& region_in, const torch::Tensor& allowed,
+                                                       StageTimes* times) const {
   StageClock clock(times);
   const auto region = wholeIfEmpty(region_in, d.height, d.width);
   const int64_t h = region.height, w = region.width, r = dkd.radius;
@@ -372,8 +395,7 @@ std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int
     nms.narrow(2, std::max<int64_t>(h - r, 0), std::min(r, h)).zero_();
     nms.narrow(3, std::max<int64_t>(w - r, 0), std::min(r, w)).zero_();
   }
-  if (allowed.defined())
-    nms.mul_(allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(nms.scalar_type()));
+  if (allowed.defined()) nms.mul_(allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(nms.scalar_type()));
   const auto flat = nms.view({h * w});
   const auto sflat = s.view({h * w});
   torch::Tensor idx;
@@ -417,7 +439,8 @@ std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int
 
 std::vector<NetFeatures> Aliked::forward(const torch::Tensor& batch, const AlikedRunOptions& options) const {
   c10::InferenceMode guard;
-  const auto dense = encode(batch);
+  auto dense = encode(batch);
+  if (!batch.device().is_cpu()) dense = onCpu(dense, options.descriptors);
   std::vector<NetFeatures> out(static_cast<std::size_t>(batch.size(0)));
   for (int64_t b = 0; b < batch.size(0); ++b) {
     const ImageRegion region =

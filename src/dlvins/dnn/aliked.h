@@ -20,8 +20,8 @@
 
 #include <filesystem>
 #include <functional>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <torch/types.h>
@@ -50,19 +50,19 @@ std::vector<TensorSpec> alikedTensorSpecs(const AlikedConfig& cfg);
 
 /// DKD (official soft_detect.py) parameters, with the official ALIKED defaults.
 struct DkdOptions {
-  int radius = 2;          ///< NMS / soft-argmax window (2r+1)^2; also the removed border
-  int top_k = -1;          ///< > 0: the top_k strongest NMS maxima; <= 0: threshold mode
-  float scores_th = 0.2f;  ///< threshold mode: maxima above it (if none: above the map's mean)
-  int n_limit = 5000;      ///< threshold mode: at most this many (the strongest)
+  int radius = 2;            ///< NMS / soft-argmax window (2r+1)^2; also the removed border
+  int top_k = -1;            ///< > 0: the top_k strongest NMS maxima; <= 0: threshold mode
+  float scores_th = 0.2f;    ///< threshold mode: maxima above it (if none: above the map's mean)
+  int n_limit = 5000;        ///< threshold mode: at most this many (the strongest)
   float temperature = 0.1f;  ///< soft-argmax temperature (official "tuned temperature")
 };
 
 /// Everything a forward pass needs beyond the batch.
 struct AlikedRunOptions {
   DkdOptions dkd;
-  bool descriptors = true;            ///< false skips SDDH
-  std::vector<ImageRegion> regions;   ///< per image (empty = whole tensors)
-  torch::Tensor allowed;              ///< optional [B, H, W] bool: detect only where true
+  bool descriptors = true;           ///< false skips SDDH
+  std::vector<ImageRegion> regions;  ///< per image (empty = whole tensors)
+  torch::Tensor allowed;             ///< optional [B, H, W] bool: detect only where true
 };
 
 /// Per-scale outputs of the encoder for a batch, from which features are read on demand.
@@ -90,7 +90,14 @@ class Aliked {
   /// Keypoints (+ descriptors) of a pre-processed batch [B, 3, H, W] (float, RGB in [0, 1]).
   std::vector<NetFeatures> forward(const torch::Tensor& batch, const AlikedRunOptions& options = {}) const;
 
+  /// Moves the encoder's weights to `device` (CUDA: ATen kernels there). Keypoint selection and
+  /// descriptors always run on the CPU: `forward` moves the dense outputs there (`onCpu`).
+  void to(const torch::Device& device);
+  /// `dense` with its score map (and with `features`, the per-scale maps) on the CPU.
+  static AlikedDense onCpu(const AlikedDense& dense, bool features);
+
   // Stages, public for tests and for RaCo (which describes its own keypoints with them).
+  /// The dense outputs, on the batch's device.
   AlikedDense encode(const torch::Tensor& batch, StageTimes* times = nullptr) const;
   /// DKD on image `b` of the score map: keypoints [N, 2] (tensor frame) and scores [N], best first.
   std::pair<torch::Tensor, torch::Tensor> detect(const AlikedDense& dense, int64_t b, const DkdOptions& dkd,
@@ -126,11 +133,11 @@ class Aliked {
   DeformUnit b3c1_, b3c2_, b4c1_, b4c2_;
   ConvUnit b3down_, b4down_;
   ConvUnit agg1_, agg2_, agg3_, agg4_;
-  torch::Tensor score0_;  ///< [8, dim] first score-head layer
+  torch::Tensor score0_;                ///< [8, dim] first score-head layer
   std::vector<ConvUnit> score0_parts_;  ///< its 4 column blocks as 1x1 convs [8, dim/4, 1, 1]
   ConvUnit score1_, score2_, score3_;
   // SDDH
-  torch::Tensor off0_w_;  ///< [2M, K*K*dim] with columns in (row, col, channel) order
+  torch::Tensor off0_w_;                    ///< [2M, K*K*dim] with columns in (row, col, channel) order
   torch::Tensor off0_b_, off1_w_, off1_b_;  ///< [2M], [2M, 2M], [2M]
   torch::Tensor off0_conv_w_;               ///< original [2M, dim, K, K] (dense path)
   torch::Tensor sf_w_;                      ///< [dim, dim]

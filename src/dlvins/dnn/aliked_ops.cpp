@@ -1,6 +1,7 @@
 #include "dlvins/dnn/aliked_ops.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
@@ -31,6 +32,19 @@ void StageClock::mark(const char* name) {
   last_ns_ = t;
 }
 
+namespace {
+std::atomic<bool> g_portable{false};
+}  // namespace
+
+void setPortableKernels(bool on) { g_portable = on; }
+bool portableKernels() { return g_portable; }
+bool fastKernels(const torch::Tensor& x) { return x.device().is_cpu() && !g_portable; }
+
+void ConvUnit::to(const torch::Device& device) {
+  if (weight.defined()) weight = weight.to(device);  // undefined: a head the checkpoint lacks
+  if (bias.defined()) bias = bias.to(device);
+}
+
 torch::Tensor TensorReader::get(const std::string& key, const std::vector<int64_t>& shape) const {
   return requireTensor(dict_, prefix_ + key, shape, file_).to(torch::kFloat32).contiguous();
 }
@@ -56,6 +70,7 @@ ConvUnit TensorReader::conv(const std::string& conv_key, int64_t o, int64_t i, i
 }
 
 torch::Tensor applyConv(const torch::Tensor& x, const ConvUnit& c) {
+  if (!fastKernels(x)) return at::conv2d(x, c.weight, c.bias, 1, c.padding);
   return at::mkldnn_convolution(x.contiguous(at::MemoryFormat::ChannelsLast), c.weight, c.bias, {c.padding, c.padding},
                                 {1, 1}, {1, 1}, 1);
 }
@@ -142,13 +157,19 @@ void DeformUnit::prepare() {
   weight_cols = main.weight.permute({2, 3, 1, 0}).reshape({9 * C, O}).contiguous();  // (tap, c) x O
 }
 
+void DeformUnit::to(const torch::Device& device) {
+  offset.to(device);
+  main.to(device);
+  if (weight_cols.defined()) weight_cols = weight_cols.to(device);
+}
+
 torch::Tensor DeformUnit::forward(const torch::Tensor& x, StageTimes* times) const {
   StageClock clock(times);
   const double max_offset = static_cast<double>(std::max(x.size(2), x.size(3))) / 4.0;
   const auto off = applyConv(x, offset).clamp_(-max_offset, max_offset);
   clock.mark("  dcn offset conv");
-  auto y = deformConv3x3ChannelsLast(x, off, weight_cols, main.bias, times);
-  return y;
+  if (!fastKernels(x)) return deformConv3x3(x, off, main.weight, main.bias);
+  return deformConv3x3ChannelsLast(x, off, weight_cols, main.bias, times);
 }
 
 namespace {
@@ -227,6 +248,10 @@ DLVINS_VECTOR_CLONES void addUpsampledRow(float* row, int64_t width, int64_t cha
 
 void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) {
   const int64_t B = acc.size(0), C = acc.size(1), H = acc.size(2), W = acc.size(3);
+  if (!fastKernels(acc)) {
+    for (const auto& l : levels) acc.add_(at::upsample_bilinear2d(l, {H, W}, true));
+    return;
+  }
   TORCH_CHECK(acc.scalar_type() == torch::kFloat32 && acc.is_contiguous(at::MemoryFormat::ChannelsLast),
               "addUpsampled: channels-last float accumulator expected");
   struct Level {
@@ -295,7 +320,7 @@ DLVINS_VECTOR_CLONES void seluSpan(float* p, int64_t n) {
 }  // namespace
 
 torch::Tensor& seluInPlaceFast(torch::Tensor& x) {
-  const bool dense = x.scalar_type() == torch::kFloat32 && x.device().is_cpu() &&
+  const bool dense = x.scalar_type() == torch::kFloat32 && fastKernels(x) &&
                      (x.is_contiguous() || x.is_contiguous(at::MemoryFormat::ChannelsLast));
   if (!dense) return at::selu_(x);
   float* p = x.data_ptr<float>();
@@ -370,10 +395,18 @@ DLVINS_VECTOR_CLONES void conv3x3Row1(const float* in, int64_t cin, int64_t plan
 }  // namespace
 
 torch::Tensor smallConvStack(const torch::Tensor& x_in, const std::vector<const ConvUnit*>& convs) {
+  TORCH_CHECK(!convs.empty(), "smallConvStack: no convolution");
+  if (!fastKernels(x_in)) {
+    torch::Tensor y = at::selu(x_in);
+    for (std::size_t l = 0; l < convs.size(); ++l) {
+      y = applyConv(y, *convs[l]);
+      y = l + 1 == convs.size() ? at::sigmoid(y) : at::selu(y);
+    }
+    return y;
+  }
   const auto x = x_in.to(torch::kFloat32).contiguous(at::MemoryFormat::ChannelsLast);
   const int64_t B = x.size(0), C = x.size(1), H = x.size(2), W = x.size(3);
   const int64_t wp = W + 2, plane = (H + 2) * wp, slack = 32;  // slack: the last block reads past a row
-  TORCH_CHECK(!convs.empty(), "smallConvStack: no convolution");
   // Zero-bordered planar buffer for c channels (interior written by the caller).
   const auto padded = [&](int64_t c) {
     auto t = torch::empty({c * plane + slack});
@@ -477,6 +510,7 @@ void nmsPlane(const float* s, float* res, int64_t h, int64_t w, int64_t radius, 
 }  // namespace
 
 torch::Tensor simpleNms(const torch::Tensor& scores_in, int radius) {
+  TORCH_CHECK(scores_in.device().is_cpu(), "simpleNms: a CPU score map expected");
   const auto scores = scores_in.to(torch::kFloat32).contiguous();
   const int64_t h = scores.size(-2), w = scores.size(-1), planes = scores.numel() / std::max<int64_t>(h * w, 1);
   auto result = torch::empty_like(scores);

@@ -61,7 +61,18 @@ struct ConvUnit {
   torch::Tensor weight;  ///< [O, I, k, k]
   torch::Tensor bias;    ///< [O] (zeros when the layer has none)
   int64_t padding = 0;
+  void to(const torch::Device& device);
 };
+
+/// The encoders' kernels on a CPU tensor: oneDNN on channels-last data and our vector loops. On
+/// any other device (CUDA), or on the CPU with `setPortableKernels(true)` (for tests: the path a
+/// GPU takes, checked on a CPU), plain ATen ops (at::conv2d, grid_sample, upsample_bilinear2d, ...).
+/// Keypoint selection and descriptor sampling always run on the CPU (the networks move their
+/// dense outputs there first).
+void setPortableKernels(bool on);
+bool portableKernels();
+/// Whether `x` takes the CPU fast kernels: on the CPU and not portableKernels().
+bool fastKernels(const torch::Tensor& x);
 
 /// Reads checkpoint tensors, each checked by name and shape (InputError naming the key).
 class TensorReader {
@@ -98,6 +109,7 @@ struct DeformUnit {
   ConvUnit main;              ///< [O, C, 3, 3] + folded BN
   torch::Tensor weight_cols;  ///< main.weight as [(tap, c), O] for the channels-last path
   void prepare();
+  void to(const torch::Device& device);
   torch::Tensor forward(const torch::Tensor& x, StageTimes* times = nullptr) const;
 };
 

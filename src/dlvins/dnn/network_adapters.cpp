@@ -15,12 +15,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void requireCpu(const torch::Device& device, const std::string& network) {
-  if (!device.is_cpu())
-    throw InputError(fmt::format("{} runs on the CPU only (extractor.device={})", network, device.str()),
-                     {"", 0, "extractor.device"});
-}
-
 class SuperPointNetwork final : public KeypointNetwork {
  public:
   explicit SuperPointNetwork(const fs::path& file) : file_(file), weights_(loadCheckpoint(file)) {
@@ -65,9 +59,10 @@ class AlikedNetwork final : public KeypointNetwork {
             OfficialPreprocess::ReplicatePadCentered};
   }
   int descriptorDim() const override { return static_cast<int>(net_.descriptorDim()); }
-  void to(const torch::Device& device) override { requireCpu(device, "ALIKED"); }
+  void to(const torch::Device& device) override { net_.to(device); }
   std::vector<Detections> detect(const torch::Tensor& batch, bool with_descriptors) override {
     dense_ = net_.encode(batch);
+    if (!batch.device().is_cpu()) dense_ = Aliked::onCpu(dense_, with_descriptors);
     std::vector<Detections> out(static_cast<size_t>(batch.size(0)));
     for (int64_t b = 0; b < batch.size(0); ++b) {
       auto [kp, sc] = net_.detect(dense_, b, DkdOptions{}, ImageRegion{}, torch::Tensor());
@@ -95,13 +90,17 @@ class RacoNetwork final : public KeypointNetwork {
     return {Raco::kInputChannels, Raco::kGridMultiple, Raco::kGridMultiple, OfficialPreprocess::ReplicatePadCentered};
   }
   int descriptorDim() const override { return describer_ ? static_cast<int>(describer_->descriptorDim()) : 0; }
-  void to(const torch::Device& device) override { requireCpu(device, "RaCo"); }
+  void to(const torch::Device& device) override {
+    net_.to(device);
+    if (describer_) describer_->to(device);
+  }
   std::vector<Detections> detect(const torch::Tensor& batch, bool with_descriptors) override {
     RacoRunOptions o;
     o.max_keypoints = kRacoCandidates;
     o.descriptors = false;  // described on demand at the kept keypoints
     const auto f = net_.forward(batch, o);
     dense_ = (with_descriptors && describer_) ? describer_->encode(batch) : AlikedDense();
+    if (dense_.score.defined() && !batch.device().is_cpu()) dense_ = Aliked::onCpu(dense_, true);
     std::vector<Detections> out(f.size());
     for (size_t b = 0; b < f.size(); ++b) out[b] = {f[b].keypoints, f[b].scores, f[b].covariances};
     return out;

@@ -123,6 +123,19 @@ Raco::Raco(const StateDict& dict, const std::filesystem::path& file, bool ranker
   cov4_ = r.conv("covariance_estimator_head.6", 3, 32, 1, true, "", 0);
 }
 
+void Raco::to(const torch::Device& device) {
+  const auto res_to = [&](ResUnit& u) {
+    u.c1.to(device);
+    u.c2.to(device);
+    u.match.to(device);
+  };
+  for (auto* c : {&b1c1_, &b1c2_, &agg1_, &agg2_, &agg3_, &agg4_, &score1_, &score2_, &score3_, &ranker_out_})
+    c->to(device);
+  for (auto* u : {&b2_, &b3_, &b4_}) res_to(*u);
+  for (auto& u : ranker_) res_to(u);
+  for (auto& t : score0_parts_) t = t.to(device);
+}
+
 torch::Tensor Raco::res(const ResUnit& u, const torch::Tensor& x) {
   auto out = applyConv(at::selu(applyConv(x, u.c1)), u.c2);
   return at::selu(out.add_(applyConv(x, u.match)));
@@ -135,8 +148,8 @@ Raco::Dense Raco::encode(const torch::Tensor& batch) const {
                                  fmt::join(batch.sizes().vec(), "x")),
                      {"", 0, "input"});
   Dense d;
-  const auto mean = torch::tensor({0.485f, 0.456f, 0.406f}).view({1, 3, 1, 1});
-  const auto stdev = torch::tensor({0.229f, 0.224f, 0.225f}).view({1, 3, 1, 1});
+  const auto mean = torch::tensor({0.485f, 0.456f, 0.406f}).view({1, 3, 1, 1}).to(batch.device());
+  const auto stdev = torch::tensor({0.229f, 0.224f, 0.225f}).view({1, 3, 1, 1}).to(batch.device());
   // ImageNet normalisation (official); channels-last for oneDNN's convolutions.
   d.image = ((batch.to(torch::kFloat32) - mean) / stdev).contiguous(at::MemoryFormat::ChannelsLast);
   const auto x1 = at::selu(applyConv(at::selu(applyConv(d.image, b1c1_)), b1c2_));
@@ -171,7 +184,8 @@ torch::Tensor Raco::denseCholeskyMaps(const Dense& d) const {
   auto x = at::cat({d.x1, at::upsample_bilinear2d(d.x2, size, true), at::upsample_bilinear2d(d.x3, size, true),
                     at::upsample_bilinear2d(d.x4, size, true)},
                    1);
-  for (const auto* c : {&cov1_, &cov2_, &cov3_}) x = at::leaky_relu(applyConv(at::reflection_pad2d(x, {1, 1, 1, 1}), *c), 0.01);
+  for (const auto* c : {&cov1_, &cov2_, &cov3_})
+    x = at::leaky_relu(applyConv(at::reflection_pad2d(x, {1, 1, 1, 1}), *c), 0.01);
   return applyConv(x, cov4_);
 }
 
@@ -225,13 +239,21 @@ std::vector<RacoFeatures> Raco::forward(const torch::Tensor& batch, const RacoRu
   if (o.ranker && ranker_.empty()) throw InputError("RaCo was built without its ranker head", {"", 0, "ranker"});
   if (o.descriptors && describer == nullptr)
     throw InputError("RaCo descriptors need an ALIKED describer", {"", 0, "descriptors"});
-  const auto d = encode(batch);
-  const auto ranker_map = o.ranker ? rankerMap(d) : torch::Tensor();
-  const auto aliked = (o.descriptors && describer) ? describer->encode(batch) : AlikedDense();
+  auto d = encode(batch);
+  auto ranker_map = o.ranker ? rankerMap(d) : torch::Tensor();
+  auto aliked = (o.descriptors && describer) ? describer->encode(batch) : AlikedDense();
+  if (!batch.device().is_cpu()) {  // selection, covariances and descriptors on the CPU
+    d.logits = d.logits.to(torch::kCPU);
+    for (auto* t : {&d.x1, &d.x2, &d.x3, &d.x4}) *t = o.covariances ? t->to(torch::kCPU) : torch::Tensor();
+    d.image = torch::Tensor();
+    if (ranker_map.defined()) ranker_map = ranker_map.to(torch::kCPU);
+    if (o.descriptors && describer) aliked = Aliked::onCpu(aliked, true);
+  }
   const int64_t H = batch.size(2), W = batch.size(3), k = o.nms_size, r = k / 2;
   std::vector<RacoFeatures> out(static_cast<std::size_t>(batch.size(0)));
   for (int64_t b = 0; b < batch.size(0); ++b) {
-    const auto region = wholeIfEmpty(o.regions.empty() ? ImageRegion{} : o.regions.at(static_cast<std::size_t>(b)), H, W);
+    const auto region =
+        wholeIfEmpty(o.regions.empty() ? ImageRegion{} : o.regions.at(static_cast<std::size_t>(b)), H, W);
     const int64_t h = region.height, w = region.width;
     const auto logits = d.logits[b][0].narrow(0, region.y0, h).narrow(1, region.x0, w).contiguous();
     const auto probs = at::softmax(logits.reshape({-1}), 0).view({1, 1, h, w});
@@ -253,11 +275,14 @@ std::vector<RacoFeatures> Raco::forward(const torch::Tensor& batch, const RacoRu
     const auto ix = at::remainder(idx, w), iy = at::div(idx, w, "trunc");
     // Soft-argmax of the raw logits over the k x k patch (zero padded, as nn.Unfold), temperature T.
     const auto g = at::arange(-r, r + 1, torch::kLong);
-    const auto gy = g.view({k, 1}).expand({k, k}).reshape({1, k * k}), gx = g.view({1, k}).expand({k, k}).reshape({1, k * k});
+    const auto gy = g.view({k, 1}).expand({k, k}).reshape({1, k * k}),
+               gx = g.view({1, k}).expand({k, k}).reshape({1, k * k});
     const auto py = iy.unsqueeze(1) + gy, px = ix.unsqueeze(1) + gx;
     const auto inside = ((px >= 0) & (px < w) & (py >= 0) & (py < h)).to(torch::kFloat32);
-    const auto patch = logits.view({-1}).index_select(0, (py.clamp(0, h - 1) * w + px.clamp(0, w - 1)).reshape({-1}))
-                           .view({n, k * k}) * inside;
+    const auto patch = logits.view({-1})
+                           .index_select(0, (py.clamp(0, h - 1) * w + px.clamp(0, w - 1)).reshape({-1}))
+                           .view({n, k * k}) *
+                       inside;
     const auto p = at::softmax(patch / o.subpixel_temp, 1);
     const auto grid = at::stack({gx.reshape({-1}), gy.reshape({-1})}, 1).to(torch::kFloat32);
     auto kp = at::stack({ix, iy}, 1).to(torch::kFloat32) + at::mm(p, grid);

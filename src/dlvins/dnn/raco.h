@@ -35,10 +35,10 @@ struct RacoRunOptions {
   float subpixel_temp = 0.5f;      ///< official subpixel_temp
   float detection_threshold = -1;  ///< > 0: drop keypoints with a lower probability
   bool covariances = true;
-  bool ranker = false;             ///< rank by the ranker head (needs its weights; costly)
-  bool descriptors = true;         ///< ALIKED SDDH descriptors (needs the describer)
+  bool ranker = false;      ///< rank by the ranker head (needs its weights; costly)
+  bool descriptors = true;  ///< ALIKED SDDH descriptors (needs the describer)
   std::vector<ImageRegion> regions;
-  torch::Tensor allowed;           ///< optional [B, H, W] bool
+  torch::Tensor allowed;  ///< optional [B, H, W] bool
 };
 
 struct RacoFeatures : NetFeatures {
@@ -60,12 +60,17 @@ class Raco {
   std::vector<RacoFeatures> forward(const torch::Tensor& batch, const RacoRunOptions& options,
                                     const Aliked* describer = nullptr) const;
 
+  /// Moves the encoder's and the ranker's weights to `device`; selection and the covariance head
+  /// run on the CPU (`forward` moves the dense outputs there).
+  void to(const torch::Device& device);
+
   struct Dense {
     torch::Tensor logits;  ///< [B, 1, H, W] raw score map
     torch::Tensor x1;      ///< [B, 32, H, W]
     torch::Tensor x2, x3, x4;
-    torch::Tensor image;   ///< normalised input (for the ranker)
+    torch::Tensor image;  ///< normalised input (for the ranker)
   };
+  /// On the batch's device.
   Dense encode(const torch::Tensor& batch) const;
   /// Covariances [N, 2, 2] at `keypoints` [N, 2] (tensor frame) of image `b`, via the local windows.
   torch::Tensor covariances(const Dense& dense, int64_t b, const torch::Tensor& keypoints,

@@ -159,13 +159,15 @@ TEST(AlikedOps, DeformableConvWithZeroOrIntegerOffsetsIsAShiftedConvolution) {
   auto off = torch::zeros({2, 9, 2, 9, 11});
   off.select(2, 0).fill_(1.0);
   off.select(2, 1).fill_(-2.0);
-  EXPECT_TRUE(at::allclose(deformConv3x3(x, off.view({2, 18, 9, 11}), w, b), at::conv2d(window(1, -2), w, b), 1e-4, 1e-4));
+  EXPECT_TRUE(
+      at::allclose(deformConv3x3(x, off.view({2, 18, 9, 11}), w, b), at::conv2d(window(1, -2), w, b), 1e-4, 1e-4));
   // The channels-last im2col path equals the grid_sample one on random offsets.
   DeformUnit u;
   u.main = {w, b, 1};
   u.prepare();
   const auto rnd = torch::randn({2, 18, 9, 11}) * 3;
-  EXPECT_TRUE(at::allclose(deformConv3x3ChannelsLast(x, rnd, u.weight_cols, b), deformConv3x3(x, rnd, w, b), 1e-4, 1e-4));
+  EXPECT_TRUE(
+      at::allclose(deformConv3x3ChannelsLast(x, rnd, u.weight_cols, b), deformConv3x3(x, rnd, w, b), 1e-4, 1e-4));
   // A half-pixel offset to the right averages the two neighbouring samples (bilinear).
   auto half = torch::zeros({2, 9, 2, 9, 11});
   half.select(2, 1).fill_(0.5);
@@ -188,7 +190,8 @@ TEST(AlikedOps, FastSeluEqualsAtenSelu) {
   torch::manual_seed(12);
   // Wide range (saturation below -87, exact zero, tiny magnitudes), an odd length for the scalar
   // tail, and a channels-last map.
-  auto x = at::cat({torch::randn({10001}) * 4, torch::linspace(-120, 30, 997), torch::tensor({0.f, -1e-8f, 1e-8f, -0.f})});
+  auto x =
+      at::cat({torch::randn({10001}) * 4, torch::linspace(-120, 30, 997), torch::tensor({0.f, -1e-8f, 1e-8f, -0.f})});
   auto y = x.clone();
   seluInPlaceFast(y);
   EXPECT_TRUE(at::allclose(y, at::selu(x), 1e-6, 1e-7));
@@ -238,8 +241,9 @@ TEST(AlikedDkd, SoftArgmaxRefinementFollowsTheDefinitionAndRecoversASubPixelPeak
   auto a = s.accessor<float, 4>();
   for (int y = 0; y < 40; ++y)
     for (int x = 0; x < 48; ++x) {
-      a[0][0][y][x] = static_cast<float>(0.9 * std::exp(-((x - px) * (x - px) + (y - py) * (y - py)) / (2 * sigma * sigma)) +
-                                         0.5 * std::exp(-((x - 35.0) * (x - 35.0) + (y - 30.0) * (y - 30.0)) / 2.0));
+      a[0][0][y][x] =
+          static_cast<float>(0.9 * std::exp(-((x - px) * (x - px) + (y - py) * (y - py)) / (2 * sigma * sigma)) +
+                             0.5 * std::exp(-((x - 35.0) * (x - 35.0) + (y - 30.0) * (y - 30.0)) / 2.0));
     }
   dense.score = s;
   DkdOptions opt;
@@ -303,7 +307,8 @@ TEST_F(RealFrames, FastPathsEqualTheOfficialDenseComputation) {
     ASSERT_EQ(kp.size(0), 300) << name;
     const auto fast = net.describe(dense, 0, kp, region);
     // The official path: SDDH on the unpadded dense map, keypoints in its frame.
-    const auto fmap = net.denseFeatureMap(dense)[0].narrow(1, region.y0, region.height).narrow(2, region.x0, region.width);
+    const auto fmap =
+        net.denseFeatureMap(dense)[0].narrow(1, region.y0, region.height).narrow(2, region.x0, region.width);
     const auto origin = torch::tensor({static_cast<float>(region.x0), static_cast<float>(region.y0)});
     const auto ref = net.describeDense(fmap.contiguous(), kp - origin);
     EXPECT_LT((fast - ref).abs().max().item<float>(), 1e-4) << name;
@@ -320,6 +325,42 @@ TEST_F(RealFrames, FastPathsEqualTheOfficialDenseComputation) {
     const auto lookup = full.index({torch::indexing::Slice(), pix.select(1, 1), inside}).t();
     const auto in = ((pix.select(1, 0) >= region.x0) & (pix.select(1, 0) < region.x0 + region.width)).unsqueeze(1);
     EXPECT_LT((direct - lookup * in).abs().max().item<float>(), 1e-5);
+  }
+}
+
+// The portable kernels (plain ATen ops: what a CUDA device runs) against the CPU fast kernels
+// (oneDNN on channels-last data, our loops), on a real stereo batch: the same dense outputs up to
+// float rounding, the same strongest keypoints and descriptors.
+TEST_F(RealFrames, PortableKernelsEqualTheFastOnes) {
+  c10::InferenceMode guard;
+  const auto& net = realModel("aliked-t16");
+  const auto batch = at::cat({left, right});
+  const auto fast = net.encode(batch);
+  setPortableKernels(true);
+  const auto portable = net.encode(batch);
+  setPortableKernels(false);
+  ASSERT_FALSE(portableKernels());
+  const auto rel = [](const torch::Tensor& a, const torch::Tensor& b) {
+    return (a - b).abs().max().item<double>() / b.abs().max().item<double>();
+  };
+  EXPECT_LT(rel(portable.score, fast.score), 1e-4);
+  EXPECT_LT(rel(portable.x1, fast.x1), 1e-4);
+  EXPECT_LT(rel(portable.x2, fast.x2), 1e-4);
+  EXPECT_LT(rel(portable.x3, fast.x3), 1e-4);
+  EXPECT_LT(rel(portable.x4, fast.x4), 1e-4);
+  DkdOptions dkd;
+  dkd.top_k = 256;
+  for (int64_t b = 0; b < 2; ++b) {
+    const auto [kf, sf] = net.detect(fast, b, dkd, region, {});
+    const auto [kp, sp] = net.detect(Aliked::onCpu(portable, true), b, dkd, region, {});
+    ASSERT_EQ(kf.size(0), 256);
+    ASSERT_EQ(kp.size(0), 256);
+    // The same NMS peaks; soft-argmax (temperature 0.1) moves them by less than 0.1 px.
+    const auto nearest = std::get<0>(at::cdist(kp, kf, 2.0, /*no matmul: exact*/ 2).min(1));
+    EXPECT_LT(nearest.max().item<float>(), 0.1f) << "image " << b;
+    // Descriptors of the portable maps at the fast keypoints equal the fast ones.
+    const auto df = net.describe(fast, b, kf, region), dp = net.describe(portable, b, kf, region);
+    EXPECT_LT((df - dp).abs().max().item<float>(), 1e-3) << "image " << b;
   }
 }
 
@@ -414,8 +455,9 @@ TEST_F(RealFrames, StereoMatchesObeyEpipolarGeometryAndBeatRandomWeights) {
   const auto rnd = random.forward(batch, opt);
   const auto mr = mutualNN(rnd[0].descriptors, rnd[1].descriptors);
   const double share_random = epipolarInlierShare(rnd[0].keypoints, rnd[1].keypoints, mr, region);
-  std::printf("n16 stereo: %zu mutual-NN matches, %.1f%% within 2 px of the epipolar line (random weights: %zu, %.1f%%)\n",
-              m.size(), 100 * share, mr.size(), 100 * share_random);
+  std::printf(
+      "n16 stereo: %zu mutual-NN matches, %.1f%% within 2 px of the epipolar line (random weights: %zu, %.1f%%)\n",
+      m.size(), 100 * share, mr.size(), 100 * share_random);
   EXPECT_GT(m.size(), 300u);
   EXPECT_GT(share, 0.8);
   EXPECT_LT(share_random, 0.5 * share);
@@ -478,8 +520,10 @@ TEST_F(RealFrames, KeypointsRepeatOverTimeAndAcrossTheStereoPair) {
   const auto rnd = torch::rand({r[3].keypoints.size(0), 2}) * torch::tensor({751.f, 479.f}) +
                    torch::tensor({static_cast<float>(region.x0), static_cast<float>(region.y0)});
   const double stereo_chance = stereoRepeatability(r[2].keypoints, rnd, region);
-  std::printf("t16 repeatability within 2 px: resting camera %.2f (other view %.2f); stereo epipolar %.2f (random points %.2f)\n",
-              rep, control, stereo, stereo_chance);
+  std::printf(
+      "t16 repeatability within 2 px: resting camera %.2f (other view %.2f); stereo epipolar %.2f (random points "
+      "%.2f)\n",
+      rep, control, stereo, stereo_chance);
   EXPECT_GT(rep, 0.8);
   EXPECT_LT(control, 0.3);
   EXPECT_GT(stereo, 0.65);

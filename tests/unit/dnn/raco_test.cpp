@@ -66,7 +66,8 @@ torch::Tensor image() {
   static const torch::Tensor t = [] {
     const auto dir = testing::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data";
     if (testing::sharedDir().empty() || !fs::exists(dir)) {
-      const auto y = at::arange(256, torch::kFloat32).view({256, 1}), x = at::arange(320, torch::kFloat32).view({1, 320});
+      const auto y = at::arange(256, torch::kFloat32).view({256, 1}),
+                 x = at::arange(320, torch::kFloat32).view({1, 320});
       return (0.5 + 0.4 * at::sin(x / 7.0) * at::cos(y / 5.0)).expand({1, 3, 256, 320}).contiguous();
     }
     std::vector<fs::path> files;
@@ -150,8 +151,9 @@ TEST(Raco, WindowedCovarianceHeadEqualsTheDenseOfficialHead) {
   const auto img = image().narrow(2, 0, 64).narrow(3, 0, 96).contiguous();
   const auto dense = net.encode(img);
   // Points inside, on the border and in the corners (where reflect padding matters).
-  const auto kp = torch::tensor({10.3f, 20.7f, 0.f, 0.f, 95.f, 63.f, 0.4f, 33.2f, 94.6f, 1.5f, 47.f, 62.8f, 2.2f, 61.1f})
-                      .view({7, 2});
+  const auto kp =
+      torch::tensor({10.3f, 20.7f, 0.f, 0.f, 95.f, 63.f, 0.4f, 33.2f, 94.6f, 1.5f, 47.f, 62.8f, 2.2f, 61.1f})
+          .view({7, 2});
   const auto cov = net.covariances(dense, 0, kp, {});
   // Official: the dense head, softplus on the diagonal factors, bilinear with border padding.
   auto maps = net.denseCholeskyMaps(dense)[0];
@@ -197,6 +199,30 @@ TEST(Raco, DeterministicCappedAndRanked) {
   // An even NMS window is rejected, as officially.
   o.nms_size = 4;
   EXPECT_THROW(net.forward(image(), o), InputError);
+}
+
+// The portable kernels (plain ATen ops: what a CUDA device runs) give RaCo's outputs of the CPU
+// fast kernels: the same keypoints, probabilities and covariances up to float rounding.
+TEST(Raco, PortableKernelsEqualTheFastOnes) {
+  const auto& net = racoNet();
+  RacoRunOptions o;
+  o.descriptors = false;
+  o.max_keypoints = 150;
+  o.ranker = true;
+  const auto fast = net.forward(image(), o);
+  setPortableKernels(true);
+  const auto portable = net.forward(image(), o);
+  setPortableKernels(false);
+  const int64_t n = fast[0].keypoints.size(0);
+  ASSERT_GT(n, 100);
+  ASSERT_EQ(portable[0].keypoints.size(0), n);
+  // The same keypoints (near-equal probabilities may swap places in the order).
+  const auto [dist, j] = at::cdist(portable[0].keypoints, fast[0].keypoints, 2.0, /*exact*/ 2).min(1);
+  EXPECT_LT(dist.max().item<float>(), 1e-2);
+  const auto matched = [&](const torch::Tensor& t) { return t.index_select(0, j); };
+  EXPECT_TRUE(at::allclose(portable[0].scores, matched(fast[0].scores), 1e-3, 1e-7));
+  EXPECT_TRUE(at::allclose(portable[0].covariances, matched(fast[0].covariances), 1e-3, 1e-5));
+  EXPECT_TRUE(at::allclose(portable[0].ranker_scores, matched(fast[0].ranker_scores), 1e-3, 1e-5));
 }
 
 TEST(Raco, AlikedDescribesRacoKeypoints) {
