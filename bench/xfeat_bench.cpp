@@ -68,8 +68,8 @@ int main(int argc, char** argv) {
                   det);
     }
   }
-  // block1 + skip1 alone (XFeatStem; random weights of the official shapes: the time does not
-  // depend on the values) and the instance norm before it.
+  // The stem alone (XFeatStem; random weights of the official shapes: the time does not depend
+  // on the values), and LibTorch's instance norm, which it replaces.
   {
     c10::InferenceMode guard;
     torch::manual_seed(1);
@@ -78,11 +78,12 @@ int main(int argc, char** argv) {
     for (int l = 0; l < 4; ++l)
       b1.emplace_back(torch::randn({ch[l + 1], ch[l], 3, 3}) * 0.3, torch::randn({ch[l + 1]}) * 0.1);
     dlvins::dnn::XFeatStem stem(b1, torch::randn({24, 1, 1, 1}), torch::randn({24}));
-    const auto x = torch::randn({1, 1, 480, 752});
+    const auto x = torch::rand({1, 1, 480, 752});
+    torch::Tensor normalized;
     for (int threads : {1, 2}) {
       at::set_num_threads(threads);
-      for (int i = 0; i < 3; ++i) stem.run(x);
-      const double t_stem = timeMs([&] { stem.run(x); }, reps);
+      for (int i = 0; i < 3; ++i) stem.run(x, normalized);
+      const double t_stem = timeMs([&] { stem.run(x, normalized); }, reps);
       const double t_norm = timeMs(
           [&] {
             const auto mean = x.mean({2, 3}, true);
@@ -90,7 +91,8 @@ int main(int argc, char** argv) {
             const auto y = (x - mean) * (var + 1e-5).rsqrt();
           },
           reps);
-      std::printf("threads %d stem (block1 + skip1) %.2f ms, instance norm %.2f ms\n", threads, t_stem, t_norm);
+      std::printf("threads %d stem (instance norm, block1 + skip1) %.2f ms; LibTorch's instance norm alone %.2f ms\n",
+                  threads, t_stem, t_norm);
     }
   }
   return 0;

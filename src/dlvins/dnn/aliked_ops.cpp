@@ -11,6 +11,7 @@
 #include <cmath>
 
 #include "dlvins/dnn/vector_clones.h"
+#include "dlvins/dnn/vector_math.h"
 
 namespace dlvins::dnn {
 
@@ -286,33 +287,16 @@ namespace {
 
 // SELU of n floats in place, 16 at a time (the tail with scalar std::exp).
 DLVINS_VECTOR_CLONES void seluSpan(float* p, int64_t n) {
-  using V = float __attribute__((vector_size(64)));
-  using I = int32_t __attribute__((vector_size(64)));
   constexpr float kAlpha = 1.6732632423543772848170429916717f, kScale = 1.0507009873554804934193349852946f;
   constexpr int64_t kBlock = 16;
   int64_t i = 0;
   for (; i + kBlock <= n; i += kBlock) {
-    V x;
-    std::memcpy(&x, p + i, sizeof(V));
-    // exp(min(x, 0)) = 2^k exp(r), k = round(x / ln 2), r = x - k ln 2 (ln 2 in two parts).
-    V t = x < 0.f ? x : V{} + 0.f;
-    t = t > -87.f ? t : V{} - 87.f;
-    const I k = __builtin_convertvector(t * 1.44269504088896341f - 0.5f, I);  // truncation of a value <= -0.5
-    const V kf = __builtin_convertvector(k, V);
-    const V r = t - kf * 0.693359375f + kf * 2.12194440e-4f;
-    V e = V{} + 1.9875691500e-4f;
-    e = e * r + 1.3981999507e-3f;
-    e = e * r + 8.3334519073e-3f;
-    e = e * r + 4.1665795894e-2f;
-    e = e * r + 1.6666665459e-1f;
-    e = e * r + 5.0000001201e-1f;
-    e = e * r * r + r + 1.f;
-    const I bits = (k + 127) << 23;
-    V two_k;
-    std::memcpy(&two_k, &bits, sizeof(V));
-    e = e * two_k;
-    const V y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
-    std::memcpy(p + i, &y, sizeof(V));
+    Vf16 x;
+    std::memcpy(&x, p + i, sizeof(Vf16));
+    Vf16 e = x < 0.f ? x : Vf16{} + 0.f;  // exp(min(x, 0))
+    expNonPositive(e);
+    const Vf16 y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
+    std::memcpy(p + i, &y, sizeof(Vf16));
   }
   for (; i < n; ++i) p[i] = p[i] > 0.f ? p[i] * kScale : (std::exp(p[i]) - 1.f) * (kScale * kAlpha);
 }

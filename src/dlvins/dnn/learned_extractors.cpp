@@ -34,12 +34,11 @@ void registerLearnedExtractors() {
                                   const auto file = requireModelFile(variant(o, "xfeat", "xfeat"), o.models_dir);
                                   return std::make_unique<LearnedExtractor>(XFeat::fromFile(file), o);
                                 });
-    frontend::registerExtractor("superpoint",
-                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
-                                  const auto file =
-                                      requireModelFile(variant(o, "superpoint", "superpoint"), o.models_dir);
-                                  return std::make_unique<LearnedExtractor>(makeSuperPointNetwork(file), o);
-                                });
+    frontend::registerExtractor(
+        "superpoint", [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+          const auto file = requireModelFile(variant(o, "superpoint", "superpoint"), o.models_dir);
+          return std::make_unique<LearnedExtractor>(makeSuperPointNetwork(file), o);
+        });
     // Default variant: aliked-n16 (the official / LightGlue default); configs/frontends/aliked_lk.yaml
     // picks aliked-t16, the fastest, for tracking.
     frontend::registerExtractor("aliked",
@@ -49,14 +48,13 @@ void registerLearnedExtractors() {
                                   return std::make_unique<LearnedExtractor>(makeAlikedNetwork(m.name, file), o);
                                 });
     // RaCo's descriptors are ALIKED-n16's (needed only when descriptors are requested).
-    frontend::registerExtractor("raco",
-                                [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
-                                  const auto file = requireModelFile(variant(o, "raco", "raco"), o.models_dir);
-                                  const auto describer = o.descriptors
-                                                             ? requireModelFile(modelInfo("aliked-n16"), o.models_dir)
-                                                             : std::filesystem::path();
-                                  return std::make_unique<LearnedExtractor>(makeRacoNetwork(file, describer), o);
-                                });
+    frontend::registerExtractor(
+        "raco", [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
+          const auto file = requireModelFile(variant(o, "raco", "raco"), o.models_dir);
+          const auto describer =
+              o.descriptors ? requireModelFile(modelInfo("aliked-n16"), o.models_dir) : std::filesystem::path();
+          return std::make_unique<LearnedExtractor>(makeRacoNetwork(file, describer), o);
+        });
   });
 }
 

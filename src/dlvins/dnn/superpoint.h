@@ -113,9 +113,9 @@ class SuperPoint {
   torch::Device device_;
   bool mkldnn_ = false;
   bool bf16_ = false;
-  std::vector<Conv> convs_;          // conv1a .. conv4b, convPa, convPb, convDa, convDb
+  std::vector<Conv> convs_;             // conv1a .. conv4b, convPa, convPb, convDa, convDb
   std::unique_ptr<OneDnnConvNet> net_;  // the fp32 CPU path through oneDNN's API (when built in)
-  std::vector<uint8_t> suppressed_;  // NMS scratch, reused across frames
+  std::vector<uint8_t> suppressed_;     // NMS scratch, reused across frames
 };
 
 /// Dense keypoint scores from detector logits [B, 65, Hc, Wc]: softmax over channels, dustbin dropped,

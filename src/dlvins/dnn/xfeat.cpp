@@ -12,6 +12,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/aliked_ops.h"
 #include "dlvins/dnn/vector_clones.h"
+#include "dlvins/dnn/vector_math.h"
 
 namespace dlvins::dnn {
 namespace {
@@ -73,6 +74,38 @@ torch::Tensor officialGrid(const torch::Tensor& xy, int h, int w) {
 enum class Sampling : int64_t { Bilinear = 0, Nearest = 1, Bicubic = 2 };
 torch::Tensor sample(const torch::Tensor& map, const torch::Tensor& xy, int h, int w, Sampling mode) {
   return torch::grid_sampler(map, officialGrid(xy, h, w), static_cast<int64_t>(mode), 0, false);
+}
+
+/// One row of 8x8 cells: the softmax of each cell's 65 logits (`logits`: wc cells x 65, dustbin
+/// last), the 64 probabilities written to their pixels (channel c of cell j to row c / 8, column
+/// 8j + c % 8 of the 8 heat rows at `heat`, `w` apart). exp(l - max) / sum, as ATen's softmax,
+/// with our vector exp (~1 ulp): probabilities agree with ATen's to float rounding.
+DLVINS_VECTOR_CLONES void cellSoftmaxRow(const float* logits, int64_t wc, float* heat, int64_t w) {
+  for (int64_t j = 0; j < wc; ++j) {
+    const float* l = logits + j * 65;
+    Vf16 e[4];
+    for (int q = 0; q < 4; ++q) std::memcpy(&e[q], l + 16 * q, sizeof(Vf16));
+    Vf16 mv = e[0] > e[1] ? e[0] : e[1];
+    const Vf16 m23 = e[2] > e[3] ? e[2] : e[3];
+    mv = mv > m23 ? mv : m23;
+    float m = l[64];
+    for (int k = 0; k < 16; ++k) m = std::max(m, mv[k]);
+    Vf16 sv{};
+    for (int q = 0; q < 4; ++q) {
+      e[q] -= m;
+      expNonPositive(e[q]);
+      sv += e[q];
+    }
+    float sum = std::exp(l[64] - m);
+    for (int k = 0; k < 16; ++k) sum += sv[k];
+    const float inv = 1.0f / sum;
+    for (int q = 0; q < 4; ++q) {
+      const Vf16 p = e[q] * inv;
+      std::memcpy(heat + (2 * q) * w + 8 * j, &p, 8 * sizeof(float));
+      std::memcpy(heat + (2 * q + 1) * w + 8 * j, reinterpret_cast<const char*>(&p) + 8 * sizeof(float),
+                  8 * sizeof(float));
+    }
+  }
 }
 
 /// flags[x] = row[x] is a peak: above the threshold and not below its window's maximum.
@@ -289,10 +322,13 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
   if (input.dim() != 4 || input.size(2) % 8 || input.size(3) % 8)
     throw InputError("XFeat input must be [B, C, H, W] with H, W multiples of 8", {"", 0, "image"});
   torch::Tensor x = input.size(1) == 1 ? input : input.mean(1, true);
-  // InstanceNorm2d(1): per image, biased variance.
-  const auto mean = x.mean({2, 3}, true);
-  const auto var = x.var({2, 3}, /*unbiased=*/false, true);
-  x = (x - mean) * (var + kNormEps).rsqrt();
+  const bool stem = x.is_cpu() && usesOneDnn() && fused_stem_;  // normalises on its own
+  if (!stem) {
+    // InstanceNorm2d(1): per image, biased variance.
+    const auto mean = x.mean({2, 3}, true);
+    const auto var = x.var({2, 3}, /*unbiased=*/false, true);
+    x = (x - mean) * (var + kNormEps).rsqrt();
+  }
   if (x.is_cpu() && usesOneDnn()) {
     const auto layout = channels_last_ ? OneDnnConvNet::Layout::ChannelsLast : OneDnnConvNet::Layout::Blocked;
     if (!graph_ || graph_layout_ != layout || graph_from_stem_ != fused_stem_) {
@@ -308,10 +344,12 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
         for (const auto& c : block1_) b1.emplace_back(c.weight, c.bias);
         stem_ = std::make_unique<XFeatStem>(b1, skip_.weight, skip_.bias);
       }
-      auto out = graph_->run(stem_->run(x), graph_outputs_);
+      torch::Tensor normalized;
+      const torch::Tensor x1 = stem_->run(x, normalized);
+      auto out = graph_->run(x1, graph_outputs_);
       o.feats = std::move(out[0]);
       o.heatmap = std::move(out[1]);
-      o.logits = std::move(kp_graph_->run(x, {static_cast<int>(kp_head_.size()) - 1})[0]);
+      o.logits = std::move(kp_graph_->run(normalized, {static_cast<int>(kp_head_.size()) - 1})[0]);
     } else {
       auto out = graph_->run(x, graph_outputs_);
       o.feats = std::move(out[0]);
@@ -341,24 +379,19 @@ XFeat::Outputs XFeat::forward(const torch::Tensor& input) {
 
 void XFeat::selectCandidates(const torch::Tensor& logits_b, int h, int w, std::vector<int64_t>& yx) {
   // get_kpts_heatmap + NMS of the official code: a softmax over each cell's 65 logits (dustbin
-  // last; ATen's vectorised kernel, the one the official code runs on CPU), channel c written to
-  // pixel (8i + c/8, 8j + c%8); then the pixels with heat > 0.05 that equal the maximum of their
-  // 5 x 5 window (clipped at the border, as MaxPool2d's -inf padding), in row-major order (as
-  // nonzero()). Every pass (heat, window maxima, peaks) is split by rows over the intra-op
-  // threads; the peaks of each row block are joined in order.
+  // last), channel c written to pixel (8i + c/8, 8j + c%8), in one pass (cellSoftmaxRow); then
+  // the pixels with heat > 0.05 that equal the maximum of their 5 x 5 window (clipped at the
+  // border, as MaxPool2d's -inf padding), in row-major order (as nonzero()). Every pass (heat,
+  // window maxima, peaks) is split by rows over the intra-op threads; the peaks of each row block
+  // are joined in order.
   const int hc = h / 8, wc = w / 8;
   // [Hc, Wc, 65]: no copy when the logits come channels-last (the oneDNN graph's layout).
-  const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous().view({hc * wc, 65});
-  const torch::Tensor prob = at::softmax(cells, 1);
-  const float* pp = prob.data_ptr<float>();
+  const torch::Tensor cells = logits_b.permute({1, 2, 0}).contiguous();
+  const float* lp = cells.data_ptr<float>();
   heat_buffer_.resize(static_cast<size_t>(h) * static_cast<size_t>(w));
   float* heat = heat_buffer_.data();
-  at::parallel_for(0, hc, 8, [&](int64_t i0, int64_t i1) {
-    for (int64_t i = i0; i < i1; ++i)
-      for (int r = 0; r < 8; ++r) {
-        float* row = heat + (8 * i + r) * w;
-        for (int j = 0; j < wc; ++j) std::memcpy(row + 8 * j, pp + (i * wc + j) * 65 + 8 * r, 8 * sizeof(float));
-      }
+  at::parallel_for(0, hc, 4, [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) cellSoftmaxRow(lp + i * wc * 65, wc, heat + 8 * i * w, w);
   });
   const std::size_t n_px = static_cast<std::size_t>(h) * static_cast<std::size_t>(w);
   winmax_buffer_.resize(n_px);
@@ -413,21 +446,24 @@ std::vector<Detections> XFeat::detect(const torch::Tensor& batch, bool with_desc
     const float* sp = scores.data_ptr<float>();
     // A stable sort by descending score (torch.sort(stable=True, descending=True)), then the
     // positive scores. The official code marks the (0, 0) padding rows of its batched tensor with
-    // -1; a genuine peak at (0, 0) gets the same treatment to match it.
-    keys_buf_.resize(static_cast<std::size_t>(n));
-    for (int64_t i = 0; i < n; ++i)
-      keys_buf_[static_cast<std::size_t>(i)] = yx_buf[2 * i] == 0 && yx_buf[2 * i + 1] == 0 ? -1.0f : sp[i];
-    const auto key = [&](int64_t i) { return keys_buf_[static_cast<std::size_t>(i)]; };
-    order_buf_.resize(static_cast<std::size_t>(n));
-    for (int64_t i = 0; i < n; ++i) order_buf_[static_cast<std::size_t>(i)] = i;
-    std::stable_sort(order_buf_.begin(), order_buf_.end(), [&](int64_t a, int64_t c) { return key(a) > key(c); });
-    int64_t valid = 0;
-    while (valid < n && key(order_buf_[static_cast<std::size_t>(valid)]) > 0) ++valid;
+    // -1; a genuine peak at (0, 0) gets the same treatment to match it. Sorted as one integer per
+    // positive score: the bits of a positive float order as the float does, so (~bits << 32 | i)
+    // ascending is the score descending with ties in index order (what a stable sort gives).
+    sort_buf_.clear();
+    for (int64_t i = 0; i < n; ++i) {
+      const bool padding_row = yx_buf[2 * i] == 0 && yx_buf[2 * i + 1] == 0;
+      if (padding_row || !(sp[i] > 0.0f)) continue;
+      uint32_t bits;
+      std::memcpy(&bits, &sp[i], sizeof bits);
+      sort_buf_.push_back((static_cast<uint64_t>(~bits) << 32) | static_cast<uint64_t>(i));
+    }
+    std::sort(sort_buf_.begin(), sort_buf_.end());
+    const auto valid = static_cast<int64_t>(sort_buf_.size());
     torch::Tensor kp = torch::empty({valid, 2}, torch::kFloat32), sc = torch::empty({valid}, torch::kFloat32);
     float* kpp = kp.data_ptr<float>();
     float* scp = sc.data_ptr<float>();
     for (int64_t k = 0; k < valid; ++k) {
-      const int64_t i = order_buf_[static_cast<std::size_t>(k)];
+      const auto i = static_cast<int64_t>(sort_buf_[static_cast<std::size_t>(k)] & 0xffffffffu);
       kpp[2 * k] = static_cast<float>(yx_buf[2 * i + 1]);
       kpp[2 * k + 1] = static_cast<float>(yx_buf[2 * i]);
       scp[k] = sp[i];

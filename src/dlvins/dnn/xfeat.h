@@ -92,8 +92,7 @@ class XFeat final : public KeypointNetwork {
   bool graph_from_stem_ = false;
   // Last detect(): the normalised feature map and the input size (for the sampling grid).
   torch::Tensor feats_;
-  std::vector<int64_t> order_buf_;  // detect's score order and sort keys, reused across frames
-  std::vector<float> keys_buf_;
+  std::vector<uint64_t> sort_buf_;                     // detect's packed sort keys, reused across frames
   std::vector<float> winmax_buffer_, scratch_buffer_;  // the NMS's window maxima and its scratch
   std::vector<float> heat_buffer_;                     // full-resolution keypoint heat, reused across frames
   int in_h_ = 0, in_w_ = 0;

@@ -1,6 +1,7 @@
 #include "dlvins/dnn/xfeat_stem.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -170,25 +171,55 @@ DLVINS_VECTOR_CLONES void stemLayer3(const float* r0, const float* r1, const flo
   convS2Skip<8, 24, 12>(rows, cs, half, n, w, b, avg, sw, sb, out);
 }
 
-// Image row (w floats) into a de-interleaved one-channel row.
-void deinterleaveRow(const float* src, int64_t w, int64_t half, float* dst) {
+// Image row (w floats) normalised, (v - mean) * rstd, into a de-interleaved one-channel row and,
+// when `copy` is set, into `copy` (w floats).
+DLVINS_VECTOR_CLONES void normaliseRow(const float* src, int64_t w, float mean, float rstd, int64_t half, float* dst,
+                                       float* copy) {
   const int64_t n = w / 2;
   dst[0] = 0.0f;
   for (int64_t k = 0; k < n; ++k) {
-    dst[1 + k] = src[2 * k + 1];
-    dst[half + k] = src[2 * k];
+    const float odd = (src[2 * k + 1] - mean) * rstd, even = (src[2 * k] - mean) * rstd;
+    dst[1 + k] = odd;
+    dst[half + k] = even;
   }
   dst[half + n] = 0.0f;
+  if (copy)
+    for (int64_t x = 0; x < w; ++x) copy[x] = (src[x] - mean) * rstd;
 }
 
-// AvgPool2d(4, 4) of image rows 4r .. 4r + 3 (w floats each, `stride` apart): w / 4 values.
-void poolRow(const float* src, int64_t stride, int64_t w, float* dst) {
+// AvgPool2d(4, 4) of normalised image rows 4r .. 4r + 3 (w floats each, `stride` apart): w / 4 values.
+void poolRow(const float* src, int64_t stride, int64_t w, float mean, float rstd, float* dst) {
   for (int64_t k = 0; k < w / 4; ++k) {
     float s = 0.0f;
     for (int i = 0; i < 4; ++i)
-      for (int j = 0; j < 4; ++j) s += src[i * stride + 4 * k + j];
+      for (int j = 0; j < 4; ++j) s += (src[i * stride + 4 * k + j] - mean) * rstd;
     dst[k] = s * (1.0f / 16.0f);
   }
+}
+
+// Sum and sum of squares of n floats, in double: 16 independent partial sums (vectorisable
+// without reassociating), then the tail.
+DLVINS_VECTOR_CLONES void sumAndSquares(const float* p, int64_t n, double& sum, double& squares) {
+  constexpr int kLanesD = 16;
+  double s[kLanesD] = {}, q[kLanesD] = {};
+  int64_t i = 0;
+  for (; i + kLanesD <= n; i += kLanesD)
+    for (int j = 0; j < kLanesD; ++j) {
+      const double v = p[i + j];
+      s[j] += v;
+      q[j] += v * v;
+    }
+  double ts = 0.0, tq = 0.0;
+  for (; i < n; ++i) {
+    ts += p[i];
+    tq += static_cast<double>(p[i]) * p[i];
+  }
+  for (int j = 0; j < kLanesD; ++j) {
+    ts += s[j];
+    tq += q[j];
+  }
+  sum = ts;
+  squares = tq;
 }
 
 constexpr int kChannels[5] = {1, 4, 8, 8, 24};  // block1's channels, image to output
@@ -212,7 +243,7 @@ XFeatStem::XFeatStem(const std::vector<std::pair<torch::Tensor, torch::Tensor>>&
   copy(skip_bias, {24}, skip_b_);
 }
 
-torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
+torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalized) {
   if (!x_in.defined() || x_in.dim() != 4 || x_in.size(1) != 1 || x_in.size(2) % 4 || x_in.size(3) % 4 ||
       x_in.size(2) < 4 || x_in.size(3) < 4)
     throw std::invalid_argument("XFeatStem: input must be [B, 1, H, W], H and W multiples of 4");
@@ -227,6 +258,8 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
   if (!out_.defined() || out_.size(0) != B || out_.size(2) != H3 || out_.size(3) != W3)
     out_ = torch::empty({B, 24, H3, W3},
                         torch::TensorOptions(torch::kFloat32).memory_format(at::MemoryFormat::ChannelsLast));
+  if (!normalized_.defined() || normalized_.sizes() != x.sizes())
+    normalized_ = torch::empty(x.sizes(), torch::kFloat32);
   const std::size_t zero_size = static_cast<std::size_t>(std::max(l0_row, l1_row) + W3 + 64);
   if (zeros_.size() < zero_size) zeros_.assign(zero_size, 0.0f);
 
@@ -249,12 +282,38 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
 
   const float* img_all = x.data_ptr<float>();
   float* out_all = out_.data_ptr<float>();
+  float* norm_all = normalized_.data_ptr<float>();
   const float* zeros = zeros_.data();
+
+  // InstanceNorm2d(1): each image's mean and biased variance, from partial sums over row blocks.
+  const int64_t blocks = std::max<int64_t>(1, std::min<int64_t>(4 * at::get_num_threads(), H / 8));
+  std::vector<double> partial(static_cast<std::size_t>(2 * B * blocks));
+  at::parallel_for(0, B * blocks, 1, [&](int64_t i0, int64_t i1) {
+    for (int64_t i = i0; i < i1; ++i) {
+      const int64_t b = i / blocks, k = i % blocks, y0 = k * H / blocks, y1 = (k + 1) * H / blocks;
+      sumAndSquares(img_all + (b * H + y0) * W, (y1 - y0) * W, partial[static_cast<std::size_t>(2 * i)],
+                    partial[static_cast<std::size_t>(2 * i + 1)]);
+    }
+  });
+  std::vector<float> means(static_cast<std::size_t>(B)), rstds(static_cast<std::size_t>(B));
+  for (int64_t b = 0; b < B; ++b) {
+    double sum = 0.0, squares = 0.0;
+    for (int64_t k = 0; k < blocks; ++k) {
+      sum += partial[static_cast<std::size_t>(2 * (b * blocks + k))];
+      squares += partial[static_cast<std::size_t>(2 * (b * blocks + k) + 1)];
+    }
+    const double count = static_cast<double>(H * W), mean = sum / count;
+    const double var = std::max(0.0, squares / count - mean * mean);
+    means[static_cast<std::size_t>(b)] = static_cast<float>(mean);
+    rstds[static_cast<std::size_t>(b)] = static_cast<float>(1.0 / std::sqrt(var + 1e-5));  // nn.InstanceNorm2d's eps
+  }
   at::parallel_for(0, tasks, 1, [&](int64_t t0, int64_t t1) {
     for (int64_t t = t0; t < t1; ++t) {
       const int64_t b = t / bands, band = t % bands;
       const int64_t r0 = band * H3 / bands, r1 = (band + 1) * H3 / bands;
       const float* img = img_all + b * H * W;
+      float* norm = norm_all + b * H * W;
+      const float mean = means[static_cast<std::size_t>(b)], rstd = rstds[static_cast<std::size_t>(b)];
       float* out = out_all + b * H3 * W3 * 24;
       auto& s = scratch_[static_cast<std::size_t>(t)];
       // Row r of a map with `rows` rows in its ring; rows outside the map read as zeros.
@@ -271,8 +330,10 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
       int64_t next0 = std::max<int64_t>(0, 2 * next1 - 1);
       int64_t next_in = std::max<int64_t>(0, next0 - 1);
       const auto needIn = [&](int64_t r) {
+        // The normalised copy of the band's own rows (4 r0 .. 4 r1 - 1; its halo rows are others').
         for (r = std::min(r, H - 1); next_in <= r; ++next_in)
-          deinterleaveRow(img + next_in * W, W, half0, slot(s.in, in_row, next_in));
+          normaliseRow(img + next_in * W, W, mean, rstd, half0, slot(s.in, in_row, next_in),
+                       next_in >= 4 * r0 && next_in < 4 * r1 ? norm + next_in * W : nullptr);
       };
       const auto need0 = [&](int64_t r) {
         for (r = std::min(r, H - 1); next0 <= r; ++next0) {
@@ -300,13 +361,14 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in) {
       };
       for (int64_t r = r0; r < r1; ++r) {
         need2(2 * r + 1);
-        poolRow(img + 4 * r * W, W, W, s.avg.data());
+        poolRow(img + 4 * r * W, W, W, mean, rstd, s.avg.data());
         stemLayer3(rowOf(s.l2, l1_row, 2 * r - 1, H1), rowOf(s.l2, l1_row, 2 * r, H1),
                    rowOf(s.l2, l1_row, 2 * r + 1, H1), cs1, half1, n1, w_[3].data(), b_[3].data(), s.avg.data(),
                    skip_w_.data(), skip_b_.data(), out + r * W3 * 24);
       }
     }
   });
+  normalized = normalized_;
   return out_;
 }
 

@@ -16,8 +16,9 @@
 /// and 16 odd outputs, and a stride-2 one reads three for 16 outputs, with no gathers. Rows are
 /// vectorised 16 pixels at a time (GCC vectors: one AVX-512 register, two AVX2 ones elsewhere).
 ///
-/// Sums run in another order than LibTorch's or oneDNN's: outputs agree to float rounding, not to
-/// the bit. Internal to dnn/ (includes torch).
+/// The instance norm is applied as rows are read (one pass over the image for its statistics,
+/// none for the normalised copy). Sums run in another order than LibTorch's or oneDNN's: outputs agree to float
+/// rounding, not to the bit. Internal to dnn/ (includes torch).
 #include <utility>
 #include <vector>
 
@@ -32,10 +33,12 @@ class XFeatStem {
   XFeatStem(const std::vector<std::pair<torch::Tensor, torch::Tensor>>& block1, const torch::Tensor& skip_weight,
             const torch::Tensor& skip_bias);
 
-  /// x: [B, 1, H, W] float on the CPU (the instance-normalised image), H and W multiples of 4.
+  /// image: [B, 1, H, W] float on the CPU, H and W multiples of 4. Applies XFeatModel's
+  /// InstanceNorm2d(1) first (per image: mean and biased variance, eps 1e-5; sums in double) and
+  /// writes the normalised image x to `normalized` ([B, 1, H, W], for the keypoint head).
   /// Returns block1(x) + skip1(x): [B, 24, H/4, W/4] float in channels-last memory format, split by
-  /// rows over the intra-op threads. The returned tensor's memory is reused by the next call.
-  torch::Tensor run(const torch::Tensor& x);
+  /// rows over the intra-op threads. Both tensors' memory is reused by the next call.
+  torch::Tensor run(const torch::Tensor& image, torch::Tensor& normalized);
 
  private:
   // One task's rings of four de-interleaved rows per map and its pooled-image row.
@@ -45,7 +48,7 @@ class XFeatStem {
   std::vector<float> w_[4], b_[4], skip_w_, skip_b_;
   std::vector<Scratch> scratch_;  // one per task (image x band)
   std::vector<float> zeros_;      // stands for every row outside the maps (zero padding)
-  torch::Tensor out_;
+  torch::Tensor out_, normalized_;
 };
 
 }  // namespace dlvins::dnn

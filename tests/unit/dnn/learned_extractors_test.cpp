@@ -244,8 +244,8 @@ TEST(SuperPointExtractor, RandomOfficialLayoutWeights) {
   ASSERT_EQ(capped.size(), 10u);
   for (size_t i = 0; i < capped.size(); ++i) {
     EXPECT_EQ(capped.px[i], all.px[i]);
-    EXPECT_TRUE(capped.descriptors.row(static_cast<Eigen::Index>(i)).isApprox(
-        all.descriptors.row(static_cast<Eigen::Index>(i)), 1e-5f));
+    EXPECT_TRUE(capped.descriptors.row(static_cast<Eigen::Index>(i))
+                    .isApprox(all.descriptors.row(static_cast<Eigen::Index>(i)), 1e-5f));
   }
   const frontend::Mask m = rightHalfMask(im);
   const Keypoints masked = x->extract(im, kAll, &m);

@@ -159,9 +159,11 @@ TEST(SuperPoint, NetworkMatchesPlainLibTorchLayers) {
     o.winograd = wino;
     SuperPoint net(loadCheckpoint(file), file, o);
     const auto raw = net.forwardRaw(img, true);
-    std::cout << "winograd " << wino << ": conv1b " << net.implementation(1) << ", convPb " << net.implementation(9) << "\n";
+    std::cout << "winograd " << wino << ": conv1b " << net.implementation(1) << ", convPb " << net.implementation(9)
+              << "\n";
     EXPECT_TRUE(torch::allclose(raw.logits, semi, 1e-4, 1e-4)) << (raw.logits - semi).abs().max().item<float>();
-    EXPECT_TRUE(torch::allclose(raw.descriptors, desc, 1e-4, 1e-4)) << (raw.descriptors - desc).abs().max().item<float>();
+    EXPECT_TRUE(torch::allclose(raw.descriptors, desc, 1e-4, 1e-4))
+        << (raw.descriptors - desc).abs().max().item<float>();
     if (!wino) {
       EXPECT_EQ(net.implementation(1).find("wino"), std::string::npos);
     }
@@ -193,7 +195,8 @@ TEST(SuperPoint, WinogradKeepsDirectConvolutionsKeypointsOnARealFrame) {
   for (int64_t i = 0; i < 256; ++i)
     same += (b.keypoints - a.keypoints[i]).abs().sum(1).min().item<float>() == 0.0f ? 1 : 0;
   EXPECT_GE(same, 250) << same << " of 256 keypoints identical";
-  const auto diff = (wino.forwardRaw(img, false).logits - direct.forwardRaw(img, false).logits).abs().max().item<float>();
+  const auto diff =
+      (wino.forwardRaw(img, false).logits - direct.forwardRaw(img, false).logits).abs().max().item<float>();
   EXPECT_LT(diff, 1e-3) << "logit difference";
 }
 

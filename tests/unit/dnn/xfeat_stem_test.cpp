@@ -1,4 +1,5 @@
-// XFeat's fused stem (block1 + skip1 in streaming kernels) against the same layers in LibTorch.
+// XFeat's fused stem (instance norm, block1 + skip1 in streaming kernels) against the same layers
+// in LibTorch.
 
 #include "dlvins/dnn/xfeat_stem.h"
 
@@ -30,6 +31,11 @@ Weights randomWeights(int seed) {
   return w;
 }
 
+// XFeatModel's InstanceNorm2d(1): per image, biased variance, eps 1e-5.
+torch::Tensor instanceNorm(const torch::Tensor& image) {
+  return (image - image.mean({2, 3}, true)) * (image.var({2, 3}, false, true) + 1e-5).rsqrt();
+}
+
 // XFeatModel: x1 = block1(x) (conv, ReLU; strides 1, 2, 1, 2), x1 + skip1(x) (AvgPool2d(4, 4), 1x1).
 torch::Tensor reference(const Weights& w, const torch::Tensor& x) {
   torch::Tensor y = x;
@@ -56,15 +62,21 @@ TEST(XFeatStem, MatchesLibTorchLayers) {
     for (const auto& shape :
          std::vector<std::vector<int64_t>>{{2, 1, 480, 752}, {1, 1, 40, 56}, {1, 1, 8, 12}, {2, 1, 96, 200}}) {
       torch::manual_seed(static_cast<uint64_t>(shape[2] + t));
-      const torch::Tensor x = torch::randn(shape);
-      const torch::Tensor got = stem.run(x);
+      // An image-like input: [0, 1] with a gradient, so that its mean and variance matter.
+      const torch::Tensor image = torch::rand(shape) * 0.5 + torch::linspace(0.0, 0.5, shape[3]).view({1, 1, 1, -1});
+      torch::Tensor normalized;
+      const torch::Tensor got = stem.run(image, normalized).clone();
+      const torch::Tensor x = instanceNorm(image);
+      ASSERT_EQ(normalized.sizes(), x.sizes());
+      EXPECT_LT((normalized - x).abs().max().item<double>(), 1e-5);
       const torch::Tensor want = reference(w, x);
       ASSERT_EQ(got.sizes(), want.sizes());
       EXPECT_TRUE(got.is_contiguous(torch::MemoryFormat::ChannelsLast));
       EXPECT_LT(relErr(got, want), 2e-6) << shape[2] << "x" << shape[3] << ", " << t << " threads";
       // Every output: the zero padding at all four borders is honoured, not only on average.
       EXPECT_LT((got - want).abs().max().item<double>(), 1e-5) << shape[2] << "x" << shape[3];
-      EXPECT_TRUE(torch::equal(stem.run(x), got)) << "the same input gives the same output";
+      torch::Tensor again;
+      EXPECT_TRUE(torch::equal(stem.run(image, again), got)) << "the same input gives the same output";
     }
   }
   at::set_num_threads(threads);
@@ -73,9 +85,10 @@ TEST(XFeatStem, MatchesLibTorchLayers) {
 TEST(XFeatStem, BadShapesThrow) {
   Weights w = randomWeights(22);
   XFeatStem stem(w.block1, w.skip_w, w.skip_b);
-  EXPECT_THROW(stem.run(torch::zeros({1, 3, 16, 16})), std::invalid_argument);
-  EXPECT_THROW(stem.run(torch::zeros({1, 1, 18, 16})), std::invalid_argument);
-  EXPECT_THROW(stem.run(torch::zeros({16, 16})), std::invalid_argument);
+  torch::Tensor n;
+  EXPECT_THROW(stem.run(torch::zeros({1, 3, 16, 16}), n), std::invalid_argument);
+  EXPECT_THROW(stem.run(torch::zeros({1, 1, 18, 16}), n), std::invalid_argument);
+  EXPECT_THROW(stem.run(torch::zeros({16, 16}), n), std::invalid_argument);
   w.block1[2].first = torch::zeros({8, 4, 3, 3});
   EXPECT_THROW(XFeatStem(w.block1, w.skip_w, w.skip_b), std::invalid_argument);
 }

@@ -277,7 +277,8 @@ double repeatability(const Keypoints& a, const Keypoints& b, double px) {
 }
 
 // The fused heatmap + NMS loop equals the official tensor formulation (softmax, pixel shuffle,
-// MaxPool2d(5, 1, 2), x == max & x > 0.05, nonzero) on a real frame.
+// MaxPool2d(5, 1, 2), x == max & x > 0.05, nonzero) on a real frame: the heat to float rounding
+// (our exp against ATen's), the peaks of that heat exactly.
 TEST(XFeatReal, FusedSelectionEqualsTensorFormulation) {
   DLVINS_REQUIRE_SHARED();
   auto net = XFeat::fromFile(t::sharedDir() / "models/xfeat/xfeat_bnfused_from_onnx.pt");
@@ -287,15 +288,18 @@ TEST(XFeatReal, FusedSelectionEqualsTensorFormulation) {
   const auto x = dlvins::dnn::preprocess({&im}, net->preprocessing(), false, torch::kCPU, g);
   const auto o = net->forward(x);
   const auto heat = XFeat::keypointHeatmap(o.logits.contiguous());
-  const auto peaks = torch::nonzero((heat == torch::max_pool2d(heat, 5, 1, 2)).logical_and(heat > 0.05f)[0][0]);
   std::vector<int64_t> yx;
   net->selectCandidates(o.logits[0], 480, 752, yx);
+  const auto mine = torch::from_blob(const_cast<float*>(net->heat().data()), {1, 1, 480, 752}, torch::kFloat32);
+  EXPECT_LT((mine - heat).abs().max().item<float>(), 1e-6f);
+  const auto peaks = torch::nonzero((mine == torch::max_pool2d(mine, 5, 1, 2)).logical_and(mine > 0.05f)[0][0]);
   ASSERT_EQ(static_cast<int64_t>(yx.size()), peaks.numel());
   EXPECT_GT(peaks.size(0), 1000);
   const auto ours = torch::from_blob(yx.data(), {peaks.size(0), 2}, torch::kInt64);
   EXPECT_TRUE(torch::equal(ours, peaks));
-  const auto mine = torch::from_blob(const_cast<float*>(net->heat().data()), {480, 752}, torch::kFloat32);
-  EXPECT_LT((mine - heat[0][0]).abs().max().item<float>(), 1e-6f);
+  // ATen's heat gives nearly the same peaks (a near-tie may flip).
+  const auto official = torch::nonzero((heat == torch::max_pool2d(heat, 5, 1, 2)).logical_and(heat > 0.05f)[0][0]);
+  EXPECT_LT(std::abs(official.size(0) - peaks.size(0)), 5);
 }
 
 // The oneDNN graph (fused activations, the skip and pyramid sums, the 8x8 stride-8 form of the
