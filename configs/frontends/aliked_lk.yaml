@@ -5,17 +5,9 @@
 # stages are our own parallel loops (measured on the EuRoC clip, 2-core box, 3 runs each: stereo
 # 14.7 -> 16.3 frames/s, mono 14.4 -> 16.6, same trajectory). xfeat_lk keeps one: two gave no
 # measurable gain there.
+include: ../trackers/lk.yaml  # the shared LK tracker; the keys below override it
 extractor:
   model: aliked-t16
   preprocess: letterbox
   descriptors: false
   threads: 2
-tracker:
-  max_features: 256
-  min_distance_px: 30
-  window_px: 21
-  pyramid_levels: 3
-  fb_threshold_px: 0.5
-  ransac: true
-  ransac_threshold_px: 1.0
-  stereo_epipolar_px: 2.0

@@ -40,7 +40,8 @@ void flatten(const YamlFile& file, const YAML::Node& node, const std::string& pr
 }  // namespace
 
 void OptionRegistry::add(const std::string& key, double* v, const std::string& doc) {
-  entries_[key] = {[v](const std::string& s) { return parseDouble(s, *v); }, [v] { return fmt::format("{}", *v); }, doc};
+  entries_[key] = {[v](const std::string& s) { return parseDouble(s, *v); }, [v] { return fmt::format("{}", *v); },
+                   doc};
 }
 
 void OptionRegistry::add(const std::string& key, int* v, const std::string& doc) {
@@ -49,9 +50,12 @@ void OptionRegistry::add(const std::string& key, int* v, const std::string& doc)
 
 void OptionRegistry::add(const std::string& key, bool* v, const std::string& doc) {
   entries_[key] = {[v](const std::string& s) {
-                     if (s == "true" || s == "1") *v = true;
-                     else if (s == "false" || s == "0") *v = false;
-                     else return false;
+                     if (s == "true" || s == "1")
+                       *v = true;
+                     else if (s == "false" || s == "0")
+                       *v = false;
+                     else
+                       return false;
                      return true;
                    },
                    [v] { return std::string(*v ? "true" : "false"); }, doc};
@@ -75,9 +79,10 @@ void OptionRegistry::set(const std::string& key, const std::string& value, const
     std::vector<std::string> near;
     for (const auto& [k, e] : entries_)
       if (k.find(last) != std::string::npos) near.push_back(k);
-    throw InputError(fmt::format("unknown option{}", near.empty() ? std::string(" (see dlvins run --list-options)")
-                                                                   : fmt::format(" (did you mean {}?)", fmt::join(near, ", "))),
-                     at);
+    throw InputError(
+        fmt::format("unknown option{}", near.empty() ? std::string(" (see dlvins run --list-options)")
+                                                     : fmt::format(" (did you mean {}?)", fmt::join(near, ", "))),
+        at);
   }
   if (!it->second.parse(value)) throw InputError(fmt::format("cannot use value '{}'", value), at);
 }
@@ -89,9 +94,34 @@ void OptionRegistry::setAssignment(const std::string& assignment) {
   set(assignment.substr(0, eq), assignment.substr(eq + 1), {"--set", 0, ""});
 }
 
-void OptionRegistry::loadYaml(const std::filesystem::path& path) {
+void OptionRegistry::loadYaml(const std::filesystem::path& path) { loadYaml(path, 0); }
+
+void OptionRegistry::loadYaml(const std::filesystem::path& path, int depth) {
   const YamlFile file(path);
-  flatten(file, file.root(), "", *this);
+  YAML::Node own = file.root();
+  if (own.IsMap() && own["include"]) {
+    const YAML::Node inc = own["include"];
+    std::vector<YAML::Node> items;
+    if (inc.IsScalar()) {
+      items.push_back(inc);
+    } else if (inc.IsSequence()) {
+      for (const auto& i : inc) items.push_back(i);
+    }
+    if (items.empty())
+      throw InputError("include: expected a file name or a list of file names", file.at(inc, "include"));
+    for (const auto& item : items) {
+      if (!item.IsScalar()) throw InputError("include: expected a file name", file.at(item, "include"));
+      const auto target = path.parent_path() / item.Scalar();
+      if (!std::filesystem::exists(target))
+        throw InputError(fmt::format("included file {} not found", target.string()), file.at(item, "include"));
+      if (depth >= 8)
+        throw InputError("includes nested more than 8 deep (an include cycle?)", file.at(item, "include"));
+      loadYaml(target, depth + 1);
+    }
+    own = YAML::Clone(own);
+    own.remove("include");
+  }
+  flatten(file, own, "", *this);
 }
 
 std::vector<std::string> OptionRegistry::keys() const {

@@ -25,7 +25,9 @@ class OptionRegistry {
   void set(const std::string& key, const std::string& value, const InputLocation& where);
   /// "key=value" as given to --set.
   void setAssignment(const std::string& assignment);
-  /// Applies every scalar of a YAML file (nested maps flatten to dotted keys).
+  /// Applies every scalar of a YAML file (nested maps flatten to dotted keys). A top-level
+  /// `include:` (a path or a list of paths, relative to the file) loads those files first, so the
+  /// file's own keys override theirs; includes nest (at most 8 deep: a cycle is an error).
   void loadYaml(const std::filesystem::path& path);
 
   std::vector<std::string> keys() const;
@@ -33,6 +35,7 @@ class OptionRegistry {
   std::string describe() const;
 
  private:
+  void loadYaml(const std::filesystem::path& path, int depth);
   struct Entry {
     std::function<bool(const std::string&)> parse;
     std::function<std::string()> show;

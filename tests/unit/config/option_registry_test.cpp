@@ -58,6 +58,41 @@ TEST(OptionRegistry, ErrorsNameTheFileLineAndKey) {
   EXPECT_THROW(r.setAssignment("tracker.max_features=1.5"), InputError);
 }
 
+// `include:` loads shared files first (relative to the including file), the file's own keys win;
+// a missing file or a cycle names the including file, line and key.
+TEST(OptionRegistry, IncludesLoadFirstAndTheirErrorsNameTheIncludingLine) {
+  int cap = 256, window = 21;
+  bool ransac = true;
+  OptionRegistry r;
+  r.add("tracker.max_features", &cap, "");
+  r.add("tracker.window_px", &window, "");
+  r.add("tracker.ransac", &ransac, "");
+  const auto dir = t::makeTempDir("config_include");
+  t::writeFile(dir / "shared/lk.yaml", "tracker:\n  max_features: 100\n  window_px: 15\n");
+  t::writeFile(dir / "shared/no_ransac.yaml", "tracker:\n  ransac: false\n  window_px: 17\n");
+  r.loadYaml(t::writeFile(dir / "one.yaml", "include: shared/lk.yaml\ntracker:\n  max_features: 300\n"));
+  EXPECT_EQ(cap, 300) << "the file's own key overrides the included one";
+  EXPECT_EQ(window, 15);
+  r.loadYaml(t::writeFile(dir / "two.yaml", "include: [shared/lk.yaml, shared/no_ransac.yaml]\n"));
+  EXPECT_EQ(cap, 100);
+  EXPECT_EQ(window, 17) << "later includes override earlier ones";
+  EXPECT_FALSE(ransac);
+  const auto missing = t::writeFile(dir / "missing.yaml", "tracker:\n  ransac: true\ninclude: nope.yaml\n");
+  try {
+    r.loadYaml(missing);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().file, missing.string());
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_EQ(e.where().field, "include");
+    EXPECT_THAT(e.what(), HasSubstr("nope.yaml"));
+  }
+  t::writeFile(dir / "cycle_a.yaml", "include: cycle_b.yaml\n");
+  t::writeFile(dir / "cycle_b.yaml", "include: cycle_a.yaml\n");
+  EXPECT_THROW(r.loadYaml(dir / "cycle_a.yaml"), InputError);
+  EXPECT_THROW(r.loadYaml(t::writeFile(dir / "bad.yaml", "include: {a: 1}\n")), InputError);
+}
+
 TEST(RunConfiguration, ComposedFromDatasetFrontendModeFilesAndSet) {
   const auto dir = t::makeTempDir("config");
   t::writeFile(dir / "datasets/d.yaml", "tracker:\n  max_features: 100\nestimator:\n  window_size: 7\n");
@@ -75,6 +110,17 @@ TEST(RunConfiguration, ComposedFromDatasetFrontendModeFilesAndSet) {
   pipeline::composeRunOptions(shipped, t::sourceDir() / "configs", "euroc", {}, {});
   EXPECT_EQ(shipped.tracker.max_features, 256);
   EXPECT_EQ(shipped.estimator.window_size, 10);
+  // Every LK front-end takes the one shared tracker file (configs/trackers/lk.yaml).
+  for (const std::string fe : {"gftt_lk", "xfeat_lk", "aliked_lk", "superpoint_lk", "raco_lk"}) {
+    pipeline::RunOptions o2;  // sentinels: only the configuration files can set these
+    o2.tracker.max_features = -1;
+    o2.tracker.min_distance_px = -1.0;
+    o2.tracker.stereo_epipolar_px = -1.0;
+    pipeline::composeRunOptions(o2, t::sourceDir() / "configs", "euroc", {}, {"frontend=" + fe});
+    EXPECT_EQ(o2.tracker.max_features, 256) << fe;
+    EXPECT_EQ(o2.tracker.min_distance_px, 30) << fe;
+    EXPECT_DOUBLE_EQ(o2.tracker.stereo_epipolar_px, 2.0) << fe;
+  }
 }
 
 }  // namespace

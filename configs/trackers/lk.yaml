@@ -1,0 +1,12 @@
+# The pyramidal Lucas-Kanade tracker every *_lk front-end shares (VINS-Fusion's feature_tracker
+# settings): a front-end differs only in the extractor that seeds new tracks. Included by
+# configs/frontends/*_lk.yaml; configs/modes/stereo.yaml narrows the window afterwards.
+tracker:
+  max_features: 256
+  min_distance_px: 30
+  window_px: 21
+  pyramid_levels: 3
+  fb_threshold_px: 0.5
+  ransac: true
+  ransac_threshold_px: 1.0
+  stereo_epipolar_px: 2.0
