@@ -14,9 +14,6 @@ target_link_libraries(xfeat_bench PRIVATE dlvins::dnn dlvins::io dlvins_warnings
 target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # The allocator the CLI runs with (page faults are expensive here: figures without it mislead).
-if(DLVINS_JEMALLOC)
-  foreach(b render_bench frontend_bench aliked_bench xfeat_bench)
-    target_sources(${b} PRIVATE jemalloc_conf.cpp)
-    target_link_libraries(${b} PRIVATE ${DLVINS_JEMALLOC})
-  endforeach()
-endif()
+foreach(b render_bench frontend_bench aliked_bench xfeat_bench)
+  dlvins_use_jemalloc(${b})
+endforeach()

@@ -14,3 +14,15 @@ function(dlvins_test name)
   target_link_libraries(${name} PRIVATE ${T_DEPS} dlvins_test_support GTest::gtest GTest::gmock GTest::gtest_main dlvins_warnings)
   gtest_discover_tests(${name} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR} DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# jemalloc keeps freed pages instead of returning them to the OS every frame: on machines where a
+# first-touch page fault is expensive this more than halves the front-end's time (see README).
+# Links it, with its options (apps/common/jemalloc_conf.cpp), into an executable; without
+# libjemalloc the target keeps glibc's allocator.
+find_library(DLVINS_JEMALLOC NAMES jemalloc libjemalloc.so.2)
+function(dlvins_use_jemalloc target)
+  if(DLVINS_JEMALLOC)
+    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/apps/common/jemalloc_conf.cpp)
+    target_link_libraries(${target} PRIVATE ${DLVINS_JEMALLOC})
+  endif()
+endfunction()

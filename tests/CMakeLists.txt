@@ -3,14 +3,8 @@ target_include_directories(dlvins_test_support PUBLIC ${PROJECT_SOURCE_DIR}/test
 target_compile_definitions(dlvins_test_support PUBLIC DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(dlvins_test_support PUBLIC GTest::gtest)
 
-# Whole pipelines and full-resolution networks allocate large buffers per frame: link the
-# caching allocator with the CLI's settings (see apps/dlvins/main.cpp).
-function(dlvins_use_jemalloc target)
-  if(DLVINS_JEMALLOC)
-    target_sources(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tests/support/jemalloc_conf.cpp)
-    target_link_libraries(${target} PRIVATE ${DLVINS_JEMALLOC})
-  endif()
-endfunction()
+# Whole pipelines and full-resolution networks allocate large buffers per frame: they link the
+# caching allocator with the CLI's settings (dlvins_use_jemalloc, cmake/dlvins_helpers.cmake).
 
 dlvins_test(core_test
   SOURCES unit/core/timestamp_test.cpp unit/core/lie_test.cpp unit/core/timing_test.cpp

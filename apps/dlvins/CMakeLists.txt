@@ -11,10 +11,4 @@ target_link_libraries(dlvins PRIVATE dlvins::eval dlvins::sim dlvins::pipeline d
                                      spdlog::spdlog dlvins_warnings)
 set_target_properties(dlvins PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
-# jemalloc keeps freed pages instead of returning them to the OS every frame: on machines where a
-# first-touch page fault is expensive this more than halves the front-end's time (see README).
-find_library(DLVINS_JEMALLOC NAMES jemalloc libjemalloc.so.2)
-if(DLVINS_JEMALLOC)
-  target_link_libraries(dlvins PRIVATE ${DLVINS_JEMALLOC})
-  target_compile_definitions(dlvins PRIVATE DLVINS_WITH_JEMALLOC=1)
-endif()
+dlvins_use_jemalloc(dlvins)  # cmake/dlvins_helpers.cmake

@@ -8,14 +8,6 @@
 #include "common.h"
 #include "dlvins/core/error.h"
 
-#ifdef DLVINS_WITH_JEMALLOC
-// Read by jemalloc at start-up: never hand dirty pages back, so buffers freed by one frame are
-// reused by the next without new page faults. MALLOC_CONF in the environment still applies.
-extern "C" {
-const char* malloc_conf = "dirty_decay_ms:-1,muzzy_decay_ms:-1";
-}
-#endif
-
 int main(int argc, char** argv) {
   CLI::App app{
       "dlvins: visual-inertial odometry with interchangeable learned front-ends.\n"
