@@ -1,6 +1,7 @@
 #include "dlvins/dnn/xfeat_stem.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -145,29 +146,23 @@ inline __attribute__((always_inline)) void convS2Skip(const float* const* rows, 
   }
 }
 
-DLVINS_VECTOR_CLONES void stemLayer0(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
-                                     int64_t n, const float* w, const float* b, float* out) {
-  const float* rows[3] = {r0, r1, r2};
+DLVINS_VECTOR_CLONES void stemLayer0(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                     const float* b, float* out) {
   convS1<1, 4>(rows, cs, half, n, w, b, out);
 }
 
-DLVINS_VECTOR_CLONES void stemLayer1(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
-                                     int64_t n, const float* w, const float* b, float* out, int64_t out_cs,
-                                     int64_t out_half) {
-  const float* rows[3] = {r0, r1, r2};
+DLVINS_VECTOR_CLONES void stemLayer1(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                     const float* b, float* out, int64_t out_cs, int64_t out_half) {
   convS2Deinterleaved<4, 8>(rows, cs, half, n, w, b, out, out_cs, out_half);
 }
 
-DLVINS_VECTOR_CLONES void stemLayer2(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
-                                     int64_t n, const float* w, const float* b, float* out) {
-  const float* rows[3] = {r0, r1, r2};
+DLVINS_VECTOR_CLONES void stemLayer2(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                     const float* b, float* out) {
   convS1<8, 8>(rows, cs, half, n, w, b, out);
 }
 
-DLVINS_VECTOR_CLONES void stemLayer3(const float* r0, const float* r1, const float* r2, int64_t cs, int64_t half,
-                                     int64_t n, const float* w, const float* b, const float* avg, const float* sw,
-                                     const float* sb, float* out) {
-  const float* rows[3] = {r0, r1, r2};
+DLVINS_VECTOR_CLONES void stemLayer3(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                     const float* b, const float* avg, const float* sw, const float* sb, float* out) {
   convS2Skip<8, 24, 12>(rows, cs, half, n, w, b, avg, sw, sb, out);
 }
 
@@ -321,6 +316,11 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalize
                              int64_t rows) -> const float* {
         return r < 0 || r >= rows ? zeros : ring.data() + (r & 3) * row_size;
       };
+      // Rows r - 1, r and r + 1: what a 3x3 convolution of output row r (stride 1) reads.
+      const auto around = [&](const std::vector<float>& ring, int64_t row_size, int64_t r, int64_t rows) {
+        return std::array<const float*, 3>{rowOf(ring, row_size, r - 1, rows), rowOf(ring, row_size, r, rows),
+                                           rowOf(ring, row_size, r + 1, rows)};
+      };
       const auto slot = [](std::vector<float>& ring, int64_t row_size, int64_t r) {
         return ring.data() + (r & 3) * row_size;
       };
@@ -338,8 +338,7 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalize
       const auto need0 = [&](int64_t r) {
         for (r = std::min(r, H - 1); next0 <= r; ++next0) {
           needIn(next0 + 1);
-          stemLayer0(rowOf(s.in, in_row, next0 - 1, H), rowOf(s.in, in_row, next0, H),
-                     rowOf(s.in, in_row, next0 + 1, H), cs0, half0, n0, w_[0].data(), b_[0].data(),
+          stemLayer0(around(s.in, in_row, next0, H).data(), cs0, half0, n0, w_[0].data(), b_[0].data(),
                      slot(s.l0, l0_row, next0));
         }
       };
@@ -347,23 +346,21 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalize
         for (r = std::min(r, H1 - 1); next1 <= r; ++next1) {
           const int64_t c = 2 * next1;
           need0(c + 1);
-          stemLayer1(rowOf(s.l0, l0_row, c - 1, H), rowOf(s.l0, l0_row, c, H), rowOf(s.l0, l0_row, c + 1, H), cs0,
-                     half0, n0, w_[1].data(), b_[1].data(), slot(s.l1, l1_row, next1), cs1, half1);
+          stemLayer1(around(s.l0, l0_row, c, H).data(), cs0, half0, n0, w_[1].data(), b_[1].data(),
+                     slot(s.l1, l1_row, next1), cs1, half1);
         }
       };
       const auto need2 = [&](int64_t r) {
         for (r = std::min(r, H1 - 1); next2 <= r; ++next2) {
           need1(next2 + 1);
-          stemLayer2(rowOf(s.l1, l1_row, next2 - 1, H1), rowOf(s.l1, l1_row, next2, H1),
-                     rowOf(s.l1, l1_row, next2 + 1, H1), cs1, half1, n1, w_[2].data(), b_[2].data(),
+          stemLayer2(around(s.l1, l1_row, next2, H1).data(), cs1, half1, n1, w_[2].data(), b_[2].data(),
                      slot(s.l2, l1_row, next2));
         }
       };
       for (int64_t r = r0; r < r1; ++r) {
         need2(2 * r + 1);
         poolRow(img + 4 * r * W, W, W, mean, rstd, s.avg.data());
-        stemLayer3(rowOf(s.l2, l1_row, 2 * r - 1, H1), rowOf(s.l2, l1_row, 2 * r, H1),
-                   rowOf(s.l2, l1_row, 2 * r + 1, H1), cs1, half1, n1, w_[3].data(), b_[3].data(), s.avg.data(),
+        stemLayer3(around(s.l2, l1_row, 2 * r, H1).data(), cs1, half1, n1, w_[3].data(), b_[3].data(), s.avg.data(),
                    skip_w_.data(), skip_b_.data(), out + r * W3 * 24);
       }
     }
