@@ -285,21 +285,23 @@ void addUpsampled(torch::Tensor& acc, const std::vector<torch::Tensor>& levels) 
 
 namespace {
 
-// SELU of n floats in place, 16 at a time (the tail with scalar std::exp).
-DLVINS_VECTOR_CLONES void seluSpan(float* p, int64_t n) {
+// SELU of n floats in place, L at a time (the tail with scalar std::exp).
+template <int L>
+DLVINS_LANE_KERNEL void seluSpanImpl(float* p, int64_t n) {
+  using V = typename Lanes<L>::F;
   constexpr float kAlpha = 1.6732632423543772848170429916717f, kScale = 1.0507009873554804934193349852946f;
-  constexpr int64_t kBlock = 16;
   int64_t i = 0;
-  for (; i + kBlock <= n; i += kBlock) {
-    Vf16 x;
-    std::memcpy(&x, p + i, sizeof(Vf16));
-    Vf16 e = x < 0.f ? x : Vf16{} + 0.f;  // exp(min(x, 0))
-    expNonPositive(e);
-    const Vf16 y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
-    std::memcpy(p + i, &y, sizeof(Vf16));
+  for (; i + L <= n; i += L) {
+    V x;
+    std::memcpy(&x, p + i, sizeof(V));
+    V e = x < 0.f ? x : V{} + 0.f;  // exp(min(x, 0))
+    expNonPositive<L>(e);
+    const V y = x > 0.f ? x * kScale : (e - 1.f) * (kScale * kAlpha);
+    std::memcpy(p + i, &y, sizeof(V));
   }
   for (; i < n; ++i) p[i] = p[i] > 0.f ? p[i] * kScale : (std::exp(p[i]) - 1.f) * (kScale * kAlpha);
 }
+DLVINS_LANE_DISPATCH(seluSpan, (float* p, int64_t n), (p, n))
 
 }  // namespace
 
@@ -314,15 +316,14 @@ torch::Tensor& seluInPlaceFast(torch::Tensor& x) {
 
 namespace {
 
-// Pixels [x0, x0 + n) (n <= 16 NB) of one output row of a 3x3 convolution (see conv3x3RowImpl).
-template <int COUT, int NB>
+// Pixels [x0, x0 + n) (n <= L NB) of one output row of a 3x3 convolution (see conv3x3RowImpl).
+template <int L, int COUT, int NB>
 inline __attribute__((always_inline)) void conv3x3Blocks(const float* in, int64_t cin, int64_t plane, int64_t wp,
                                                          int64_t x0, int64_t n, const float* w, const float* bias,
                                                          float* out, int64_t out_plane) {
-  // 16 floats as a GCC vector (one AVX-512 register; two AVX2 / four SSE ones in the other clones).
-  // NB blocks of 16 pixels share each broadcast weight: COUT * NB accumulators in registers.
-  using V = float __attribute__((vector_size(64)));
-  constexpr int64_t kBlock = 16;
+  // L floats per GCC vector (one register of the target, vector_math.h). NB blocks of L pixels
+  // share each broadcast weight: COUT * NB accumulators in registers.
+  using V = typename Lanes<L>::F;
   V acc[COUT][NB];
   for (int o = 0; o < COUT; ++o)
     for (int j = 0; j < NB; ++j) acc[o][j] = V{} + bias[o];
@@ -332,7 +333,7 @@ inline __attribute__((always_inline)) void conv3x3Blocks(const float* in, int64_
       const float* wk = w + c * 9 + ky * 3;
       for (int kx = 0; kx < 3; ++kx) {
         V v[NB];
-        for (int j = 0; j < NB; ++j) std::memcpy(&v[j], r + kx + j * kBlock, sizeof(V));
+        for (int j = 0; j < NB; ++j) std::memcpy(&v[j], r + kx + j * L, sizeof(V));
         for (int o = 0; o < COUT; ++o) {
           const float wo = wk[o * cin * 9 + kx];
           for (int j = 0; j < NB; ++j) acc[o][j] += wo * v[j];
@@ -341,11 +342,13 @@ inline __attribute__((always_inline)) void conv3x3Blocks(const float* in, int64_
     }
   for (int o = 0; o < COUT; ++o)
     for (int j = 0; j < NB; ++j) {
-      const int64_t xs = x0 + j * kBlock, m = std::min(kBlock, x0 + n - xs);
-      if (m == kBlock) {
+      const int64_t xs = x0 + j * L, m = std::min<int64_t>(L, x0 + n - xs);
+      if (m == L) {
         std::memcpy(out + o * out_plane + xs, &acc[o][j], sizeof(V));
       } else {
-        for (int64_t i = 0; i < m; ++i) out[o * out_plane + xs + i] = acc[o][j][i];
+        float t[L];
+        std::memcpy(t, &acc[o][j], sizeof(V));
+        for (int64_t i = 0; i < m; ++i) out[o * out_plane + xs + i] = t[i];
       }
     }
 }
@@ -353,28 +356,36 @@ inline __attribute__((always_inline)) void conv3x3Blocks(const float* in, int64_
 // One output row of a 3x3 convolution over planar, zero-bordered inputs: `in` points at the
 // padded row above the output row of channel 0 (planes `plane` apart, rows `wp` apart), `w` is
 // [cout][cin][3][3], `out` the output row of channel 0 (planes `out_plane` apart). NB blocks of
-// 16 pixels at a time, then single blocks (the last may read up to 18 floats past the row).
-template <int COUT, int NB>
+// L pixels at a time, then single blocks (the last may read up to L + 2 floats past the row).
+template <int L, int COUT, int NB>
 inline __attribute__((always_inline)) void conv3x3RowImpl(const float* in, int64_t cin, int64_t plane, int64_t wp,
                                                           int64_t width, const float* w, const float* bias, float* out,
                                                           int64_t out_plane) {
-  constexpr int64_t kBlock = 16;
   int64_t x0 = 0;
-  for (; x0 + NB * kBlock <= width; x0 += NB * kBlock)
-    conv3x3Blocks<COUT, NB>(in, cin, plane, wp, x0, NB * kBlock, w, bias, out, out_plane);
-  for (; x0 < width; x0 += kBlock)
-    conv3x3Blocks<COUT, 1>(in, cin, plane, wp, x0, std::min(kBlock, width - x0), w, bias, out, out_plane);
+  for (; x0 + NB * L <= width; x0 += NB * L)
+    conv3x3Blocks<L, COUT, NB>(in, cin, plane, wp, x0, NB * L, w, bias, out, out_plane);
+  for (; x0 < width; x0 += L)
+    conv3x3Blocks<L, COUT, 1>(in, cin, plane, wp, x0, std::min<int64_t>(L, width - x0), w, bias, out, out_plane);
 }
 
-DLVINS_VECTOR_CLONES void conv3x3Row4(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
-                                      const float* w, const float* bias, float* out, int64_t out_plane) {
-  conv3x3RowImpl<4, 2>(in, cin, plane, wp, width, w, bias, out, out_plane);
+template <int L>
+DLVINS_LANE_KERNEL void conv3x3Row4Impl(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
+                                        const float* w, const float* bias, float* out, int64_t out_plane) {
+  conv3x3RowImpl<L, 4, 2>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
-
-DLVINS_VECTOR_CLONES void conv3x3Row1(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
-                                      const float* w, const float* bias, float* out, int64_t out_plane) {
-  conv3x3RowImpl<1, 4>(in, cin, plane, wp, width, w, bias, out, out_plane);
+template <int L>
+DLVINS_LANE_KERNEL void conv3x3Row1Impl(const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width,
+                                        const float* w, const float* bias, float* out, int64_t out_plane) {
+  conv3x3RowImpl<L, 1, 4>(in, cin, plane, wp, width, w, bias, out, out_plane);
 }
+DLVINS_LANE_DISPATCH(conv3x3Row4,
+                     (const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w,
+                      const float* bias, float* out, int64_t out_plane),
+                     (in, cin, plane, wp, width, w, bias, out, out_plane))
+DLVINS_LANE_DISPATCH(conv3x3Row1,
+                     (const float* in, int64_t cin, int64_t plane, int64_t wp, int64_t width, const float* w,
+                      const float* bias, float* out, int64_t out_plane),
+                     (in, cin, plane, wp, width, w, bias, out, out_plane))
 
 }  // namespace
 

@@ -80,33 +80,39 @@ torch::Tensor sample(const torch::Tensor& map, const torch::Tensor& xy, int h, i
 /// last), the 64 probabilities written to their pixels (channel c of cell j to row c / 8, column
 /// 8j + c % 8 of the 8 heat rows at `heat`, `w` apart). exp(l - max) / sum, as ATen's softmax,
 /// with our vector exp (~1 ulp): probabilities agree with ATen's to float rounding.
-DLVINS_VECTOR_CLONES void cellSoftmaxRow(const float* logits, int64_t wc, float* heat, int64_t w) {
+template <int L>
+DLVINS_LANE_KERNEL void cellSoftmaxRowImpl(const float* logits, int64_t wc, float* heat, int64_t w) {
+  using V = typename Lanes<L>::F;
+  constexpr int kQ = 64 / L;
   for (int64_t j = 0; j < wc; ++j) {
     const float* l = logits + j * 65;
-    Vf16 e[4];
-    for (int q = 0; q < 4; ++q) std::memcpy(&e[q], l + 16 * q, sizeof(Vf16));
-    Vf16 mv = e[0] > e[1] ? e[0] : e[1];
-    const Vf16 m23 = e[2] > e[3] ? e[2] : e[3];
-    mv = mv > m23 ? mv : m23;
+    V e[kQ];
+    for (int q = 0; q < kQ; ++q) std::memcpy(&e[q], l + L * q, sizeof(V));
+    V mv = e[0];
+    for (int q = 1; q < kQ; ++q) mv = mv > e[q] ? mv : e[q];
+    float lanes[L];
+    std::memcpy(lanes, &mv, sizeof(V));
     float m = l[64];
-    for (int k = 0; k < 16; ++k) m = std::max(m, mv[k]);
-    Vf16 sv{};
-    for (int q = 0; q < 4; ++q) {
+    for (int k = 0; k < L; ++k) m = std::max(m, lanes[k]);
+    V sv{};
+    for (int q = 0; q < kQ; ++q) {
       e[q] -= m;
-      expNonPositive(e[q]);
+      expNonPositive<L>(e[q]);
       sv += e[q];
     }
+    std::memcpy(lanes, &sv, sizeof(V));
     float sum = std::exp(l[64] - m);
-    for (int k = 0; k < 16; ++k) sum += sv[k];
+    for (int k = 0; k < L; ++k) sum += lanes[k];
     const float inv = 1.0f / sum;
-    for (int q = 0; q < 4; ++q) {
-      const Vf16 p = e[q] * inv;
-      std::memcpy(heat + (2 * q) * w + 8 * j, &p, 8 * sizeof(float));
-      std::memcpy(heat + (2 * q + 1) * w + 8 * j, reinterpret_cast<const char*>(&p) + 8 * sizeof(float),
-                  8 * sizeof(float));
+    float p[64];
+    for (int q = 0; q < kQ; ++q) {
+      const V pq = e[q] * inv;
+      std::memcpy(p + L * q, &pq, sizeof(V));
     }
+    for (int r = 0; r < 8; ++r) std::memcpy(heat + r * w + 8 * j, p + 8 * r, 8 * sizeof(float));
   }
 }
+DLVINS_LANE_DISPATCH(cellSoftmaxRow, (const float* logits, int64_t wc, float* heat, int64_t w), (logits, wc, heat, w))
 
 /// flags[x] = row[x] is a peak: above the threshold and not below its window's maximum.
 DLVINS_VECTOR_CLONES void peakFlags(uint8_t* __restrict flags, const float* __restrict row,

@@ -9,113 +9,125 @@
 #include <ATen/Parallel.h>
 
 #include "dlvins/dnn/vector_clones.h"
+#include "dlvins/dnn/vector_math.h"
 
 namespace dlvins::dnn {
 namespace {
-
-// 16 floats as a GCC vector: one AVX-512 register (two AVX2, four SSE ones in the other clones).
-using V = float __attribute__((vector_size(64)));
-constexpr int64_t kLanes = 16;
 
 // A de-interleaved row of logical width 2n (see the header): per channel `half` floats of odd
 // columns, O[0] = column -1 (zero), O[1 + k] = column 2k + 1, then `half` floats of even ones,
 // E[k] = column 2k, E[n] = column 2n (zero). The slack past n absorbs the last vector's lanes.
 int64_t halfOf(int64_t n) { return (n + 31) / 32 * 32 + 32; }
 
+// The kernels below run L pixels per vector (DLVINS_LANE_DISPATCH: 16 on AVX-512, 8 on AVX2, 4
+// otherwise) and keep G output channels' accumulators in registers at a time: all of them with
+// AVX-512's 32 registers, 4 (8 for the last layer) with the 16 of AVX2 / SSE.
+template <int L, int COUT>
+constexpr int kGroup = L == 16 ? COUT : (COUT < 4 ? COUT : 4);
+
 // One output row of a 3x3 stride-1 convolution + bias + ReLU from and to de-interleaved rows of
 // the same width (rows[dy]: input rows y - 1, y, y + 1; channels `cs` apart, parts `half` apart).
-template <int CIN, int COUT>
+template <int L, int CIN, int COUT>
 inline __attribute__((always_inline)) void convS1(const float* const* rows, int64_t cs, int64_t half, int64_t n,
                                                   const float* w, const float* b, float* out) {
-  for (int64_t k0 = 0; k0 < n; k0 += kLanes) {
-    V ev[COUT], od[COUT];  // outputs 2k and 2k + 1, k = k0 .. k0 + 15
-    for (int o = 0; o < COUT; ++o) ev[o] = od[o] = V{} + b[o];
-    for (int c = 0; c < CIN; ++c)
-      for (int dy = 0; dy < 3; ++dy) {
-        const float* op = rows[dy] + c * cs + k0;  // op[k] = column 2k - 1
-        const float* ep = op + half;               // ep[k] = column 2k
-        V o0, o1, e0, e1;
-        std::memcpy(&o0, op, sizeof(V));
-        std::memcpy(&o1, op + 1, sizeof(V));
-        std::memcpy(&e0, ep, sizeof(V));
-        std::memcpy(&e1, ep + 1, sizeof(V));
-        for (int o = 0; o < COUT; ++o) {
-          const float* wk = w + (o * CIN + c) * 9 + dy * 3;
-          ev[o] += wk[0] * o0;
-          ev[o] += wk[1] * e0;
-          ev[o] += wk[2] * o1;
-          od[o] += wk[0] * e0;
-          od[o] += wk[1] * o1;
-          od[o] += wk[2] * e1;
+  using V = typename Lanes<L>::F;
+  constexpr int G = kGroup<L, COUT>;
+  for (int64_t k0 = 0; k0 < n; k0 += L)
+    for (int g = 0; g < COUT; g += G) {
+      V ev[G], od[G];  // outputs 2k and 2k + 1, k = k0 .. k0 + L - 1
+      for (int o = 0; o < G; ++o) ev[o] = od[o] = V{} + b[g + o];
+      for (int c = 0; c < CIN; ++c)
+        for (int dy = 0; dy < 3; ++dy) {
+          const float* op = rows[dy] + c * cs + k0;  // op[k] = column 2k - 1
+          const float* ep = op + half;               // ep[k] = column 2k
+          V o0, o1, e0, e1;
+          std::memcpy(&o0, op, sizeof(V));
+          std::memcpy(&o1, op + 1, sizeof(V));
+          std::memcpy(&e0, ep, sizeof(V));
+          std::memcpy(&e1, ep + 1, sizeof(V));
+          for (int o = 0; o < G; ++o) {
+            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
+            ev[o] += wk[0] * o0;
+            ev[o] += wk[1] * e0;
+            ev[o] += wk[2] * o1;
+            od[o] += wk[0] * e0;
+            od[o] += wk[1] * o1;
+            od[o] += wk[2] * e1;
+          }
         }
+      for (int o = 0; o < G; ++o) {
+        const V z{};
+        ev[o] = ev[o] > z ? ev[o] : z;
+        od[o] = od[o] > z ? od[o] : z;
+        std::memcpy(out + (g + o) * cs + half + k0, &ev[o], sizeof(V));
+        std::memcpy(out + (g + o) * cs + 1 + k0, &od[o], sizeof(V));
       }
-    for (int o = 0; o < COUT; ++o) {
-      const V z{};
-      ev[o] = ev[o] > z ? ev[o] : z;
-      od[o] = od[o] > z ? od[o] : z;
-      std::memcpy(out + o * cs + half + k0, &ev[o], sizeof(V));
-      std::memcpy(out + o * cs + 1 + k0, &od[o], sizeof(V));
     }
-  }
   for (int o = 0; o < COUT; ++o) out[o * cs + half + n] = 0.0f;  // column 2n: padding again
 }
 
 // One output row of a 3x3 stride-2 convolution + bias + ReLU from de-interleaved rows (width 2n)
-// to a de-interleaved row of width n (n / 2 per part): 32 outputs per step.
-template <int CIN, int COUT>
+// to a de-interleaved row of width n (n / 2 per part): 2L outputs per step.
+template <int L, int CIN, int COUT>
 inline __attribute__((always_inline)) void convS2Deinterleaved(const float* const* rows, int64_t cs, int64_t half,
                                                                int64_t n, const float* w, const float* b, float* out,
                                                                int64_t out_cs, int64_t out_half) {
-  for (int64_t k0 = 0; k0 < n; k0 += 2 * kLanes) {
-    V acc[COUT][2];
-    for (int o = 0; o < COUT; ++o) acc[o][0] = acc[o][1] = V{} + b[o];
-    for (int c = 0; c < CIN; ++c)
-      for (int dy = 0; dy < 3; ++dy) {
-        const float* op = rows[dy] + c * cs + k0;  // output k reads columns 2k - 1, 2k, 2k + 1
-        const float* ep = op + half;
-        V o0[2], e0[2], o1[2];
-        for (int j = 0; j < 2; ++j) {
-          std::memcpy(&o0[j], op + j * kLanes, sizeof(V));
-          std::memcpy(&e0[j], ep + j * kLanes, sizeof(V));
-          std::memcpy(&o1[j], op + j * kLanes + 1, sizeof(V));
-        }
-        for (int o = 0; o < COUT; ++o) {
-          const float* wk = w + (o * CIN + c) * 9 + dy * 3;
+  using V = typename Lanes<L>::F;
+  constexpr int G = kGroup<L, COUT>;
+  for (int64_t k0 = 0; k0 < n; k0 += 2 * L)
+    for (int g = 0; g < COUT; g += G) {
+      V acc[G][2];
+      for (int o = 0; o < G; ++o) acc[o][0] = acc[o][1] = V{} + b[g + o];
+      for (int c = 0; c < CIN; ++c)
+        for (int dy = 0; dy < 3; ++dy) {
+          const float* op = rows[dy] + c * cs + k0;  // output k reads columns 2k - 1, 2k, 2k + 1
+          const float* ep = op + half;
+          V o0[2], e0[2], o1[2];
           for (int j = 0; j < 2; ++j) {
-            acc[o][j] += wk[0] * o0[j];
-            acc[o][j] += wk[1] * e0[j];
-            acc[o][j] += wk[2] * o1[j];
+            std::memcpy(&o0[j], op + j * L, sizeof(V));
+            std::memcpy(&e0[j], ep + j * L, sizeof(V));
+            std::memcpy(&o1[j], op + j * L + 1, sizeof(V));
+          }
+          for (int o = 0; o < G; ++o) {
+            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
+            for (int j = 0; j < 2; ++j) {
+              acc[o][j] += wk[0] * o0[j];
+              acc[o][j] += wk[1] * e0[j];
+              acc[o][j] += wk[2] * o1[j];
+            }
           }
         }
-      }
-    for (int o = 0; o < COUT; ++o) {
-      float t[2 * kLanes];
-      const V z{};
-      for (int j = 0; j < 2; ++j) {
-        const V r = acc[o][j] > z ? acc[o][j] : z;
-        std::memcpy(t + j * kLanes, &r, sizeof(V));
-      }
-      float* oo = out + o * out_cs + 1 + k0 / 2;
-      float* oe = out + o * out_cs + out_half + k0 / 2;
-      for (int i = 0; i < kLanes; ++i) {
-        oe[i] = t[2 * i];
-        oo[i] = t[2 * i + 1];
+      for (int o = 0; o < G; ++o) {
+        float t[2 * L];
+        const V z{};
+        for (int j = 0; j < 2; ++j) {
+          const V r = acc[o][j] > z ? acc[o][j] : z;
+          std::memcpy(t + j * L, &r, sizeof(V));
+        }
+        float* oo = out + (g + o) * out_cs + 1 + k0 / 2;
+        float* oe = out + (g + o) * out_cs + out_half + k0 / 2;
+        for (int i = 0; i < L; ++i) {
+          oe[i] = t[2 * i];
+          oo[i] = t[2 * i + 1];
+        }
       }
     }
-  }
   for (int o = 0; o < COUT; ++o) out[o * out_cs + out_half + n / 2] = 0.0f;
 }
 
 // One output row of block1's last layer (3x3 stride 2 + bias + ReLU) plus skip1 (w * avg + b)
-// written channels-last (`out`: n pixels x COUT), output channels in groups of G.
-template <int CIN, int COUT, int G>
+// written channels-last (`out`: n pixels x COUT).
+template <int L, int CIN, int COUT>
 inline __attribute__((always_inline)) void convS2Skip(const float* const* rows, int64_t cs, int64_t half, int64_t n,
                                                       const float* w, const float* b, const float* avg, const float* sw,
                                                       const float* sb, float* out) {
-  for (int64_t k0 = 0; k0 < n; k0 += kLanes) {
+  using V = typename Lanes<L>::F;
+  constexpr int G = L == 16 ? 12 : 8;
+  static_assert(COUT % G == 0);
+  for (int64_t k0 = 0; k0 < n; k0 += L) {
     V a;
     std::memcpy(&a, avg + k0, sizeof(V));
-    const int64_t m = std::min(kLanes, n - k0);
+    const int64_t m = std::min<int64_t>(L, n - k0);
     for (int g = 0; g < COUT; g += G) {
       V acc[G];
       for (int o = 0; o < G; ++o) acc[o] = V{} + b[g + o];
@@ -134,37 +146,55 @@ inline __attribute__((always_inline)) void convS2Skip(const float* const* rows, 
             acc[o] += wk[2] * o1;
           }
         }
-      float t[G * kLanes];
+      float t[G * L];
       for (int o = 0; o < G; ++o) {
         const V z{};
         const V r = (acc[o] > z ? acc[o] : z) + (sw[g + o] * a + sb[g + o]);
-        std::memcpy(t + o * kLanes, &r, sizeof(V));
+        std::memcpy(t + o * L, &r, sizeof(V));
       }
       for (int64_t p = 0; p < m; ++p)
-        for (int o = 0; o < G; ++o) out[(k0 + p) * COUT + g + o] = t[o * kLanes + p];
+        for (int o = 0; o < G; ++o) out[(k0 + p) * COUT + g + o] = t[o * L + p];
     }
   }
 }
 
-DLVINS_VECTOR_CLONES void stemLayer0(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
-                                     const float* b, float* out) {
-  convS1<1, 4>(rows, cs, half, n, w, b, out);
+template <int L>
+DLVINS_LANE_KERNEL void stemLayer0Impl(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                       const float* b, float* out) {
+  convS1<L, 1, 4>(rows, cs, half, n, w, b, out);
+}
+template <int L>
+DLVINS_LANE_KERNEL void stemLayer1Impl(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                       const float* b, float* out, int64_t out_cs, int64_t out_half) {
+  convS2Deinterleaved<L, 4, 8>(rows, cs, half, n, w, b, out, out_cs, out_half);
+}
+template <int L>
+DLVINS_LANE_KERNEL void stemLayer2Impl(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                       const float* b, float* out) {
+  convS1<L, 8, 8>(rows, cs, half, n, w, b, out);
+}
+template <int L>
+DLVINS_LANE_KERNEL void stemLayer3Impl(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
+                                       const float* b, const float* avg, const float* sw, const float* sb, float* out) {
+  convS2Skip<L, 8, 24>(rows, cs, half, n, w, b, avg, sw, sb, out);
 }
 
-DLVINS_VECTOR_CLONES void stemLayer1(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
-                                     const float* b, float* out, int64_t out_cs, int64_t out_half) {
-  convS2Deinterleaved<4, 8>(rows, cs, half, n, w, b, out, out_cs, out_half);
-}
-
-DLVINS_VECTOR_CLONES void stemLayer2(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
-                                     const float* b, float* out) {
-  convS1<8, 8>(rows, cs, half, n, w, b, out);
-}
-
-DLVINS_VECTOR_CLONES void stemLayer3(const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w,
-                                     const float* b, const float* avg, const float* sw, const float* sb, float* out) {
-  convS2Skip<8, 24, 12>(rows, cs, half, n, w, b, avg, sw, sb, out);
-}
+DLVINS_LANE_DISPATCH(stemLayer0,
+                     (const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w, const float* b,
+                      float* out),
+                     (rows, cs, half, n, w, b, out))
+DLVINS_LANE_DISPATCH(stemLayer1,
+                     (const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w, const float* b,
+                      float* out, int64_t out_cs, int64_t out_half),
+                     (rows, cs, half, n, w, b, out, out_cs, out_half))
+DLVINS_LANE_DISPATCH(stemLayer2,
+                     (const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w, const float* b,
+                      float* out),
+                     (rows, cs, half, n, w, b, out))
+DLVINS_LANE_DISPATCH(stemLayer3,
+                     (const float* const* rows, int64_t cs, int64_t half, int64_t n, const float* w, const float* b,
+                      const float* avg, const float* sw, const float* sb, float* out),
+                     (rows, cs, half, n, w, b, avg, sw, sb, out))
 
 // Image row (w floats) normalised, (v - mean) * rstd, into a de-interleaved one-channel row and,
 // when `copy` is set, into `copy` (w floats).
@@ -272,7 +302,7 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalize
     fit(s.l0, 4 * l0_row);
     fit(s.l1, 4 * l1_row);
     fit(s.l2, 4 * l1_row);
-    fit(s.avg, W3 + kLanes);
+    fit(s.avg, W3 + 16);  // the last vector reads past the row
   }
 
   const float* img_all = x.data_ptr<float>();

@@ -18,6 +18,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/aliked.h"
 #include "dlvins/dnn/checkpoint.h"
+#include "dlvins/dnn/vector_clones.h"
 #include "dlvins/io/image_io.h"
 #include "support/euroc_stereo.h"
 #include "support/test_paths.h"
@@ -192,13 +193,41 @@ TEST(AlikedOps, FastSeluEqualsAtenSelu) {
   // tail, and a channels-last map.
   auto x =
       at::cat({torch::randn({10001}) * 4, torch::linspace(-120, 30, 997), torch::tensor({0.f, -1e-8f, 1e-8f, -0.f})});
-  auto y = x.clone();
-  seluInPlaceFast(y);
-  EXPECT_TRUE(at::allclose(y, at::selu(x), 1e-6, 1e-7));
   auto m = torch::randn({1, 6, 9, 11}).contiguous(at::MemoryFormat::ChannelsLast);
-  auto n = m.clone();
-  seluInPlaceFast(n);
-  EXPECT_TRUE(at::allclose(n, at::selu(m), 1e-6, 1e-7));
+  // Every vector width this CPU has (16 AVX-512, 8 AVX2, 4 baseline; vector_clones.h).
+  for (const int lanes : {16, 8, 4}) {
+    const int used = setVectorLanes(lanes);
+    auto y = x.clone();
+    seluInPlaceFast(y);
+    EXPECT_TRUE(at::allclose(y, at::selu(x), 1e-6, 1e-7)) << used << " lanes";
+    auto n = m.clone();
+    seluInPlaceFast(n);
+    EXPECT_TRUE(at::allclose(n, at::selu(m), 1e-6, 1e-7)) << used << " lanes";
+  }
+  setVectorLanes(0);
+}
+
+// The score head's planar 3x3 stack (SELU first, SELU between, a sigmoid last) against ATen's
+// convolutions, at every vector width, on a width that ends inside a vector.
+TEST(AlikedOps, SmallConvStackEqualsAtenLayers) {
+  c10::InferenceMode guard;
+  torch::manual_seed(15);
+  const auto unit = [](int64_t o, int64_t i) {
+    return ConvUnit{torch::randn({o, i, 3, 3}) * 0.3, torch::randn({o}) * 0.1, 1};
+  };
+  const ConvUnit a = unit(4, 8), b = unit(4, 4), c = unit(1, 4);
+  const auto x = torch::randn({2, 8, 37, 53}).contiguous(at::MemoryFormat::ChannelsLast);
+  auto ref = at::selu(x);
+  ref = at::selu(at::conv2d(ref, a.weight, a.bias, 1, 1));
+  ref = at::selu(at::conv2d(ref, b.weight, b.bias, 1, 1));
+  ref = at::sigmoid(at::conv2d(ref, c.weight, c.bias, 1, 1));
+  for (const int lanes : {16, 8, 4}) {
+    const int used = setVectorLanes(lanes);
+    const auto got = smallConvStack(x, {&a, &b, &c});
+    ASSERT_EQ(got.sizes(), ref.sizes());
+    EXPECT_LT((got - ref).abs().max().item<float>(), 1e-5f) << used << " lanes";
+  }
+  setVectorLanes(0);
 }
 
 TEST(AlikedOps, OnePassUpsampleAddEqualsUpsampleBilinear) {

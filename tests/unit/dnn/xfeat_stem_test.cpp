@@ -2,6 +2,7 @@
 // in LibTorch.
 
 #include "dlvins/dnn/xfeat_stem.h"
+#include "dlvins/dnn/vector_clones.h"
 
 #include <cmath>
 #include <stdexcept>
@@ -57,29 +58,34 @@ TEST(XFeatStem, MatchesLibTorchLayers) {
   XFeatStem stem(w.block1, w.skip_w, w.skip_b);
   torch::NoGradGuard ng;
   const int threads = at::get_num_threads();
-  for (const int t : {1, 2}) {
-    at::set_num_threads(t);
-    for (const auto& shape :
-         std::vector<std::vector<int64_t>>{{2, 1, 480, 752}, {1, 1, 40, 56}, {1, 1, 8, 12}, {2, 1, 96, 200}}) {
-      torch::manual_seed(static_cast<uint64_t>(shape[2] + t));
-      // An image-like input: [0, 1] with a gradient, so that its mean and variance matter.
-      const torch::Tensor image = torch::rand(shape) * 0.5 + torch::linspace(0.0, 0.5, shape[3]).view({1, 1, 1, -1});
-      torch::Tensor normalized;
-      const torch::Tensor got = stem.run(image, normalized).clone();
-      const torch::Tensor x = instanceNorm(image);
-      ASSERT_EQ(normalized.sizes(), x.sizes());
-      EXPECT_LT((normalized - x).abs().max().item<double>(), 1e-5);
-      const torch::Tensor want = reference(w, x);
-      ASSERT_EQ(got.sizes(), want.sizes());
-      EXPECT_TRUE(got.is_contiguous(torch::MemoryFormat::ChannelsLast));
-      EXPECT_LT(relErr(got, want), 2e-6) << shape[2] << "x" << shape[3] << ", " << t << " threads";
-      // Every output: the zero padding at all four borders is honoured, not only on average.
-      EXPECT_LT((got - want).abs().max().item<double>(), 1e-5) << shape[2] << "x" << shape[3];
-      torch::Tensor again;
-      EXPECT_TRUE(torch::equal(stem.run(image, again), got)) << "the same input gives the same output";
+  // Every vector width this CPU has (16 AVX-512, 8 AVX2, 4 baseline), with 1 and 2 threads.
+  for (const int lanes : {16, 8, 4})
+    for (const int t : {1, 2}) {
+      const int used = setVectorLanes(lanes);
+      at::set_num_threads(t);
+      for (const auto& shape :
+           std::vector<std::vector<int64_t>>{{2, 1, 480, 752}, {1, 1, 40, 56}, {1, 1, 8, 12}, {2, 1, 96, 200}}) {
+        torch::manual_seed(static_cast<uint64_t>(shape[2] + t));
+        // An image-like input: [0, 1] with a gradient, so that its mean and variance matter.
+        const torch::Tensor image = torch::rand(shape) * 0.5 + torch::linspace(0.0, 0.5, shape[3]).view({1, 1, 1, -1});
+        torch::Tensor normalized;
+        const torch::Tensor got = stem.run(image, normalized).clone();
+        const torch::Tensor x = instanceNorm(image);
+        ASSERT_EQ(normalized.sizes(), x.sizes());
+        EXPECT_LT((normalized - x).abs().max().item<double>(), 1e-5);
+        const torch::Tensor want = reference(w, x);
+        ASSERT_EQ(got.sizes(), want.sizes());
+        EXPECT_TRUE(got.is_contiguous(torch::MemoryFormat::ChannelsLast));
+        EXPECT_LT(relErr(got, want), 2e-6)
+            << shape[2] << "x" << shape[3] << ", " << t << " threads, " << used << " lanes";
+        // Every output: the zero padding at all four borders is honoured, not only on average.
+        EXPECT_LT((got - want).abs().max().item<double>(), 1e-5) << shape[2] << "x" << shape[3];
+        torch::Tensor again;
+        EXPECT_TRUE(torch::equal(stem.run(image, again), got)) << "the same input gives the same output";
+      }
     }
-  }
   at::set_num_threads(threads);
+  setVectorLanes(0);
 }
 
 TEST(XFeatStem, BadShapesThrow) {

@@ -17,6 +17,7 @@
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/dnn/model_catalog.h"
 #include "dlvins/dnn/preprocess.h"
+#include "dlvins/dnn/vector_clones.h"
 #include "dlvins/dnn/xfeat.h"
 #include "dlvins/io/image_io.h"
 #include "support/euroc_stereo.h"
@@ -289,6 +290,13 @@ TEST(XFeatReal, FusedSelectionEqualsTensorFormulation) {
   const auto o = net->forward(x);
   const auto heat = XFeat::keypointHeatmap(o.logits.contiguous());
   std::vector<int64_t> yx;
+  for (const int lanes : {8, 4}) {  // the narrower vector widths give the same heat
+    const int used = dlvins::dnn::setVectorLanes(lanes);
+    net->selectCandidates(o.logits[0], 480, 752, yx);
+    const auto narrow = torch::from_blob(const_cast<float*>(net->heat().data()), {1, 1, 480, 752}, torch::kFloat32);
+    EXPECT_LT((narrow - heat).abs().max().item<float>(), 1e-6f) << used << " lanes";
+  }
+  dlvins::dnn::setVectorLanes(0);
   net->selectCandidates(o.logits[0], 480, 752, yx);
   const auto mine = torch::from_blob(const_cast<float*>(net->heat().data()), {1, 1, 480, 752}, torch::kFloat32);
   EXPECT_LT((mine - heat).abs().max().item<float>(), 1e-6f);
