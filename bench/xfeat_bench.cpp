@@ -50,12 +50,12 @@ int main(int argc, char** argv) {
   for (int threads : {1, 2}) {
     at::set_num_threads(threads);
     for (const std::string variant : {"libtorch", "libtorch channels-last", "onednn blocked", "onednn channels-last",
-                                      "onednn channels-last, its block1"}) {
+                                      "onednn channels-last, stem off"}) {
       const bool onednn = variant.rfind("onednn", 0) == 0;
       auto net = dlvins::dnn::XFeat::fromFile(weights);
       net->setChannelsLast(variant.find("channels-last") != std::string::npos);
       net->setOneDnn(onednn);
-      net->setFusedStem(variant.find("its block1") == std::string::npos);
+      net->setFusedStem(variant.find("stem off") == std::string::npos);
       if (onednn && net->implementation() != "onednn") continue;
       net->to(torch::kCPU);
       c10::InferenceMode guard;

@@ -1,5 +1,6 @@
 #include "dlvins/config/option_registry.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 
@@ -24,8 +25,11 @@ bool parseInt(const std::string& s, int& out) {
   return ec == std::errc() && ptr == end;
 }
 
-void flatten(const YamlFile& file, const YAML::Node& node, const std::string& prefix, OptionRegistry& registry) {
+// Every scalar of `node` as a dotted key; `skip_include` leaves out the top level's `include`.
+void flatten(const YamlFile& file, const YAML::Node& node, const std::string& prefix, OptionRegistry& registry,
+             bool skip_include = false) {
   for (const auto& kv : node) {
+    if (skip_include && kv.first.Scalar() == "include") continue;
     const std::string key = prefix.empty() ? kv.first.Scalar() : prefix + "." + kv.first.Scalar();
     if (kv.second.IsMap()) {
       flatten(file, kv.second, key, registry);
@@ -94,13 +98,17 @@ void OptionRegistry::setAssignment(const std::string& assignment) {
   set(assignment.substr(0, eq), assignment.substr(eq + 1), {"--set", 0, ""});
 }
 
-void OptionRegistry::loadYaml(const std::filesystem::path& path) { loadYaml(path, 0); }
+void OptionRegistry::loadYaml(const std::filesystem::path& path) {
+  std::vector<std::filesystem::path> chain;
+  loadYaml(path, chain);
+}
 
-void OptionRegistry::loadYaml(const std::filesystem::path& path, int depth) {
+void OptionRegistry::loadYaml(const std::filesystem::path& path, std::vector<std::filesystem::path>& chain) {
   const YamlFile file(path);
-  YAML::Node own = file.root();
-  if (own.IsMap() && own["include"]) {
-    const YAML::Node inc = own["include"];
+  const YAML::Node& root = file.root();
+  chain.push_back(std::filesystem::weakly_canonical(path));
+  if (root.IsMap() && root["include"]) {
+    const YAML::Node inc = root["include"];
     std::vector<YAML::Node> items;
     if (inc.IsScalar()) {
       items.push_back(inc);
@@ -112,16 +120,21 @@ void OptionRegistry::loadYaml(const std::filesystem::path& path, int depth) {
     for (const auto& item : items) {
       if (!item.IsScalar()) throw InputError("include: expected a file name", file.at(item, "include"));
       const auto target = path.parent_path() / item.Scalar();
-      if (!std::filesystem::exists(target))
+      if (!std::filesystem::is_regular_file(target))
         throw InputError(fmt::format("included file {} not found", target.string()), file.at(item, "include"));
-      if (depth >= 8)
-        throw InputError("includes nested more than 8 deep (an include cycle?)", file.at(item, "include"));
-      loadYaml(target, depth + 1);
+      const auto canonical = std::filesystem::weakly_canonical(target);
+      if (std::find(chain.begin(), chain.end(), canonical) != chain.end()) {
+        std::vector<std::string> names;
+        for (const auto& c : chain) names.push_back(c.filename().string());
+        throw InputError(
+            fmt::format("include cycle: {} -> {}", fmt::join(names, " -> "), canonical.filename().string()),
+            file.at(item, "include"));
+      }
+      loadYaml(target, chain);
     }
-    own = YAML::Clone(own);
-    own.remove("include");
   }
-  flatten(file, own, "", *this);
+  flatten(file, root, "", *this, /*skip_include=*/true);
+  chain.pop_back();
 }
 
 std::vector<std::string> OptionRegistry::keys() const {

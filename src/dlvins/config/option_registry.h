@@ -27,7 +27,7 @@ class OptionRegistry {
   void setAssignment(const std::string& assignment);
   /// Applies every scalar of a YAML file (nested maps flatten to dotted keys). A top-level
   /// `include:` (a path or a list of paths, relative to the file) loads those files first, so the
-  /// file's own keys override theirs; includes nest (at most 8 deep: a cycle is an error).
+  /// file's own keys override theirs; includes nest, and a cycle is an error naming the chain.
   void loadYaml(const std::filesystem::path& path);
 
   std::vector<std::string> keys() const;
@@ -35,7 +35,7 @@ class OptionRegistry {
   std::string describe() const;
 
  private:
-  void loadYaml(const std::filesystem::path& path, int depth);
+  void loadYaml(const std::filesystem::path& path, std::vector<std::filesystem::path>& chain);
   struct Entry {
     std::function<bool(const std::string&)> parse;
     std::function<std::string()> show;

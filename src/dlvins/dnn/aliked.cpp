@@ -157,6 +157,7 @@ void Aliked::to(const torch::Device& device) {
     c->to(device);
   for (auto* d : {&b3c1_, &b3c2_, &b4c1_, &b4c2_}) d->to(device);
   for (auto& c : score0_parts_) c.to(device);
+  score0_ = score0_.to(device);  // denseScoreMap, the reference path
 }
 
 AlikedDense Aliked::onCpu(const AlikedDense& dense, bool features) {
@@ -395,7 +396,8 @@ std::pair<torch::Tensor, torch::Tensor> Aliked::detect(const AlikedDense& d, int
     nms.narrow(2, std::max<int64_t>(h - r, 0), std::min(r, h)).zero_();
     nms.narrow(3, std::max<int64_t>(w - r, 0), std::min(r, w)).zero_();
   }
-  if (allowed.defined()) nms.mul_(allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(nms.scalar_type()));
+  if (allowed.defined())
+    nms.mul_(allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(torch::kCPU, nms.scalar_type()));
   const auto flat = nms.view({h * w});
   const auto sflat = s.view({h * w});
   torch::Tensor idx;

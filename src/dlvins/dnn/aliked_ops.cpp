@@ -160,8 +160,7 @@ void DeformUnit::prepare() {
 
 void DeformUnit::to(const torch::Device& device) {
   offset.to(device);
-  main.to(device);
-  if (weight_cols.defined()) weight_cols = weight_cols.to(device);
+  main.to(device);  // weight_cols stays: only the CPU kernel reads it
 }
 
 torch::Tensor DeformUnit::forward(const torch::Tensor& x, StageTimes* times) const {

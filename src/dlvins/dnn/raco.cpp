@@ -259,7 +259,7 @@ std::vector<RacoFeatures> Raco::forward(const torch::Tensor& batch, const RacoRu
     const auto probs = at::softmax(logits.reshape({-1}), 0).view({1, 1, h, w});
     auto nms = probs * (probs == at::max_pool2d(probs, {k, k}, {1, 1}, {r, r})).to(torch::kFloat32);
     if (o.allowed.defined())
-      nms = nms * o.allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(torch::kFloat32);
+      nms = nms * o.allowed[b].narrow(0, region.y0, h).narrow(1, region.x0, w).to(torch::kCPU, torch::kFloat32);
     const auto top = at::topk(nms.view({-1}), std::min<int64_t>(o.max_keypoints, h * w));
     const auto idx = std::get<1>(top).masked_select(std::get<0>(top) > 0);
     const int64_t n = idx.size(0);

@@ -56,8 +56,9 @@ class XFeat final : public KeypointNetwork {
   /// Channels-last memory format in the backbone, LibTorch's or the oneDNN graph's (default on;
   /// measured faster on CPU); off: plain NCHW in LibTorch, 16-channel blocks in oneDNN.
   void setChannelsLast(bool on) { channels_last_ = on; }
-  /// On CPU, runs the whole network as one oneDNN graph (fused activations and sums, buffers reused
-  /// across frames) where the build has oneDNN (default on); off: the LibTorch layers.
+  /// On CPU, where the build has oneDNN (default on): the fused stem (setFusedStem) and two oneDNN
+  /// graphs, the backbone from block2 with the heads, and the keypoint head on the normalised
+  /// image (fused activations and sums, buffers reused across frames); off: the LibTorch layers.
   void setOneDnn(bool on) { onednn_ = on; }
   /// With oneDNN: block1 + skip1 by our fused streaming kernels (XFeatStem; default on), the rest
   /// by oneDNN; off: the whole network in the oneDNN graph.

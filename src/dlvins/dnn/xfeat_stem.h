@@ -12,9 +12,10 @@
 ///
 /// Layout: an intermediate row of width W is stored de-interleaved, its odd columns (after one
 /// zero column standing for column -1) and then its even columns (followed by a zero for column
-/// W). A stride-1 3x3 convolution then reads five contiguous vectors per input row for 16 even
-/// and 16 odd outputs, and a stride-2 one reads three for 16 outputs, with no gathers. Rows are
-/// vectorised 16 pixels at a time (GCC vectors: one AVX-512 register, two AVX2 ones elsewhere).
+/// W). A stride-1 3x3 convolution then reads four contiguous vectors per input row for L even
+/// and L odd outputs, and a stride-2 one reads three for L outputs, with no gathers. Rows are
+/// vectorised L pixels at a time: GCC vectors of one register, L = 16 (AVX-512), 8 (AVX2) or 4,
+/// chosen by the CPU (DLVINS_LANE_DISPATCH, vector_clones.h).
 ///
 /// The instance norm is applied as rows are read (one pass over the image for its statistics,
 /// none for the normalised copy). Sums run in another order than LibTorch's or oneDNN's: outputs agree to float

@@ -88,8 +88,26 @@ TEST(OptionRegistry, IncludesLoadFirstAndTheirErrorsNameTheIncludingLine) {
     EXPECT_THAT(e.what(), HasSubstr("nope.yaml"));
   }
   t::writeFile(dir / "cycle_a.yaml", "include: cycle_b.yaml\n");
-  t::writeFile(dir / "cycle_b.yaml", "include: cycle_a.yaml\n");
-  EXPECT_THROW(r.loadYaml(dir / "cycle_a.yaml"), InputError);
+  t::writeFile(dir / "cycle_b.yaml", "tracker:\n  ransac: true\ninclude: [shared/lk.yaml, cycle_a.yaml]\n");
+  try {
+    r.loadYaml(dir / "cycle_a.yaml");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().file, (dir / "cycle_b.yaml").string());
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_THAT(e.what(), HasSubstr("cycle_a.yaml -> cycle_b.yaml -> cycle_a.yaml"));
+  }
+  // Errors in a file that includes others keep their own lines.
+  const auto typo = t::writeFile(dir / "typo.yaml", "include: shared/lk.yaml\ntracker:\n  window: 9\n");
+  try {
+    r.loadYaml(typo);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().file, typo.string());
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_EQ(e.where().field, "tracker.window");
+  }
+  EXPECT_THROW(r.loadYaml(t::writeFile(dir / "dir.yaml", "include: shared\n")), InputError);  // a directory
   EXPECT_THROW(r.loadYaml(t::writeFile(dir / "bad.yaml", "include: {a: 1}\n")), InputError);
 }
 
