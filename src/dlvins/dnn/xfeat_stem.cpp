@@ -66,6 +66,29 @@ inline __attribute__((always_inline)) void convS1(const float* const* rows, int6
   for (int o = 0; o < COUT; ++o) out[o * cs + half + n] = 0.0f;  // column 2n: padding again
 }
 
+// acc[o] += the 3x3 stride-2 taps of output channel g + o for the L outputs k0 .. k0 + L - 1 of
+// de-interleaved rows (output k reads columns 2k - 1, 2k, 2k + 1: O[k], E[k], O[k + 1]).
+template <int L, int CIN, int G>
+inline __attribute__((always_inline)) void accumulateS2(const float* const* rows, int64_t cs, int64_t half, int64_t k0,
+                                                        const float* w, int g, typename Lanes<L>::F* acc) {
+  using V = typename Lanes<L>::F;
+  for (int c = 0; c < CIN; ++c)
+    for (int dy = 0; dy < 3; ++dy) {
+      const float* op = rows[dy] + c * cs + k0;
+      const float* ep = op + half;
+      V o0, e0, o1;
+      std::memcpy(&o0, op, sizeof(V));
+      std::memcpy(&e0, ep, sizeof(V));
+      std::memcpy(&o1, op + 1, sizeof(V));
+      for (int o = 0; o < G; ++o) {
+        const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
+        acc[o] += wk[0] * o0;
+        acc[o] += wk[1] * e0;
+        acc[o] += wk[2] * o1;
+      }
+    }
+}
+
 // One output row of a 3x3 stride-2 convolution + bias + ReLU from de-interleaved rows (width 2n)
 // to a de-interleaved row of width n (n / 2 per part): 2L outputs per step.
 template <int L, int CIN, int COUT>
@@ -76,32 +99,15 @@ inline __attribute__((always_inline)) void convS2Deinterleaved(const float* cons
   constexpr int G = kGroup<L, COUT>;
   for (int64_t k0 = 0; k0 < n; k0 += 2 * L)
     for (int g = 0; g < COUT; g += G) {
-      V acc[G][2];
-      for (int o = 0; o < G; ++o) acc[o][0] = acc[o][1] = V{} + b[g + o];
-      for (int c = 0; c < CIN; ++c)
-        for (int dy = 0; dy < 3; ++dy) {
-          const float* op = rows[dy] + c * cs + k0;  // output k reads columns 2k - 1, 2k, 2k + 1
-          const float* ep = op + half;
-          V o0[2], e0[2], o1[2];
-          for (int j = 0; j < 2; ++j) {
-            std::memcpy(&o0[j], op + j * L, sizeof(V));
-            std::memcpy(&e0[j], ep + j * L, sizeof(V));
-            std::memcpy(&o1[j], op + j * L + 1, sizeof(V));
-          }
-          for (int o = 0; o < G; ++o) {
-            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
-            for (int j = 0; j < 2; ++j) {
-              acc[o][j] += wk[0] * o0[j];
-              acc[o][j] += wk[1] * e0[j];
-              acc[o][j] += wk[2] * o1[j];
-            }
-          }
-        }
+      V acc[2][G];  // outputs k0 .. k0 + L - 1 and k0 + L .. k0 + 2L - 1
+      for (int j = 0; j < 2; ++j)
+        for (int o = 0; o < G; ++o) acc[j][o] = V{} + b[g + o];
+      for (int j = 0; j < 2; ++j) accumulateS2<L, CIN, G>(rows, cs, half, k0 + j * L, w, g, acc[j]);
       for (int o = 0; o < G; ++o) {
         float t[2 * L];
         const V z{};
         for (int j = 0; j < 2; ++j) {
-          const V r = acc[o][j] > z ? acc[o][j] : z;
+          const V r = acc[j][o] > z ? acc[j][o] : z;
           std::memcpy(t + j * L, &r, sizeof(V));
         }
         float* oo = out + (g + o) * out_cs + 1 + k0 / 2;
@@ -131,21 +137,7 @@ inline __attribute__((always_inline)) void convS2Skip(const float* const* rows, 
     for (int g = 0; g < COUT; g += G) {
       V acc[G];
       for (int o = 0; o < G; ++o) acc[o] = V{} + b[g + o];
-      for (int c = 0; c < CIN; ++c)
-        for (int dy = 0; dy < 3; ++dy) {
-          const float* op = rows[dy] + c * cs + k0;
-          const float* ep = op + half;
-          V o0, e0, o1;
-          std::memcpy(&o0, op, sizeof(V));
-          std::memcpy(&e0, ep, sizeof(V));
-          std::memcpy(&o1, op + 1, sizeof(V));
-          for (int o = 0; o < G; ++o) {
-            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
-            acc[o] += wk[0] * o0;
-            acc[o] += wk[1] * e0;
-            acc[o] += wk[2] * o1;
-          }
-        }
+      accumulateS2<L, CIN, G>(rows, cs, half, k0, w, g, acc);
       float t[G * L];
       for (int o = 0; o < G; ++o) {
         const V z{};
