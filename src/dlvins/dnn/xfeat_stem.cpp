@@ -25,49 +25,10 @@ int64_t halfOf(int64_t n) { return (n + 31) / 32 * 32 + 32; }
 template <int L, int COUT>
 constexpr int kGroup = L == 16 ? COUT : (COUT < 4 ? COUT : 4);
 
-// One output row of a 3x3 stride-1 convolution + bias + ReLU from and to de-interleaved rows of
-// the same width (rows[dy]: input rows y - 1, y, y + 1; channels `cs` apart, parts `half` apart).
-template <int L, int CIN, int COUT>
-inline __attribute__((always_inline)) void convS1(const float* const* rows, int64_t cs, int64_t half, int64_t n,
-                                                  const float* w, const float* b, float* out) {
-  using V = typename Lanes<L>::F;
-  constexpr int G = kGroup<L, COUT>;
-  for (int64_t k0 = 0; k0 < n; k0 += L)
-    for (int g = 0; g < COUT; g += G) {
-      V ev[G], od[G];  // outputs 2k and 2k + 1, k = k0 .. k0 + L - 1
-      for (int o = 0; o < G; ++o) ev[o] = od[o] = V{} + b[g + o];
-      for (int c = 0; c < CIN; ++c)
-        for (int dy = 0; dy < 3; ++dy) {
-          const float* op = rows[dy] + c * cs + k0;  // op[k] = column 2k - 1
-          const float* ep = op + half;               // ep[k] = column 2k
-          V o0, o1, e0, e1;
-          std::memcpy(&o0, op, sizeof(V));
-          std::memcpy(&o1, op + 1, sizeof(V));
-          std::memcpy(&e0, ep, sizeof(V));
-          std::memcpy(&e1, ep + 1, sizeof(V));
-          for (int o = 0; o < G; ++o) {
-            const float* wk = w + ((g + o) * CIN + c) * 9 + dy * 3;
-            ev[o] += wk[0] * o0;
-            ev[o] += wk[1] * e0;
-            ev[o] += wk[2] * o1;
-            od[o] += wk[0] * e0;
-            od[o] += wk[1] * o1;
-            od[o] += wk[2] * e1;
-          }
-        }
-      for (int o = 0; o < G; ++o) {
-        const V z{};
-        ev[o] = ev[o] > z ? ev[o] : z;
-        od[o] = od[o] > z ? od[o] : z;
-        std::memcpy(out + (g + o) * cs + half + k0, &ev[o], sizeof(V));
-        std::memcpy(out + (g + o) * cs + 1 + k0, &od[o], sizeof(V));
-      }
-    }
-  for (int o = 0; o < COUT; ++o) out[o * cs + half + n] = 0.0f;  // column 2n: padding again
-}
-
-// acc[o] += the 3x3 stride-2 taps of output channel g + o for the L outputs k0 .. k0 + L - 1 of
-// de-interleaved rows (output k reads columns 2k - 1, 2k, 2k + 1: O[k], E[k], O[k + 1]).
+// acc[o] += one 3x3 row of taps per input row and channel of output channel g + o, for L outputs:
+// w0 p[k] + w1 p[k + half] + w2 p[k + 1] with p = rows[dy] + c cs + k0. With `half` the part
+// length these are the stride-2 taps of de-interleaved rows (output k reads columns 2k - 1, 2k,
+// 2k + 1: O[k], E[k], O[k + 1]).
 template <int L, int CIN, int G>
 inline __attribute__((always_inline)) void accumulateS2(const float* const* rows, int64_t cs, int64_t half, int64_t k0,
                                                         const float* w, int g, typename Lanes<L>::F* acc) {
@@ -87,6 +48,33 @@ inline __attribute__((always_inline)) void accumulateS2(const float* const* rows
         acc[o] += wk[2] * o1;
       }
     }
+}
+
+// One output row of a 3x3 stride-1 convolution + bias + ReLU from and to de-interleaved rows of
+// the same width (rows[dy]: input rows y - 1, y, y + 1; channels `cs` apart, parts `half` apart).
+template <int L, int CIN, int COUT>
+inline __attribute__((always_inline)) void convS1(const float* const* rows, int64_t cs, int64_t half, int64_t n,
+                                                  const float* w, const float* b, float* out) {
+  using V = typename Lanes<L>::F;
+  constexpr int G = kGroup<L, COUT>;
+  for (int64_t k0 = 0; k0 < n; k0 += L)
+    for (int g = 0; g < COUT; g += G) {
+      V ev[G], od[G];  // outputs 2k and 2k + 1, k = k0 .. k0 + L - 1
+      for (int o = 0; o < G; ++o) ev[o] = od[o] = V{} + b[g + o];
+      // Output 2k reads columns 2k - 1, 2k, 2k + 1: the stride-2 taps at k. Output 2k + 1 reads
+      // 2k, 2k + 1, 2k + 2 = E[k], O[k + 1], E[k + 1]: the same taps starting in the even part,
+      // with the odd part 1 - half floats on from there.
+      accumulateS2<L, CIN, G>(rows, cs, half, k0, w, g, ev);
+      accumulateS2<L, CIN, G>(rows, cs, 1 - half, half + k0, w, g, od);
+      for (int o = 0; o < G; ++o) {
+        const V z{};
+        ev[o] = ev[o] > z ? ev[o] : z;
+        od[o] = od[o] > z ? od[o] : z;
+        std::memcpy(out + (g + o) * cs + half + k0, &ev[o], sizeof(V));
+        std::memcpy(out + (g + o) * cs + 1 + k0, &od[o], sizeof(V));
+      }
+    }
+  for (int o = 0; o < COUT; ++o) out[o * cs + half + n] = 0.0f;  // column 2n: padding again
 }
 
 // One output row of a 3x3 stride-2 convolution + bias + ReLU from de-interleaved rows (width 2n)
@@ -277,7 +265,8 @@ torch::Tensor XFeatStem::run(const torch::Tensor& x_in, torch::Tensor& normalize
                         torch::TensorOptions(torch::kFloat32).memory_format(at::MemoryFormat::ChannelsLast));
   if (!normalized_.defined() || normalized_.sizes() != x.sizes())
     normalized_ = torch::empty(x.sizes(), torch::kFloat32);
-  const std::size_t zero_size = static_cast<std::size_t>(std::max(l0_row, l1_row) + W3 + 64);
+  // A zero stand-in for a row of any ring (the widest is the image's 4-channel layer 0 or layer 1's 8).
+  const std::size_t zero_size = static_cast<std::size_t>(std::max(l0_row, l1_row));
   if (zeros_.size() < zero_size) zeros_.assign(zero_size, 0.0f);
 
   // Bands of output rows: one per thread and image, at least 4 rows each.
