@@ -18,6 +18,8 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
+include(cmake/dlvins_helpers.cmake)
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
 find_package(yaml-cpp REQUIRED)
@@ -34,20 +36,21 @@ find_package(Torch REQUIRED CONFIG)
 # -fopenmp, every parallel_for of our own kernels would run on one thread.
 find_package(OpenMP COMPONENTS CXX)
 # oneDNN's own API (libdnnl-dev: the library Debian's LibTorch runs its CPU convolutions on) for
-# Winograd convolutions and fused ReLU in SuperPoint; without it SuperPoint stays on LibTorch's path.
-find_package(dnnl CONFIG QUIET)
+# Winograd convolutions and fused graphs in SuperPoint and XFeat. Optional: when it is absent, or
+# its CMake config fails (it hard-requires OpenCL headers, ocl-icd-opencl-dev), the build goes on
+# without it.
+option(DLVINS_WITH_ONEDNN "Use oneDNN's own API when it is found" ON)
+dlvins_optional_config_package(dnnl OPTION DLVINS_WITH_ONEDNN)
 if(dnnl_FOUND)
-  message(STATUS "dlvins: oneDNN ${dnnl_VERSION} found (Winograd SuperPoint)")
+  message(STATUS "dlvins: oneDNN ${dnnl_VERSION} found (SuperPoint and XFeat on oneDNN graphs)")
 else()
-  message(STATUS "dlvins: oneDNN not found (libdnnl-dev); SuperPoint runs on LibTorch's convolutions")
+  message(STATUS "dlvins: building without oneDNN (${dnnl_WHY_NOT}); SuperPoint and XFeat run on LibTorch's convolutions")
 endif()
 
 # Warnings for our own targets only (third-party headers are included as SYSTEM).
 add_library(dlvins_warnings INTERFACE)
 target_compile_options(dlvins_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
                                                  $<$<BOOL:${DLVINS_WERROR}>:-Werror>)
-
-include(cmake/dlvins_helpers.cmake)
 
 add_subdirectory(src/dlvins)
 add_subdirectory(apps/dlvins)

@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
-# Installs every Debian package dlvins needs to build, test, benchmark and plot.
-# Idempotent: packages already present are skipped, and `apt-get update` runs at most once.
+# Installs every Debian package dlvins needs to configure, build, test, benchmark and plot, on a
+# Debian 12 machine that has none of them. Idempotent: packages already present are skipped, and
+# `apt-get update` runs at most once.
+#   scripts/install-deps.sh                 what `make demo`, `make test` and `make bench` need
+#   scripts/install-deps.sh --fresh-check   also what scripts/fresh-machine-check.sh needs
+# Packages are installed without their "recommends", so every package a step needs is named here.
 set -euo pipefail
 
 PACKAGES=(
-  build-essential cmake ninja-build ccache pkg-config git
+  build-essential cmake ninja-build ccache pkg-config git make
   libeigen3-dev
   libceres-dev
   libopencv-dev
@@ -16,8 +20,21 @@ PACKAGES=(
   libsqlite3-dev
   libjemalloc2 libjemalloc-dev
   python3 python3-matplotlib python3-numpy
-  libtorch-dev libdnnl-dev
+  libtorch-dev
+  # oneDNN's own API; its CMake config hard-requires the OpenCL headers and loader, which
+  # libdnnl-dev only recommends (without them the build goes on, without oneDNN).
+  libdnnl-dev ocl-icd-opencl-dev
+  # /usr/bin/time for `make bench`
+  time
 )
+
+for arg in "$@"; do
+  case "$arg" in
+    --fresh-check) PACKAGES+=(debootstrap git) ;;
+    -h | --help) sed -n 2,7p "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "install-deps: unknown option '$arg' (see --help)" >&2; exit 2 ;;
+  esac
+done
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -35,4 +52,4 @@ SUDO=""
 if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
 echo "install-deps: installing ${missing[*]}"
 $SUDO apt-get update -qq
-DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"
