@@ -36,13 +36,13 @@ const Clip& clip() {
 
 void BM_GfttLkStereo(benchmark::State& state) {
   const Clip& c = clip();
-  dlvins::frontend::LkTrackerOptions o;
+  dlvins::frontend::TrackerOptions o;
   o.stereo = state.range(0) != 0;
   dlvins::frontend::LkTracker tracker(c.cameras, dlvins::frontend::makeExtractor("gftt"), o);
   std::size_t k = 0, features = 0;
   for (auto _ : state) {
     const auto& [left, right] = c.images[k % c.images.size()];
-    const auto frame = tracker.process(c.stamps[k % c.stamps.size()] + static_cast<dlvins::Timestamp>(k / c.images.size()) * 100'000'000'000LL,
+    const auto frame = tracker.track(c.stamps[k % c.stamps.size()] + static_cast<dlvins::Timestamp>(k / c.images.size()) * 100'000'000'000LL,
                                        k, {&left, &right});
     features += frame.cameras[0].size();
     ++k;

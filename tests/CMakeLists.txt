@@ -74,6 +74,11 @@ dlvins_test(vio_test
   DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(vio_test)
 
+dlvins_test(pipeline_parts_test
+  SOURCES integration/pipeline_parts_test.cpp
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+dlvins_use_jemalloc(pipeline_parts_test)
+
 dlvins_test(time_offset_test
   SOURCES integration/time_offset_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval)

@@ -6,6 +6,8 @@
 
 #include "common.h"
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/learned_extractors.h"
+#include "dlvins/frontend/tracker.h"
 #include "dlvins/pipeline/runner.h"
 
 namespace dlvins::app {
@@ -19,9 +21,9 @@ struct RunArgs {
   std::string configs_dir;
   std::vector<std::string> config_files;
   std::vector<std::string> assignments;
-  bool list_options = false;
-  std::string frontend, mode;
-  bool frontend_given = false, mode_given = false, sequential_flag = false;
+  bool list_options = false, list_parts = false;
+  std::string frontend, mode, source, extractor, tracker;
+  bool sequential_flag = false;
 };
 
 std::filesystem::path configsDir(const std::string& given) {
@@ -31,8 +33,22 @@ std::filesystem::path configsDir(const std::string& given) {
 }
 
 void runRun(RunArgs a) {
-  if (a.frontend_given) a.assignments.insert(a.assignments.begin(), "frontend=" + a.frontend);
-  if (a.mode_given) a.assignments.insert(a.assignments.begin(), "mode=" + a.mode);
+  if (a.list_parts) {
+    fmt::print("{}", pipeline::describeParts());
+    return;
+  }
+  // --extractor / --tracker name the front-end's parts: <extractor>_<tracker>, the other part from
+  // --frontend (or the default).
+  if (!a.extractor.empty() || !a.tracker.empty()) {
+    dnn::registerLearnedExtractors();
+    const auto [e, t] = frontend::splitFrontendName(a.frontend.empty() ? a.options.frontend : a.frontend);
+    a.frontend = (a.extractor.empty() ? e : a.extractor) + "_" + (a.tracker.empty() ? t : a.tracker);
+  }
+  // Flags come before --set, so --set wins.
+  std::vector<std::string> flags;
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"frontend", a.frontend}, {"mode", a.mode}, {"source", a.source}})
+    if (!value.empty()) flags.push_back(key + "=" + value);
+  a.assignments.insert(a.assignments.begin(), flags.begin(), flags.end());
   if (a.sequential_flag) a.assignments.push_back("sequential=true");
   pipeline::composeRunOptions(a.options, configsDir(a.configs_dir), a.dataset_config, a.config_files, a.assignments);
   if (a.list_options) {
@@ -56,22 +72,22 @@ void runRun(RunArgs a) {
 void registerRun(CLI::App& app) {
   auto a = std::make_shared<RunArgs>();
   CLI::App* cmd = app.add_subcommand(
-      "run", "Run visual-inertial odometry on an EuRoC/ASL sequence and write odometry.tum, feature_tracker.csv and "
-             "summary.json (first version: stereo, GFTT + LK).");
-  cmd->add_option("--dataset", a->dataset, "EuRoC/ASL folder (holding mav0/)");
+      "run", "Run visual-inertial odometry on a sequence and write odometry.tum, feature_tracker.csv, "
+             "estimator_metrics.csv and summary.json.");
+  cmd->add_option("--dataset", a->dataset, "the sequence: an EuRoC/ASL folder (holding mav0/), ...");
   cmd->add_option("--out", a->out, "output folder");
-  cmd->add_option("--frontend", a->frontend, "front-end: gftt_lk (default)")->each([a](const std::string&) {
-    a->frontend_given = true;
-  });
-  cmd->add_option("--mode", a->mode, "stereo (default; mono is not available yet)")->each([a](const std::string&) {
-    a->mode_given = true;
-  });
+  cmd->add_option("--source", a->source, "input kind (see --list-parts); default auto: detected from --dataset");
+  cmd->add_option("--frontend", a->frontend, "front-end <extractor>_<tracker>: gftt_lk (default), xfeat_lk, aliked_lk, ...");
+  cmd->add_option("--extractor", a->extractor, "the front-end's extractor alone (gftt, xfeat, superpoint, aliked, raco)");
+  cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk)");
+  cmd->add_option("--mode", a->mode, "stereo (default) or mono");
   cmd->add_option("--dataset-config", a->dataset_config, "configs/datasets/<name>.yaml to start from")
       ->capture_default_str();
   cmd->add_option("--config", a->config_files, "further YAML files, applied in order (repeatable)");
   cmd->add_option("--set", a->assignments, "key=value, applied last (repeatable), e.g. tracker.max_features=150");
   cmd->add_option("--configs-dir", a->configs_dir, "where configs/ lives (default: the source tree's, or $DLVINS_CONFIG_DIR)");
   cmd->add_flag("--list-options", a->list_options, "print every option with its composed value and exit");
+  cmd->add_flag("--list-parts", a->list_parts, "print the registered sources, extractors, trackers and verifiers and exit");
   cmd->add_flag("--sequential", a->sequential_flag,
                 "run every stage on the caller's thread without the solver's time cap: the same output on every "
                 "run and machine (default: front-end and estimator on two threads, solves capped at "

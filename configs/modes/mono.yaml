@@ -11,7 +11,8 @@ estimator:
   # Without stereo depth, gravity direction and accelerometer bias trade off in a window that
   # barely rotates: a tight bias prior in the alignment and a weak one on the first window keep
   # the initial gravity within a degree (simulated hand-held: 3 deg without them).
-  init_accel_bias_sigma: 0.02
+  alignment:
+    accel_bias_prior_sigma: 0.02
   accel_bias_prior_sigma: 0.15
   # A mono landmark joins the solve once seen in 4 frames (VINS-Fusion's rule): fewer, better
   # triangulated points. Sequential 60 s simulations, ATE % of path, 2 -> 4: MH_01 0.156 -> 0.134,

@@ -7,6 +7,8 @@ tracker:
   window_px: 21
   pyramid_levels: 3
   fb_threshold_px: 0.5
-  ransac: true
-  ransac_threshold_px: 1.0
   stereo_epipolar_px: 2.0
+# Temporal tracks are verified by fundamental-matrix RANSAC (VINS-Fusion's F_THRESHOLD 1 px).
+verifier:
+  name: fm_ransac
+  threshold_px: 1.0

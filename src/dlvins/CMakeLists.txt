@@ -13,7 +13,7 @@ dlvins_module(camera
 
 dlvins_module(io
   SOURCES io/text_table.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
-          io/euroc/euroc_reader.cpp
+          io/source.cpp io/euroc/euroc_reader.cpp
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
@@ -26,15 +26,16 @@ dlvins_module(imu
   DEPS dlvins::core)
 
 dlvins_module(frontend
-  SOURCES frontend/extractor_registry.cpp frontend/extract/gftt_extractor.cpp frontend/track/lk_tracker.cpp
-  DEPS dlvins::core dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d)
+  SOURCES frontend/frontend_registry.cpp frontend/extract/gftt_extractor.cpp frontend/track_book.cpp
+          frontend/track/lk_tracker.cpp frontend/verify/fm_ransac.cpp
+  DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d)
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator
   SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp estimator/factors/bias_prior_factor.cpp estimator/factors/gauge_factor.cpp
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
-          estimator/estimator.cpp estimator/estimator_solve.cpp
-  DEPS dlvins::core dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
+          estimator/estimator.cpp estimator/estimator_solve.cpp estimator/estimator_options.cpp
+  DEPS dlvins::core dlvins::config dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
 
 dlvins_module(init
   SOURCES init/visual_inertial_alignment.cpp init/mono_sfm.cpp

@@ -7,6 +7,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 namespace dlvins {
@@ -24,16 +25,24 @@ struct Image8U {
   }
 };
 
-/// An image file that is decoded on first access, once, and shared by copies of the handle.
+/// An image decoded on first access, once, and shared by copies of the handle: from a file
+/// (EuRoC folders), from bytes in memory (a bag's compressed message), or already decoded.
 class LazyImage {
  public:
   using Decoder = std::function<Image8U(const std::filesystem::path&)>;
 
   LazyImage() = default;
+  /// A file, decoded by `decoder(path)`.
   LazyImage(std::filesystem::path path, Decoder decoder);
+  /// Any source: `decode()` makes the image; `label` names it in errors and logs.
+  LazyImage(std::string label, std::function<Image8U()> decode);
+  /// An image already in memory.
+  explicit LazyImage(Image8U image);
 
+  /// The file, or the label of an image that has none.
   const std::filesystem::path& path() const { return state_->path; }
-  /// Decodes on the first call (thread-safe); throws what the decoder throws.
+  /// Decodes on the first call (thread-safe); throws what the decoder throws (and again on the
+  /// next call: a failed decoding is retried).
   const Image8U& get() const;
   bool decoded() const;
   bool valid() const { return state_ != nullptr; }
@@ -41,7 +50,7 @@ class LazyImage {
  private:
   struct State {
     std::filesystem::path path;
-    Decoder decoder;
+    std::function<Image8U()> decode;
     std::once_flag once;
     Image8U image;
     bool done = false;

@@ -11,6 +11,11 @@
 #include <Eigen/Core>
 
 #include "dlvins/core/image.h"
+#include "dlvins/core/registry.h"
+
+namespace dlvins::config {
+class OptionScope;
+}
 
 namespace dlvins::frontend {
 
@@ -58,13 +63,17 @@ struct ExtractorOptions {
   bool descriptors = true;               ///< false skips the descriptor head (LK tracking needs none)
 };
 
+void describeOptions(config::OptionScope& scope, ExtractorOptions& options);
+
 using ExtractorFactory = std::function<std::unique_ptr<Extractor>(const ExtractorOptions&)>;
+/// Extractors by name; built-in: gftt (the learned ones register through dnn::registerLearnedExtractors).
+Registry<ExtractorFactory>& extractorRegistry();
 
 /// Makes an extractor by registry name ("gftt", ...); InputError (field "extractor") listing the
 /// known names otherwise.
 std::unique_ptr<Extractor> makeExtractor(const std::string& name, const ExtractorOptions& options = {});
 std::vector<std::string> extractorNames();
-/// Registers a factory (one line per implementation, in extractor_registry.cpp).
-void registerExtractor(const std::string& name, ExtractorFactory factory);
+/// Registers a factory (one line per implementation, in frontend_registry.cpp or dnn/).
+void registerExtractor(const std::string& name, ExtractorFactory factory, std::string description = "");
 
 }  // namespace dlvins::frontend

@@ -4,7 +4,6 @@
 #include <deque>
 #include <exception>
 #include <functional>
-#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -12,8 +11,9 @@
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractors.h"
+#include "dlvins/estimator/estimator_options.h"
 #include "dlvins/io/trajectory_io.h"
-#include "dlvins/pipeline/bounded_queue.h"
+#include "dlvins/pipeline/stages.h"
 
 namespace dlvins::pipeline {
 
@@ -37,31 +37,49 @@ void decodeQuietly(const LazyImage& image) {
 
 }  // namespace
 
+void describeOptions(config::OptionScope& s, RunOptions& o) {
+  s.add("source", o.source, "input (registry name, see --list-parts), or auto: detected from the dataset path");
+  s.add("frontend", o.frontend, "front-end <extractor>_<tracker> (gftt_lk, xfeat_lk, aliked_lk, ...; see --list-parts)");
+  s.add("mode", o.mode, "stereo (cam0 + cam1) or mono (cam0)").oneOf({"stereo", "mono"});
+  s.nested("reader", o.reader);
+  s.nested("extractor", o.extractor);
+  s.nested("tracker", o.tracker);
+  s.nested("tracker", o.lk);
+  s.nested("verifier", o.verifier);
+  s.nested("estimator", o.estimator);
+  s.nested("imu", o.imu_noise);
+  s.add("sequential", o.sequential, "all stages on one thread, no solver time cap: the same output every run");
+  s.add("queue_capacity", o.queue_capacity, "threaded runs: front-end -> estimator events in flight").atLeast(1);
+  s.add("decode_ahead", o.decode_ahead, "threaded runs: frames decoded ahead on their own thread, 0 = off").atLeast(0);
+  s.add("estimate_every", o.estimate_every,
+        "the estimator takes every n-th tracked frame (VINS-Fusion's default: 2), the front-end tracks all")
+      .atLeast(1);
+}
+
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
-  if (o.mode != "stereo" && o.mode != "mono")
-    throw InputError(fmt::format("unknown mode '{}' (known: mono, stereo)", o.mode), {"", 0, "--mode"});
-  if (o.decode_ahead < 0)
-    throw InputError(fmt::format("decode_ahead must be >= 0, got {}", o.decode_ahead), {"", 0, "decode_ahead"});
-  if (o.estimate_every < 1)
-    throw InputError(fmt::format("estimate_every must be >= 1, got {}", o.estimate_every), {"", 0, "estimate_every"});
-  const bool mono = o.mode == "mono";
-  dnn::registerLearnedExtractors();
-  const std::string suffix = "_lk";
-  const auto known = [] {
-    std::string s;
-    for (const auto& name : frontend::extractorNames()) s += (s.empty() ? "" : ", ") + name + "_lk";
-    return s;
-  };
-  if (o.frontend.size() <= suffix.size() || o.frontend.compare(o.frontend.size() - suffix.size(), suffix.size(), suffix) != 0)
-    throw InputError(fmt::format("unknown front-end '{}' (known: {})", o.frontend, known()), {"", 0, "--frontend"});
+  config::validateOptions("", o);
+  io::SourceOptions source_options = o.reader;
+  // The mode decides which cameras the source delivers: cam0 alone in mono.
+  if (o.mode == "mono") source_options.max_cameras = 1;
+  const auto source = io::openSource(o.source, dataset, source_options);
+  return runPipeline(*source, o);
+}
+
+RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
+  config::validateOptions("", o);
   const auto t0 = std::chrono::steady_clock::now();
-  io::EurocReaderOptions reader_options = o.reader;
-  if (mono) reader_options.max_cameras = 1;
-  io::EurocReader reader(dataset, reader_options);
-  if (!mono && reader.cameras().size() < 2) throw InputError("stereo mode needs cam0 and cam1", {dataset.string(), 0, "--mode"});
-  frontend::LkTracker tracker(reader.cameras(), frontend::makeExtractor(o.frontend.substr(0, o.frontend.size() - 3), o.extractor),
-                              o.tracker);
-  ImuNoise noise = reader.imu().noise;
+  const bool mono = o.mode == "mono";
+  const io::Rig& rig = source.rig();
+  const std::size_t n_cameras = mono ? 1 : 2;
+  if (rig.cameras.size() < n_cameras)
+    throw InputError(fmt::format("{} mode needs {} cameras, the source has {}", o.mode, n_cameras, rig.cameras.size()),
+                     {"", 0, "mode"});
+  const std::vector<camera::CameraCalibration> cameras(rig.cameras.begin(), rig.cameras.begin() + n_cameras);
+  dnn::registerLearnedExtractors();
+  const auto [extractor_name, tracker_name] = frontend::splitFrontendName(o.frontend);
+  const auto tracker =
+      frontend::makeFrontend(extractor_name, tracker_name, cameras, {o.extractor, o.tracker, o.lk, o.verifier});
+  ImuNoise noise = rig.imu.noise;
   const auto override_with = [](double& value, double given) {
     if (given > 0.0) value = given;
   };
@@ -73,36 +91,48 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   // A time cap makes the result depend on the machine's load: a sequential run is the
   // reproducible one, capped by iterations only.
   if (o.sequential) estimator_options.max_solver_time_s = 0.0;
-  estimator::Estimator estimator(reader.cameras(), noise, estimator_options);
+  estimator::Estimator estimator(cameras, noise, estimator_options);
   RunResult r;
   TimingRecorder timing;
   r.odometry.source = "dlvins";
   Timestamp first = -1;
 
-  // Stage 1: read and track. `source` is the reader, or in threaded runs the decode-ahead stage,
-  // whose queue holds about 16 measurements per frame (EuRoC: 10 IMU samples and the frame).
-  BoundedQueue<io::Measurement> decoded(16 * static_cast<std::size_t>(std::max(1, o.decode_ahead)));
-  std::exception_ptr loader_error;
-  std::function<std::optional<io::Measurement>()> source = [&] { return reader.next(); };
+  StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
+  Pull<io::Measurement> measurements = [&source]() { return source.next(); };
+  // Decode-ahead: a frame's images are decoded on a thread of their own, then queued with the IMU
+  // samples around it (about 16 measurements per frame in EuRoC). A decoding error is left for
+  // the front-end to raise again at that frame, in order.
+  if (group.schedule() == Schedule::Threaded && o.decode_ahead > 0)
+    measurements = group.stage<io::Measurement, io::Measurement>(
+        "decode", measurements,
+        [](io::Measurement& m, const Emit<io::Measurement>& emit) {
+          if (const auto* frame = std::get_if<ImageFrame>(&m))
+            for (const auto& im : frame->images) decodeQuietly(im);
+          emit(std::move(m));
+        },
+        16 * static_cast<std::size_t>(o.decode_ahead));
+  // Front-end: tracks every frame; IMU samples pass through in order.
   std::size_t tracked = 0;
-  const auto produce = [&](const auto& emit) {
-    while (auto m = source()) {
-      if (const auto* imu = std::get_if<ImuSample>(&*m)) {
-        if (!emit(Event{*imu, {}, 0.0})) return;
-        continue;
-      }
-      const auto& frame = std::get<ImageFrame>(*m);
-      ScopedTimer ft(timing, "frontend");
-      Event e;
-      std::vector<const Image8U*> images;
-      for (const auto& im : frame.images) images.push_back(&im.get());
-      e.features = tracker.process(frame.t_ns, frame.seq, images);
-      e.frontend_ms = ft.stop();
-      e.estimate = tracked++ % static_cast<std::size_t>(o.estimate_every) == 0;
-      if (!emit(std::move(e))) return;
-    }
-  };
-  // Stage 2: estimate. A frame waits until the IMU reaches its IMU time (stamp + td).
+  const Pull<Event> events = group.stage<io::Measurement, Event>(
+      "frontend", measurements,
+      [&](io::Measurement& m, const Emit<Event>& emit) {
+        if (const auto* imu = std::get_if<ImuSample>(&m)) {
+          emit(Event{*imu, {}, 0.0});
+          return;
+        }
+        const auto& frame = std::get<ImageFrame>(m);
+        ScopedTimer ft(timing, "frontend");
+        Event e;
+        std::vector<const Image8U*> images;
+        for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c) images.push_back(&frame.images[c].get());
+        e.features = tracker->track(frame.t_ns, frame.seq, images);
+        e.frontend_ms = ft.stop();
+        e.estimate = tracked++ % static_cast<std::size_t>(o.estimate_every) == 0;
+        emit(std::move(e));
+      },
+      static_cast<std::size_t>(o.queue_capacity));
+
+  // Estimator, on the caller's thread. A frame waits until the IMU reaches its IMU time (stamp + td).
   std::deque<Event> waiting;
   const auto estimate = [&](Event& e) {
     const auto& features = e.features;
@@ -131,147 +161,44 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     }
     if (state) {
       r.odometry.stamps.push_back(state->t_ns);
-      r.odometry.poses.push_back(state->T_W_B);
+      // The estimator works in the IMU frame; the data's ground truth is of its body frame.
+      r.odometry.poses.push_back(rig.bodyPose(state->T_W_B));
       if (r.init_time_s < 0.0) r.init_time_s = toSeconds(features.t_ns - first);
     }
     r.frames.push_back(log);
   };
-  const auto consume = [&](Event& e) {
-    if (e.imu) estimator.addImu(*e.imu);
-    else waiting.push_back(std::move(e));
+  drain<Event>(group, events, [&](Event& e) {
+    if (e.imu) {
+      estimator.addImu(*e.imu);
+    } else {
+      waiting.push_back(std::move(e));
+    }
     while (!waiting.empty() && estimator.imuReaches(waiting.front().features.t_ns)) {
       estimate(waiting.front());
       waiting.pop_front();
     }
-  };
-  const auto finish = [&] {
-    for (auto& e : waiting) estimate(e);  // the IMU ended first
-    waiting.clear();
-  };
-
-  if (o.sequential) {
-    produce([&](Event e) {
-      consume(e);
-      return true;
-    });
-    finish();
-  } else {
-    BoundedQueue<Event> queue(std::max<std::size_t>(1, o.queue_capacity));
-    // Decode-ahead: a frame's images are decoded here, then queued with the IMU samples around
-    // it. A decoding error is left for the front-end to raise again at that frame, in order.
-    std::jthread loader;
-    if (o.decode_ahead > 0) {
-      loader = std::jthread([&] {
-        try {
-          while (auto m = reader.next()) {
-            if (const auto* frame = std::get_if<ImageFrame>(&*m))
-              for (const auto& im : frame->images) decodeQuietly(im);
-            if (!decoded.push(std::move(*m))) break;
-          }
-        } catch (...) {
-          loader_error = std::current_exception();
-        }
-        decoded.close();
-      });
-      source = [&]() -> std::optional<io::Measurement> {
-        auto m = decoded.pop();
-        if (!m && loader_error) std::rethrow_exception(loader_error);
-        return m;
-      };
-    }
-    std::exception_ptr producer_error;
-    std::jthread producer([&] {
-      try {
-        produce([&](Event e) { return queue.push(std::move(e)); });
-      } catch (...) {
-        producer_error = std::current_exception();
-      }
-      decoded.close();  // unblocks the loader, which then ends
-      queue.close();
-    });
-    try {
-      while (auto e = queue.pop()) consume(*e);
-    } catch (...) {
-      queue.close();  // unblocks the producer, which then ends
-      throw;
-    }
-    producer.join();
-    if (producer_error) std::rethrow_exception(producer_error);
-    finish();
-  }
+  });
+  for (auto& e : waiting) estimate(e);  // the IMU ended first
   r.timing = timing.allStats();
-  for (int c = 0; c < (mono ? 1 : 2); ++c) r.extrinsics.push_back(estimator.extrinsics(c));
+  for (std::size_t c = 0; c < n_cameras; ++c)
+    r.extrinsics.push_back(rig.imuIsBody() ? estimator.extrinsics(static_cast<int>(c))
+                                           : rig.imu.T_B_I * estimator.extrinsics(static_cast<int>(c)));
   r.time_offset_s = estimator.timeOffset();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
 
-void registerRunOptions(RunOptions& o, config::OptionRegistry& r) {
-  r.add("frontend", &o.frontend, "front-end: <extractor>_lk (gftt_lk, xfeat_lk, superpoint_lk, aliked_lk, raco_lk)");
-  r.add("mode", &o.mode, "mono or stereo");
-  r.add("decode_ahead", &o.decode_ahead, "threaded runs: frames decoded ahead on their own thread, 0 = off");
-  r.add("sequential", &o.sequential, "all stages on one thread, no solver time cap: the same output every run");
-  r.add("estimate_every", &o.estimate_every,
-        "the estimator takes every n-th tracked frame (VINS-Fusion's default: 2), the front-end tracks all");
-  r.add("reader.start_s", &o.reader.start_s, "skip this much of the sequence [s]");
-  r.add("reader.end_s", &o.reader.end_s, "stop this far into the sequence [s], 0 = end");
-  r.add("reader.stride", &o.reader.stride, "use every n-th frame");
-  r.add("extractor.model", &o.extractor.model, "learned extractor checkpoint variant, \"\" = default");
-  r.add("extractor.models_dir", &o.extractor.models_dir, "checkpoints are looked for here first");
-  r.add("extractor.device", &o.extractor.device, "cpu or cuda");
-  r.add("extractor.threads", &o.extractor.threads, "LibTorch intra-op threads, 0 = default");
-  r.add("extractor.preprocess", &o.extractor.preprocess, "letterbox (paper) or official");
-  r.add("extractor.descriptors", &o.extractor.descriptors, "run the descriptor head");
-  r.add("tracker.max_features", &o.tracker.max_features, "keypoint cap");
-  r.add("tracker.min_distance_px", &o.tracker.min_distance_px, "spacing of keypoints [px]");
-  r.add("tracker.window_px", &o.tracker.window_px, "LK window [px]");
-  r.add("tracker.pyramid_levels", &o.tracker.pyramid_levels, "LK pyramid levels");
-  r.add("tracker.fb_threshold_px", &o.tracker.fb_threshold_px, "forward-backward check [px]");
-  r.add("tracker.ransac", &o.tracker.ransac, "fundamental-matrix RANSAC on temporal tracks");
-  r.add("tracker.ransac_threshold_px", &o.tracker.ransac_threshold_px, "RANSAC threshold [px]");
-  r.add("tracker.stereo_epipolar_px", &o.tracker.stereo_epipolar_px, "stereo epipolar gate [px], 0 = off");
-  r.add("tracker.stereo_depth_guess_m", &o.tracker.stereo_depth_guess_m, "depth of the stereo search start [m]");
-  r.add("imu.gyro_noise_density", &o.imu_noise.gyro_noise_density, "[rad/s/sqrt(Hz)], 0 = the dataset's");
-  r.add("imu.gyro_random_walk", &o.imu_noise.gyro_random_walk, "[rad/s^2/sqrt(Hz)], 0 = the dataset's");
-  r.add("imu.accel_noise_density", &o.imu_noise.accel_noise_density, "[m/s^2/sqrt(Hz)], 0 = the dataset's");
-  r.add("imu.accel_random_walk", &o.imu_noise.accel_random_walk, "[m/s^3/sqrt(Hz)], 0 = the dataset's");
-  r.add("estimator.window_size", &o.estimator.window_size, "keyframes in the window");
-  r.add("estimator.max_iterations", &o.estimator.max_iterations, "solver iterations per frame");
-  r.add("estimator.max_solver_time_s", &o.estimator.max_solver_time_s, "solver time cap [s], 0 = none; --sequential runs without it");
-  r.add("estimator.function_tolerance", &o.estimator.function_tolerance,
-        "a solve stops when the cost changes by less than this fraction");
-  r.add("estimator.pixel_sigma", &o.estimator.pixel_sigma, "reprojection noise [px]");
-  r.add("estimator.huber_threshold", &o.estimator.huber_threshold, "robust loss scale (whitened residual)");
-  r.add("estimator.max_keyframe_interval_s", &o.estimator.max_keyframe_interval_s,
-        "a keyframe at least this often after initialization [s], 0 = by parallax only");
-  r.add("estimator.robust_loss", &o.estimator.robust_loss, "huber | cauchy");
-  r.add("estimator.outlier_threshold_px", &o.estimator.outlier_threshold_px, "landmark outlier threshold [px]");
-  r.add("estimator.max_velocity_jump_mps", &o.estimator.max_velocity_jump_mps, "reset above this velocity change per frame [m/s]");
-  r.add("estimator.max_position_jump_m", &o.estimator.max_position_jump_m, "reset above this position change per frame [m]");
-  r.add("estimator.max_rotation_jump_deg", &o.estimator.max_rotation_jump_deg, "reset above this attitude change per frame [deg]");
-  r.add("estimator.min_tracked_landmarks", &o.estimator.min_tracked_landmarks, "reset below this many tracked landmarks");
-  r.add("estimator.min_track_observations", &o.estimator.min_track_observations, "frames a mono landmark needs");
-  r.add("estimator.init_retry_interval_s", &o.estimator.init_retry_interval_s,
-        "mono: wait this long after a failed initialization attempt [s]");
-  r.add("estimator.init_accel_bias", &o.estimator.alignment.estimate_accel_bias, "estimate b_a in the initial alignment");
-  r.add("estimator.init_accel_bias_sigma", &o.estimator.alignment.accel_bias_prior_sigma, "prior on that b_a [m/s^2]");
-  r.add("estimator.accel_bias_prior_sigma", &o.estimator.accel_bias_prior_sigma, "b_a prior after initialization [m/s^2], 0 = none");
-  r.add("estimator.min_parallax_px", &o.estimator.features.min_parallax_px, "keyframe parallax [px]");
-  r.add("estimator.max_accel_bias", &o.estimator.max_accel_bias, "reset above [m/s^2]");
-  r.add("estimator.max_gyro_bias", &o.estimator.max_gyro_bias, "reset above [rad/s]");
-  r.add("estimator.estimate_extrinsics", &o.estimator.estimate_extrinsics, "estimate T_B_C online");
-  r.add("estimator.estimate_td", &o.estimator.estimate_td,
-        "estimate the camera-IMU time offset td online (image stamp + td = IMU time)");
-  r.add("estimator.td", &o.estimator.td, "initial (or fixed) camera-IMU time offset td [s]; poses are stamped image stamp + td");
-}
+void registerRunOptions(RunOptions& o, config::OptionRegistry& r) { r.describe("", o); }
 
 void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, const std::string& dataset,
                        const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments) {
+  dnn::registerLearnedExtractors();
   config::OptionRegistry registry;
   registerRunOptions(o, registry);
   // The front-end and mode may themselves be set on the command line: apply those first.
   for (const auto& a : assignments)
     if (a.rfind("frontend=", 0) == 0 || a.rfind("mode=", 0) == 0) registry.setAssignment(a);
+  (void)frontend::splitFrontendName(o.frontend);  // an unknown front-end is an error before any file
   const auto dataset_file = configs_dir / "datasets" / (dataset + ".yaml");
   if (!std::filesystem::exists(dataset_file))
     throw InputError("no such dataset configuration", {dataset_file.string(), 0, "--dataset-config"});
@@ -281,6 +208,22 @@ void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, 
     if (std::filesystem::exists(file)) registry.loadYaml(file);
   for (const auto& f : extra_files) registry.loadYaml(f);
   for (const auto& a : assignments) registry.setAssignment(a);
+  registry.validate();
+}
+
+std::string describeParts() {
+  dnn::registerLearnedExtractors();
+  std::string out;
+  const auto section = [&out](const std::string& title, const auto& registry) {
+    out += title + ":\n";
+    for (const auto& [name, description] : registry.list()) out += fmt::format("  {:<12} {}\n", name, description);
+  };
+  section("sources (--source; auto detects from the path)", io::sourceRegistry());
+  section("extractors (--extractor)", frontend::extractorRegistry());
+  section("trackers (--tracker)", frontend::trackerRegistry());
+  section("verifiers (--set verifier.name=...)", frontend::verifierRegistry());
+  out += "front-ends (--frontend <extractor>_<tracker>): any extractor with any tracker, e.g. gftt_lk, xfeat_lk\n";
+  return out;
 }
 
 void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {

@@ -1,8 +1,10 @@
 #pragma once
 /// \file
-/// Runs reader -> front-end -> estimator and collects the outputs: on one thread (`sequential`),
-/// or with image decoding, the front-end and the estimator on their own threads joined by bounded
-/// queues. Both give the same result: the estimator sees the same events in the same order.
+/// Runs source -> front-end -> estimator and collects the outputs. The parts are chosen by name
+/// (source, extractor, tracker, verifier: see `dlvins run --list-parts`) and run as stages
+/// (pipeline/stages.h): on one thread (`sequential`), or with image decoding, the front-end and
+/// the estimator on threads of their own joined by bounded queues. Both give the same result: the
+/// estimator sees the same events in the same order.
 
 #include <filesystem>
 #include <map>
@@ -12,24 +14,27 @@
 #include "dlvins/config/option_registry.h"
 #include "dlvins/core/timing.h"
 #include "dlvins/estimator/estimator.h"
-#include "dlvins/frontend/track/lk_tracker.h"
-#include "dlvins/io/euroc/euroc_reader.h"
+#include "dlvins/frontend/tracker.h"
+#include "dlvins/io/source.h"
 #include "dlvins/io/trajectory.h"
 
 namespace dlvins::pipeline {
 
 struct RunOptions {
-  std::string frontend = "gftt_lk";  ///< "<extractor>_lk"
-  std::string mode = "stereo";       ///< only stereo in this version
-  io::EurocReaderOptions reader;
-  frontend::ExtractorOptions extractor;
-  frontend::LkTrackerOptions tracker;
+  std::string source = "auto";       ///< source name (euroc, ...), or auto: detected from the path
+  std::string frontend = "gftt_lk";  ///< "<extractor>_<tracker>": sets extractor.name and tracker.name
+  std::string mode = "stereo";       ///< stereo (cam0 + cam1) or mono (cam0)
+  io::SourceOptions reader;
+  frontend::ExtractorOptions extractor;  ///< extractor.*
+  frontend::TrackerOptions tracker;      ///< tracker.*: every tracker's
+  frontend::LkOptions lk;                ///< tracker.*: the lk tracker's
+  frontend::VerifierOptions verifier;    ///< verifier.*
   estimator::EstimatorOptions estimator;
   /// IMU noise densities used by the estimator; 0 = the dataset's imu0/sensor.yaml value. Real
   /// IMUs are usually run with inflated values (VINS-Fusion's EuRoC file: 0.01, 1e-4, 0.1, 1e-3).
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
   bool sequential = false;          ///< everything on the caller's thread, no solver time cap (reproducible)
-  std::size_t queue_capacity = 16;  ///< front-end -> estimator events in flight
+  int queue_capacity = 16;          ///< front-end -> estimator events in flight
   /// Threaded runs: image frames decoded ahead of the front-end on a thread of their own; 0 = the
   /// front-end decodes (PNG decoding takes about 4.5 ms per 752x480 image here).
   int decode_ahead = 4;
@@ -37,6 +42,7 @@ struct RunOptions {
   /// default runs its back-end on every second frame.
   int estimate_every = 1;
 };
+void describeOptions(config::OptionScope& scope, RunOptions& options);
 
 struct FrameLog {
   Timestamp t_ns = 0;
@@ -61,17 +67,25 @@ struct RunResult {
   std::map<std::string, TimingStats> timing;  ///< per stage
 };
 
-/// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...).
+/// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...),
+/// from the option descriptions of its structs.
 void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
 
 /// Composes a run's configuration: configs/datasets/<dataset>.yaml, configs/frontends/<frontend>.yaml
 /// and configs/modes/<mode>.yaml from `configs_dir` (each if present), then `extra_files`, then
 /// `assignments` ("key=value"). The front-end and mode come from `options` unless overridden there.
+/// Validates the result (InputError naming the key).
 void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,
                        const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments);
 
-/// InputError for an unknown front-end or mode.
+/// Opens the dataset with the source `options.source` and runs it. InputError for an unknown part
+/// or mode.
 RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options);
+/// Runs a source that is already open (its rig must have the cameras the mode needs).
+RunResult runPipeline(io::SensorSource& source, const RunOptions& options);
+
+/// The registered parts, one line each (`dlvins run --list-parts`).
+std::string describeParts();
 
 /// Writes odometry.tum, feature_tracker.csv, estimator_metrics.csv and summary.json into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);

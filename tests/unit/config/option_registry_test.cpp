@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "dlvins/config/aggregate_fields.h"
+#include "dlvins/estimator/estimator_options.h"
 #include "dlvins/pipeline/runner.h"
 #include "support/test_paths.h"
 
@@ -121,7 +123,7 @@ TEST(RunConfiguration, ComposedFromDatasetFrontendModeFilesAndSet) {
   pipeline::composeRunOptions(o, dir, "d", {extra.string()}, {"estimator.window_size=12"});
   EXPECT_EQ(o.tracker.max_features, 200) << "front-end file after dataset file";
   EXPECT_EQ(o.estimator.window_size, 12) << "--set last";
-  EXPECT_DOUBLE_EQ(o.tracker.fb_threshold_px, 0.7);
+  EXPECT_DOUBLE_EQ(o.lk.fb_threshold_px, 0.7);
   EXPECT_THROW(pipeline::composeRunOptions(o, dir, "nope", {}, {}), InputError);
   // The project's own configs compose to the defaults the tests and benchmarks use.
   pipeline::RunOptions shipped;
@@ -133,12 +135,136 @@ TEST(RunConfiguration, ComposedFromDatasetFrontendModeFilesAndSet) {
     pipeline::RunOptions o2;  // sentinels: only the configuration files can set these
     o2.tracker.max_features = -1;
     o2.tracker.min_distance_px = -1.0;
-    o2.tracker.stereo_epipolar_px = -1.0;
+    o2.lk.stereo_epipolar_px = -1.0;
+    o2.verifier.threshold_px = -1.0;
     pipeline::composeRunOptions(o2, t::sourceDir() / "configs", "euroc", {}, {"frontend=" + fe});
     EXPECT_EQ(o2.tracker.max_features, 256) << fe;
     EXPECT_EQ(o2.tracker.min_distance_px, 30) << fe;
-    EXPECT_DOUBLE_EQ(o2.tracker.stereo_epipolar_px, 2.0) << fe;
+    EXPECT_DOUBLE_EQ(o2.lk.stereo_epipolar_px, 2.0) << fe;
+    EXPECT_DOUBLE_EQ(o2.verifier.threshold_px, 1.0) << fe;
+
   }
+}
+
+}  // namespace
+}  // namespace dlvins::config
+
+namespace dlvins::config {
+namespace {
+
+// Every field of every Options struct is described once (an option, a nested struct, or a field
+// named as internal): a field added without a description changes the struct's own count.
+TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
+  EXPECT_EQ(describedFieldCount<pipeline::RunOptions>(), aggregateFieldCount<pipeline::RunOptions>());
+  EXPECT_EQ(describedFieldCount<io::SourceOptions>(), aggregateFieldCount<io::SourceOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::ExtractorOptions>(), aggregateFieldCount<frontend::ExtractorOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::TrackerOptions>(), aggregateFieldCount<frontend::TrackerOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::LkOptions>(), aggregateFieldCount<frontend::LkOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::VerifierOptions>(), aggregateFieldCount<frontend::VerifierOptions>());
+  EXPECT_EQ(describedFieldCount<estimator::EstimatorOptions>(), aggregateFieldCount<estimator::EstimatorOptions>());
+  EXPECT_EQ(describedFieldCount<estimator::FeatureManagerOptions>(),
+            aggregateFieldCount<estimator::FeatureManagerOptions>());
+  EXPECT_EQ(describedFieldCount<imu::PreintegrationOptions>(), aggregateFieldCount<imu::PreintegrationOptions>());
+  EXPECT_EQ(describedFieldCount<init::SfmOptions>(), aggregateFieldCount<init::SfmOptions>());
+  EXPECT_EQ(describedFieldCount<init::AlignmentOptions>(), aggregateFieldCount<init::AlignmentOptions>());
+  EXPECT_EQ(describedFieldCount<ImuNoise>(), aggregateFieldCount<ImuNoise>());
+  // The counter itself, on structs counted by hand.
+  EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 5u);
+  EXPECT_EQ(aggregateFieldCount<imu::PreintegrationOptions>(), 3u);
+}
+
+TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
+  pipeline::RunOptions o;
+  OptionRegistry r;
+  pipeline::registerRunOptions(o, r);
+  const std::string listing = r.describe();
+  const std::vector<std::string> keys = r.keys();
+  EXPECT_GT(keys.size(), 90u);
+  for (const std::string key :
+       {"tracker.min_distance_px", "extractor.min_distance_px", "extractor.quality_level", "extractor.block_size",
+        "tracker.border_px", "tracker.min_tracks", "reader.sync_tolerance_ns", "estimator.min_pnp_points",
+        "estimator.sfm.min_inliers", "estimator.features.max_depth_m", "estimator.gravity", "verifier.threshold_px"})
+    EXPECT_TRUE(r.has(key)) << key << " (issue 16: unreachable before)";
+  for (const auto& key : keys) {
+    EXPECT_NE(listing.find("  " + key + " "), std::string::npos) << key;
+    // Its own value, as listed, is accepted by --set and keeps the value.
+    const std::string before = r.value(key);
+    EXPECT_NO_THROW(r.setAssignment(key + "=" + before)) << key;
+    EXPECT_EQ(r.value(key), before) << key;
+    // A value of the wrong type names the key (strings take any text).
+    if (key == "source" || key == "frontend" || key == "verifier.name" || key.find("model") != std::string::npos ||
+        key.find("models_dir") != std::string::npos)
+      continue;
+    try {
+      r.setAssignment(key + "=not-a-value");
+      // Only string options with a list of choices get here: validation names the key.
+      EXPECT_THROW(r.validate(), InputError) << key;
+      r.setAssignment(key + "=" + before);
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where().field, key);
+      EXPECT_EQ(e.where().file, "--set");
+    }
+  }
+  EXPECT_NO_THROW(r.validate());
+  // Limits: one error naming the key and where its value came from.
+  r.setAssignment("estimator.window_size=0");
+  try {
+    r.validate();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().field, "estimator.window_size");
+    EXPECT_EQ(e.where().file, "--set");
+    EXPECT_NE(std::string(e.what()).find("must be >= 1, got 0"), std::string::npos) << e.what();
+  }
+  r.setAssignment("estimator.window_size=10");
+  for (const std::string bad : {"estimator.max_iterations=-3", "estimator.pixel_sigma=0", "estimator.huber_threshold=-1",
+                                "estimator.window_size=-1", "estimator.td=1000", "tracker.window_px=20",
+                                "estimator.robust_loss=l2", "reader.end_s=-1", "estimator.gravity=0,0,0"}) {
+    OptionRegistry fresh;
+    pipeline::RunOptions p;
+    pipeline::registerRunOptions(p, fresh);
+    fresh.setAssignment(bad);
+    try {
+      fresh.validate();
+      ADD_FAILURE() << bad << " passed validation";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where().field, bad.substr(0, bad.find('='))) << e.what();
+    }
+  }
+  // Cross-field rules name their key too.
+  OptionRegistry window;
+  pipeline::RunOptions w;
+  pipeline::registerRunOptions(w, window);
+  window.setAssignment("reader.start_s=5");
+  window.setAssignment("reader.end_s=3");
+  try {
+    window.validate();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().field, "reader.end_s");
+  }
+  EXPECT_THROW(r.setAssignment("estimator.windowsize=3"), InputError);
+}
+
+TEST(OptionDescriptions, ValidationErrorsNameTheFileAndLine) {
+  const auto dir = t::makeTempDir("config_validate");
+  const auto file = t::writeFile(dir / "bad.yaml", "estimator:\n  window_size: 4\n  pixel_sigma: 0\n");
+  pipeline::RunOptions o;
+  OptionRegistry r;
+  pipeline::registerRunOptions(o, r);
+  r.loadYaml(file);
+  try {
+    r.validate();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.where().file, file.string());
+    EXPECT_EQ(e.where().line, 3);
+    EXPECT_EQ(e.where().field, "estimator.pixel_sigma");
+  }
+  // A vector option from a YAML list.
+  r.loadYaml(t::writeFile(dir / "g.yaml", "estimator:\n  pixel_sigma: 1\n  gravity: [0, 0, -9.8]\n"));
+  EXPECT_DOUBLE_EQ(o.estimator.gravity.z(), -9.8);
+  EXPECT_NO_THROW(r.validate());
 }
 
 }  // namespace

@@ -36,15 +36,15 @@ struct TrackingRun {
   std::vector<camera::CameraCalibration> cameras;
 };
 
-TrackingRun track(const fs::path& dataset, std::size_t n_frames, const LkTrackerOptions& options = {}) {
+TrackingRun track(const fs::path& dataset, std::size_t n_frames, const LkOptions& options = {}) {
   io::EurocReader reader(dataset);
   TrackingRun run;
   run.cameras = reader.cameras();
-  LkTracker tracker(reader.cameras(), makeExtractor("gftt"), options);
+  LkTracker tracker(reader.cameras(), makeExtractor("gftt"), TrackerOptions{}, options);
   while (auto m = reader.next()) {
     const auto* f = std::get_if<ImageFrame>(&*m);
     if (!f) continue;
-    run.frames.push_back(tracker.process(f->t_ns, f->seq, {&f->images[0].get(), &f->images[1].get()}));
+    run.frames.push_back(tracker.track(f->t_ns, f->seq, {&f->images[0].get(), &f->images[1].get()}));
     run.stamps.push_back(f->t_ns);
     if (run.frames.size() == n_frames) break;
   }
@@ -54,7 +54,7 @@ TrackingRun track(const fs::path& dataset, std::size_t n_frames, const LkTracker
 TEST(LkTracker, RealClipKeepsTheCapFilledAndStereoMatchesAreEpipolar) {
   DLVINS_REQUIRE_SHARED();
   // Without the epipolar gate, so the check below measures LK's own stereo matches.
-  LkTrackerOptions ungated;
+  LkOptions ungated;
   ungated.stereo_epipolar_px = 0.0;
   const TrackingRun run = track(t::sharedDir() / "data/euroc_MH_01_easy_clip", 60, ungated);
   ASSERT_EQ(run.frames.size(), 60u);
@@ -136,7 +136,7 @@ TEST(LkTracker, DeterministicAndRejectsWrongImages) {
   small.height = 100;
   small.pixels.assign(10000, 0);
   try {
-    tracker.process(0, 0, {&small});
+    tracker.track(0, 0, {&small});
     FAIL();
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("100x100"));

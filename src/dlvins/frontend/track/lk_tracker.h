@@ -1,54 +1,41 @@
 #pragma once
 /// \file
-/// The LK front-end: an extractor seeds new tracks, pyramidal Lucas-Kanade tracks them from frame
-/// to frame (forward-backward checked, fundamental-matrix RANSAC), and left-to-right into cam1
-/// (backward checked). The same tracker serves every extractor (gftt_lk, aliked_lk, ...).
+/// The LK tracker (`tracker.name: lk`): an extractor seeds new tracks, pyramidal Lucas-Kanade
+/// tracks them from frame to frame (forward-backward checked, then the verifier), and left to
+/// right into cam1 (forward-backward checked, epipolar gate). The same tracker serves every
+/// extractor (gftt_lk, aliked_lk, ...).
 
-#include <map>
 #include <memory>
 #include <vector>
 
-#include "dlvins/camera/camera_model.h"
-#include "dlvins/core/image.h"
-#include "dlvins/frontend/extractor.h"
-#include "dlvins/frontend/feature_frame.h"
+#include "dlvins/frontend/tracker.h"
 
 namespace dlvins::frontend {
 
-struct LkTrackerOptions {
-  int max_features = 256;          ///< keypoint cap per frame (cam0)
-  double min_distance_px = 30.0;   ///< new keypoints keep this far from live tracks [px]
-  int window_px = 21;              ///< LK window side [px]
-  int pyramid_levels = 3;          ///< LK pyramid levels above the base
-  double fb_threshold_px = 0.5;    ///< forward-backward disagreement that rejects a track [px]
-  bool ransac = true;              ///< fundamental-matrix RANSAC on temporal tracks
-  double ransac_threshold_px = 1.0;  ///< on a virtual 460 px focal plane [px]
-  bool stereo = true;              ///< track into cam1 when there is one
-  /// cam1 search starts where a point at this depth would appear (through both calibrations) [m].
-  double stereo_depth_guess_m = 5.0;
-  /// Stereo matches farther than this from their epipolar line are dropped [px]; 0 = no gate.
-  double stereo_epipolar_px = 2.0;
-  int border_px = 1;               ///< tracks closer than this to the image edge are dropped [px]
-  int min_tracks = 15;             ///< fewer cam0 tracks than this is reported as a failure
-
-  void validate() const;
-};
-
-class LkTracker {
+class LkTracker final : public Tracker {
  public:
   LkTracker(std::vector<camera::CameraCalibration> cameras, std::unique_ptr<Extractor> extractor,
-            const LkTrackerOptions& options = {});
-  ~LkTracker();
+            std::unique_ptr<Verifier> verifier, const TrackerOptions& options = {}, const LkOptions& lk = {});
+  /// With the default verifier (fm_ransac).
+  LkTracker(std::vector<camera::CameraCalibration> cameras, std::unique_ptr<Extractor> extractor,
+            const TrackerOptions& options = {}, const LkOptions& lk = {});
+  ~LkTracker() override;
 
-  /// One synchronized frame; images[c] is camera c (size must match its calibration).
-  FeatureFrame process(Timestamp t_ns, std::uint64_t seq, const std::vector<const Image8U*>& images);
+  std::string name() const override { return "lk"; }
+  FeatureFrame track(Timestamp t_ns, std::uint64_t seq, const std::vector<const Image8U*>& images) override;
 
  private:
-  struct State;
-  std::vector<camera::CameraCalibration> cameras_;
+  struct Pyramids;
+  /// Forward LK from `from` to `to` (starting at `to_pts` when `guess`), then backward; keeps
+  /// points whose both directions converged and agree within fb_threshold_px.
+  std::vector<bool> trackForwardBackward(const Pyramids& from, const Pyramids& to, const std::vector<Eigen::Vector2f>& from_pts,
+                                         std::vector<Eigen::Vector2f>& to_pts, bool guess) const;
+
   std::unique_ptr<Extractor> extractor_;
-  LkTrackerOptions options_;
-  std::unique_ptr<State> state_;
+  std::unique_ptr<Verifier> verifier_;
+  LkOptions lk_;
+  TrackBook book_;
+  std::unique_ptr<Pyramids> prev_, cur_, right_;
 };
 
 }  // namespace dlvins::frontend

@@ -41,15 +41,6 @@ CameraList readCameraCsv(const fs::path& cam_dir) {
 
 }  // namespace
 
-void EurocReaderOptions::validate() const {
-  if (!(start_s >= 0.0) || !std::isfinite(start_s)) throw InputError("must be >= 0", {"", 0, "start_s"});
-  if (!(end_s >= 0.0) || !std::isfinite(end_s)) throw InputError("must be >= 0 (0 = to the end)", {"", 0, "end_s"});
-  if (end_s > 0.0 && end_s <= start_s) throw InputError("must be greater than start_s", {"", 0, "end_s"});
-  if (stride < 1) throw InputError("must be >= 1", {"", 0, "stride"});
-  if (max_cameras < 0) throw InputError("must be >= 0", {"", 0, "max_cameras"});
-  if (sync_tolerance_ns < 0) throw InputError("must be >= 0", {"", 0, "sync_tolerance_ns"});
-}
-
 EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
   options.validate();
   if (!fs::is_directory(dataset)) throw InputError("dataset folder not found", {dataset.string(), 0, ""});
@@ -188,6 +179,33 @@ std::optional<Measurement> EurocReader::next() {
   frame.seq = next_frame_++;
   for (const auto& p : f.paths) frame.images.emplace_back(p, &readGrayImage);
   return frame;
+}
+
+namespace {
+
+class EurocSource final : public SensorSource {
+ public:
+  EurocSource(const fs::path& dataset, const SourceOptions& options)
+      : reader_(dataset, options), rig_(Rig::fromBodyFrame(reader_.cameras(), reader_.imu())) {}
+  std::string name() const override { return "euroc"; }
+  const Rig& rig() const override { return rig_; }
+  std::optional<Measurement> next() override { return reader_.next(); }
+  std::size_t frameCount() const override { return reader_.frameCount(); }
+  std::optional<Trajectory> groundTruth() const override { return reader_.groundTruth(); }
+
+ private:
+  EurocReader reader_;
+  Rig rig_;
+};
+
+}  // namespace
+
+std::unique_ptr<SensorSource> makeEurocSource(const fs::path& dataset, const SourceOptions& options) {
+  return std::make_unique<EurocSource>(dataset, options);
+}
+
+bool looksLikeEuroc(const fs::path& path) {
+  return fs::is_directory(path / "mav0" / "cam0") || fs::is_directory(path / "cam0");
 }
 
 }  // namespace dlvins::io

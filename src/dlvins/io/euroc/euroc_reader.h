@@ -11,23 +11,13 @@
 #include "dlvins/camera/camera_model.h"
 #include "dlvins/core/imu_params.h"
 #include "dlvins/core/packets.h"
+#include "dlvins/io/source.h"
 #include "dlvins/io/trajectory.h"
 
 namespace dlvins::io {
 
-struct EurocReaderOptions {
-  double start_s = 0.0;  ///< skip this many seconds after the first image [s]
-  double end_s = 0.0;    ///< stop this many seconds after the first image; 0 = to the end [s]
-  int stride = 1;        ///< emit every stride-th image frame (1 = every frame)
-  int max_cameras = 0;   ///< use cam0..cam{n-1}; 0 = every camera found (1 = mono)
-  /// Images of cam1.. are paired to cam0 when their stamps differ by at most this [ns].
-  Timestamp sync_tolerance_ns = 1'000'000;
-
-  /// InputError (field named) when an option is out of range.
-  void validate() const;
-};
-
-using Measurement = std::variant<ImuSample, ImageFrame>;
+/// The reader takes the options every source takes (io/source.h).
+using EurocReaderOptions = SourceOptions;
 
 class EurocReader {
  public:
@@ -73,5 +63,10 @@ class EurocReader {
   std::size_t imu_begin_ = 0, imu_end_ = 0;  // emitted IMU index range
   std::size_t next_imu_ = 0, next_frame_ = 0;
 };
+
+/// The `euroc` source: an EurocReader with its Rig (T_B_I applied to the cameras).
+std::unique_ptr<SensorSource> makeEurocSource(const std::filesystem::path& dataset, const SourceOptions& options);
+/// A folder holding mav0/cam0, or mav0's own folder.
+bool looksLikeEuroc(const std::filesystem::path& path);
 
 }  // namespace dlvins::io

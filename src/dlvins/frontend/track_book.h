@@ -1,0 +1,87 @@
+#pragma once
+/// \file
+/// The tracks of a front-end, kept the same way for every tracker: persistent ids, track lengths,
+/// scores, the spacing and re-detection policy (longest tracks first, new keypoints only away from
+/// live ones, up to the cap), and the per-camera FeatureFrame with bearings, normalized
+/// coordinates and their velocities. A tracker only moves the tracks (LK, matching, ...).
+
+#include <cstdint>
+#include <map>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "dlvins/camera/camera_model.h"
+#include "dlvins/core/timestamp.h"
+#include "dlvins/frontend/extractor.h"
+#include "dlvins/frontend/feature_frame.h"
+
+namespace dlvins::config {
+class OptionScope;
+}
+
+namespace dlvins::frontend {
+
+/// Options every tracker shares (keys `tracker.*`).
+struct TrackerOptions {
+  int max_features = 256;          ///< keypoint cap per frame (cam0)
+  double min_distance_px = 30.0;   ///< new keypoints keep this far from live tracks [px]
+  int border_px = 1;               ///< tracks closer than this to the image edge are dropped [px]
+  int min_tracks = 15;             ///< fewer cam0 tracks than this is reported as a failure
+  bool stereo = true;              ///< track into cam1 when there is one
+};
+void describeOptions(config::OptionScope& scope, TrackerOptions& options);
+
+class TrackBook {
+ public:
+  struct Track {
+    std::uint64_t id = 0;
+    Eigen::Vector2f px;  ///< in cam0 [px]
+    int length = 1;      ///< frames tracked in cam0
+    float score = 0.0f;
+  };
+
+  TrackBook(std::vector<camera::CameraCalibration> cameras, const TrackerOptions& options);
+
+  /// Whether a previous frame exists (tracks to continue).
+  bool hasPrevious() const { return has_previous_; }
+  std::vector<Track>& tracks() { return tracks_; }
+  const std::vector<Track>& tracks() const { return tracks_; }
+  /// Inside the image by at least border_px (camera 0's size).
+  bool inside(const Eigen::Vector2f& px, int width, int height) const;
+
+  /// Orders the tracks longest first, drops those within min_distance_px of a longer one, and
+  /// returns the mask where new keypoints may go (image size of cam0).
+  const Mask& spaceTracks(int width, int height);
+  /// Keypoints still wanted to reach the cap.
+  int wanted() const { return options_.max_features - static_cast<int>(tracks_.size()); }
+  /// New tracks from detections (best first), skipping those too near the border.
+  void addDetections(const Keypoints& keypoints, int width, int height);
+
+  /// Starts the output of a frame with `cameras` cameras.
+  FeatureFrame beginFrame(Timestamp t_ns, std::uint64_t seq, std::size_t cameras) const;
+  /// Adds every track to camera 0 of `frame` and drops the ones whose pixel does not unproject.
+  void addCam0(FeatureFrame& frame);
+  /// Adds track `k` as seen at `px` in camera `c` (a stereo partner); false when `px` does not
+  /// unproject in front of the camera.
+  bool addObservation(FeatureFrame& frame, std::size_t c, const Track& track, const Eigen::Vector2f& px) const;
+  /// Sets the failure when too few tracks remain and remembers the frame (velocities, stamp).
+  void endFrame(FeatureFrame& frame);
+
+  const camera::CameraModel& camera(std::size_t c) const { return *cameras_[c].model; }
+  const std::vector<camera::CameraCalibration>& cameras() const { return cameras_; }
+  const TrackerOptions& options() const { return options_; }
+
+ private:
+  std::vector<camera::CameraCalibration> cameras_;
+  TrackerOptions options_;
+  std::vector<Track> tracks_;
+  std::uint64_t next_id_ = 0;
+  bool has_previous_ = false;
+  Timestamp t_prev_ = 0;
+  Mask mask_;
+  /// Normalized coordinates of each id in the previous frame, per camera, for velocities.
+  std::vector<std::map<std::uint64_t, Eigen::Vector2d>> prev_normalized_;
+};
+
+}  // namespace dlvins::frontend

@@ -1,0 +1,71 @@
+#include "dlvins/io/source.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "dlvins/config/option_registry.h"
+#include "dlvins/core/error.h"
+#include "dlvins/io/euroc/euroc_reader.h"
+
+namespace dlvins::io {
+
+bool Rig::imuIsBody() const {
+  return imu.T_B_I.translation() == Eigen::Vector3d::Zero() &&
+         imu.T_B_I.quaternion().coeffs() == Eigen::Quaterniond::Identity().coeffs();
+}
+
+Rig Rig::fromBodyFrame(std::vector<camera::CameraCalibration> cameras_in_body, ImuCalibration imu) {
+  Rig rig;
+  rig.imu = std::move(imu);
+  rig.cameras = std::move(cameras_in_body);
+  if (!rig.imuIsBody()) {
+    const SE3 T_I_B = rig.imu.T_B_I.inverse();
+    for (auto& c : rig.cameras) c.T_B_C = T_I_B * c.T_B_C;
+  }
+  return rig;
+}
+
+SE3 Rig::bodyPose(const SE3& T_W_I) const { return imuIsBody() ? T_W_I : T_W_I * imu.T_B_I.inverse(); }
+
+void describeOptions(config::OptionScope& s, SourceOptions& o) {
+  s.add("start_s", o.start_s, "skip this much of the sequence after its first image [s]").atLeast(0.0);
+  s.add("end_s", o.end_s, "stop this far into the sequence [s], 0 = to the end").atLeast(0.0);
+  s.add("stride", o.stride, "use every n-th image frame").atLeast(1);
+  s.internal("max_cameras", "set by the mode: 1 in mono, every camera in stereo");
+  s.add("sync_tolerance_ns", o.sync_tolerance_ns, "images of cam1.. pair with cam0 within this [ns]").atLeast(0);
+  s.check("end_s", [&o] {
+    return o.end_s > 0.0 && o.end_s <= o.start_s ? std::string("must be greater than start_s (or 0)") : std::string();
+  });
+}
+
+void SourceOptions::validate() const {
+  config::validateOptions("reader", *this);
+  if (max_cameras < 0) throw InputError("must be >= 0", {"", 0, "reader.max_cameras"});
+}
+
+Registry<SourceKind>& sourceRegistry() {
+  static Registry<SourceKind>* registry = [] {
+    auto* r = new Registry<SourceKind>("source", "source");
+    // Built-in sources: one line each.
+    r->add("euroc", {[](const std::filesystem::path& p, const SourceOptions& o) { return makeEurocSource(p, o); },
+                     &looksLikeEuroc},
+           "EuRoC/ASL folder (mav0/cam0, cam1, imu0; also TUM-VI and `dlvins simulate` output)");
+    return r;
+  }();
+  return *registry;
+}
+
+std::unique_ptr<SensorSource> openSource(const std::string& name, const std::filesystem::path& path,
+                                         const SourceOptions& options) {
+  Registry<SourceKind>& registry = sourceRegistry();
+  if (name != "auto") return registry.get(name).make(path, options);
+  if (!std::filesystem::exists(path)) throw InputError("dataset not found", {path.string(), 0, "--dataset"});
+  for (const auto& kind : registry.names())
+    if (const SourceKind k = registry.get(kind); k.detects && k.detects(path)) return k.make(path, options);
+  throw InputError(fmt::format("no source recognizes this path (known sources: {}; choose one with --source)",
+                               fmt::join(registry.names(), ", ")),
+                   {path.string(), 0, "source"});
+}
+
+}  // namespace dlvins::io
