@@ -1,5 +1,7 @@
 // dlvins simulate
 #include <memory>
+#include <optional>
+#include <string>
 
 #include <fmt/format.h>
 
@@ -12,6 +14,7 @@ namespace {
 
 struct SimulateArgs {
   std::string out;
+  std::optional<std::string> imu_pose;  ///< --imu-pose "x,y,z,roll_deg,pitch_deg,yaw_deg"; unset: identity
   sim::SimulationOptions options;
   bool mono = false;
   bool stereo = false;
@@ -20,6 +23,7 @@ struct SimulateArgs {
 void runSimulate(SimulateArgs a) {
   if (a.mono && a.stereo) throw InputError("give --mono or --stereo, not both", {"", 0, "--mono"});
   a.options.stereo = !a.mono;
+  if (a.imu_pose) a.options.T_B_I = sim::parsePoseXyzRpyDeg(*a.imu_pose, "--imu-pose");
   a.options.imu.seed = a.options.seed;
   fmt::print("simulating {} s ({}, world {}, {}) into {} ...\n", a.options.motion.duration_s,
              a.options.motion.profile.empty() ? "preset " + a.options.motion.preset : a.options.motion.profile,
@@ -42,7 +46,7 @@ void registerSimulate(CLI::App& app) {
       "imu0, 17-column ground truth) with exact ground truth, readable by any EuRoC reader.");
   cmd->add_option("--out", a->out, "output folder (replaced only if empty or an earlier simulation)")->required();
   cmd->add_option("--profile", o.motion.profile,
-                  "real trajectory to follow (TUM, ASL, ...; its poses are the body/IMU frame, z up), e.g. "
+                  "real trajectory to follow (TUM, ASL, ...; its poses are the body frame, z up), e.g. "
                   "../shared/data/euroc_gt_tum/MH_01_easy.txt");
   cmd->add_option("--preset", o.motion.preset, "built-in motion when no --profile: handheld (EuRoC-like wake-up "
                                                "shake + flight), aerial_fast, ground_robot, loop")
@@ -68,6 +72,10 @@ void registerSimulate(CLI::App& app) {
                   "camera-IMU time offset td [s], image stamp + td = IMU time: an image taken at IMU time t "
                   "is stamped t - td (IMU and ground truth keep the IMU clock)")
       ->capture_default_str();
+  cmd->add_option("--imu-pose", a->imu_pose,
+                  "IMU pose in the body frame T_B_I as \"x,y,z,roll_deg,pitch_deg,yaw_deg\" (metres, then degrees; "
+                  "R = Rz(yaw) Ry(pitch) Rx(roll)): IMU samples in the IMU frame at that pose, imu0/sensor.yaml "
+                  "T_BS = T_B_I; cameras' T_BS and the ground truth stay in the body frame (default identity)");
   cmd->add_option("--knot-spacing", o.motion.knot_spacing_s, "B-spline knot spacing [s]")->capture_default_str();
   cmd->add_option("--max-gap", o.motion.max_gap_s, "largest accepted gap in the profile [s]")->capture_default_str();
   cmd->add_option("--threads", o.threads, "rendering threads (0 = all cores)")->capture_default_str();

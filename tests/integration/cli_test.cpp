@@ -46,7 +46,10 @@ TEST(Cli, HelpExplainsEveryCommand) {
   EXPECT_EQ(run.rc, 0);
   for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential"})
     EXPECT_THAT(run.out, HasSubstr(opt));
-  EXPECT_EQ(dlvins("simulate --help").rc, 0);
+  const CliRun simulate = dlvins("simulate --help");
+  EXPECT_EQ(simulate.rc, 0);
+  for (const char* opt : {"--out", "--preset", "--profile", "--time-offset", "--imu-pose"})
+    EXPECT_THAT(simulate.out, HasSubstr(opt));
   const CliRun ate = dlvins("eval ate --help");
   EXPECT_EQ(ate.rc, 0);
   for (const char* opt : {"--gt", "--est", "--align", "--max-diff", "--offset", "--n-align", "--json", "--format"})
@@ -158,6 +161,12 @@ TEST(CliBadInput, EachCaseNamesFileLineAndField) {
               "did you mean tracker.max_features");
   expectError("run --out " + (dir / "o").string() + " --dataset " + (dir / "nowhere").string(),
               (dir / "nowhere").string(), "dataset folder not found");
+  // Rejected before anything is simulated or written.
+  expectError("simulate --out " + (dir / "sim").string() + " --imu-pose 0.1,0,0", "field '--imu-pose'",
+              "expected 6 comma-separated numbers");
+  expectError("simulate --out " + (dir / "sim").string() + " --imu-pose 0.1,0,0,x,0,0", "field '--imu-pose'",
+              "'x' is not a number");
+  EXPECT_FALSE(fs::exists(dir / "sim"));
 }
 
 TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {

@@ -206,6 +206,117 @@ TEST(SimulateTimeOffset, ImagesTakenAtImuTimeTAreStampedTMinusTheOffset) {
   }
 }
 
+std::string readBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), {});
+}
+
+TEST(SimulateImuPose, AnExplicitIdentityWritesTheSameFilesAsTheDefault) {
+  // Noisy IMU (noise and bias streams matter), "-0" spelled too: every file is byte-identical.
+  const fs::path dir = t::makeTempDir("simulate");
+  SimulationOptions o = shortRun(1.0);
+  o.stereo = false;
+  simulateSequence(dir / "default", o);
+  o.T_B_I = parsePoseXyzRpyDeg("0, 0, -0, 0, -0, 0");
+  simulateSequence(dir / "identity", o);
+  std::size_t files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(dir / "default")) {
+    if (!entry.is_regular_file()) continue;
+    const fs::path rel = fs::relative(entry.path(), dir / "default");
+    EXPECT_EQ(readBytes(entry.path()), readBytes(dir / "identity" / rel)) << rel;
+    ++files;
+  }
+  EXPECT_GT(files, 25u);
+}
+
+TEST(SimulateImuPose, OffsetImuSamplesAreTheDerivativesOfTheImuPoseAndTheRestStaysInTheBody) {
+  const fs::path dir = t::makeTempDir("simulate");
+  SimulationOptions o = shortRun(1.0);
+  o.motion.preset = "aerial_fast";  // moving from the start (the hand-held preset starts at rest)
+  o.imu.noise_free = true;
+  simulateSequence(dir / "body", o);
+  // translation (0.1, -0.05, 0.2) m, roll 20, pitch -10, yaw 30 deg; R = Rz(yaw) Ry(pitch) Rx(roll).
+  o.T_B_I = parsePoseXyzRpyDeg("0.1,-0.05,0.2,20,-10,30");
+  const Eigen::Matrix3d R = (Eigen::AngleAxisd(30 * M_PI / 180, Eigen::Vector3d::UnitZ()) *
+                             Eigen::AngleAxisd(-10 * M_PI / 180, Eigen::Vector3d::UnitY()) *
+                             Eigen::AngleAxisd(20 * M_PI / 180, Eigen::Vector3d::UnitX()))
+                                .toRotationMatrix();
+  EXPECT_LT((o.T_B_I.rotation() - R).norm(), 1e-15);
+  EXPECT_EQ(o.T_B_I.translation(), Eigen::Vector3d(0.1, -0.05, 0.2));
+  const SE3 T_B_I(R, Eigen::Vector3d(0.1, -0.05, 0.2));
+  simulateSequence(dir / "imu", o);
+
+  // sensor.yaml T_BS round-trips through our reader.
+  io::EurocReader reader(dir / "imu");
+  EXPECT_LT((reader.imu().T_B_I.matrix() - T_B_I.matrix()).cwiseAbs().maxCoeff(), 1e-14);
+  EXPECT_EQ(io::EurocReader(dir / "body").imu().T_B_I.matrix(), Eigen::Matrix4d::Identity());
+
+  // The IMU samples are the derivatives of T_W_I(t) = T_W_B(t) T_B_I: central differences of the
+  // poses alone, T_W_B from the motion rebuilt from the same options (checked against the written
+  // ground truth at every IMU stamp), away from the knots where the jerk jumps.
+  const Motion motion = buildMotion(o.motion);
+  const auto gt = reader.groundTruth();
+  ASSERT_TRUE(gt.has_value());
+  const std::vector<ImuSample>& imu = reader.imuSamples();
+  ASSERT_EQ(imu.size(), gt->size());
+  const Eigen::Vector3d g_W(0, 0, -o.imu.gravity);
+  const Timestamp hw = 100'000, h = 1'000'000;  // first difference 0.1 ms, second 1 ms (rounding)
+  const double hws = toSeconds(hw), hs = toSeconds(h);
+  double worst_gt = 0.0, worst_w = 0.0, worst_a = 0.0, lever = 0.0;
+  std::size_t checked = 0;
+  for (std::size_t k = 0; k < imu.size(); ++k) {
+    const Timestamp t = imu[k].t_ns;
+    ASSERT_EQ(gt->stamps[k], t);
+    worst_gt = std::max(worst_gt, (gt->poses[k].matrix() - motion.spline.pose(t).matrix()).cwiseAbs().maxCoeff());
+    const Timestamp u = (t - motion.spline.beginTime()) % motion.spline.knotSpacing();
+    if (t - h < motion.begin_ns || t + h > motion.end_ns || u < 2 * h || u > motion.spline.knotSpacing() - 2 * h)
+      continue;
+    const SE3 a = motion.spline.pose(t - h) * T_B_I, b = motion.spline.pose(t) * T_B_I,
+              c = motion.spline.pose(t + h) * T_B_I;
+    const SE3 aw = motion.spline.pose(t - hw) * T_B_I, cw = motion.spline.pose(t + hw) * T_B_I;
+    const Eigen::Vector3d w_num = so3::log(aw.quaternion().conjugate() * cw.quaternion()) / (2 * hws);
+    const Eigen::Vector3d f_num =
+        b.rotation().transpose() * ((c.translation() - 2 * b.translation() + a.translation()) / (hs * hs) - g_W);
+    worst_w = std::max(worst_w, (imu[k].gyr - w_num).norm());
+    worst_a = std::max(worst_a, (imu[k].acc - f_num).norm());
+    // Rotating the body-frame signal alone is not enough: the lever arm shows.
+    const Eigen::Vector3d f_rotated_only =
+        T_B_I.rotation().transpose() *
+        (motion.spline.pose(t).rotation().transpose() * (motion.spline.sample(t).a_W - g_W));
+    lever = std::max(lever, (imu[k].acc - f_rotated_only).norm());
+    ++checked;
+  }
+  EXPECT_GT(checked, 150u);
+  EXPECT_LT(worst_gt, 1e-6) << "ground truth is the body pose";
+  EXPECT_LT(worst_w, 1e-8) << "gyro [rad/s]";           // measured 6e-10
+  EXPECT_LT(worst_a, 1e-6) << "accelerometer [m/s^2]";  // measured 1.2e-8
+  EXPECT_GT(lever, 0.01);
+
+  // Cameras, images and ground truth are those of the body: the same files as without the offset.
+  for (const char* f : {"cam0/sensor.yaml", "cam1/sensor.yaml", "cam0/data.csv", "cam1/data/1500000000500000000.png",
+                        "state_groundtruth_estimate0/data.csv"})
+    EXPECT_EQ(readBytes(dir / "imu/mav0" / f), readBytes(dir / "body/mav0" / f)) << f;
+  EXPECT_NE(readBytes(dir / "imu/mav0/imu0/data.csv"), readBytes(dir / "body/mav0/imu0/data.csv"));
+}
+
+TEST(SimulateImuPose, BadImuPoseNamesTheOption) {
+  for (const char* bad :
+       {"", "1,2,3", "1,2,3,4,5,6,7", "0,0,0,0,0,x", "0,0,0,0,,0", "0,0,0,0,0,nan", "1e999,0,0,0,0,0"}) {
+    try {
+      parsePoseXyzRpyDeg(bad);
+      ADD_FAILURE() << "accepted '" << bad << "'";
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.where().field, "--imu-pose") << bad;
+      EXPECT_THAT(e.what(), HasSubstr("x,y,z,roll_deg,pitch_deg,yaw_deg")) << bad;
+    }
+  }
+  const SE3 p = parsePoseXyzRpyDeg(" 1.5, -2, 3e-1 ,90, 0, 0");
+  EXPECT_EQ(p.translation(), Eigen::Vector3d(1.5, -2, 0.3));
+  EXPECT_LT((p.rotation() * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitZ()).norm(), 1e-15) << "roll about x";
+  const SE3 yaw = parsePoseXyzRpyDeg("0,0,0,0,0,90");
+  EXPECT_LT((yaw.rotation() * Eigen::Vector3d::UnitX() - Eigen::Vector3d::UnitY()).norm(), 1e-15) << "yaw about z";
+}
+
 TEST(SimulateRealProfiles, ThreeRealMotionsGiveReadableSequencesThatFollowThem) {
   DLVINS_REQUIRE_SHARED();
   const fs::path data = t::sharedDir() / "data";

@@ -170,8 +170,13 @@ std::string formatString(const std::string& text) {
   return out.c_str();
 }
 
-/// The 16 values of `T` row-major in EuRoC's layout: four per line, aligned under `indent`
-/// columns, negative first values pulled one column left so the digits line up.
+const CameraModel& requireModel(const CameraCalibration& calibration, const std::filesystem::path& path) {
+  if (!calibration.model) throw InputError("calibration has no camera model", {path.string(), 0, "model"});
+  return *calibration.model;
+}
+
+}  // namespace
+
 std::string formatMatrixRows(const Eigen::Matrix4d& T, std::size_t indent) {
   std::string out = "[";
   for (int r = 0; r < 4; ++r) {
@@ -183,14 +188,6 @@ std::string formatMatrixRows(const Eigen::Matrix4d& T, std::size_t indent) {
   }
   return out;
 }
-
-
-const CameraModel& requireModel(const CameraCalibration& calibration, const std::filesystem::path& path) {
-  if (!calibration.model) throw InputError("calibration has no camera model", {path.string(), 0, "model"});
-  return *calibration.model;
-}
-
-}  // namespace
 
 CameraCalibration loadCameraYaml(const std::filesystem::path& path) {
   std::error_code ec;

@@ -82,21 +82,28 @@ SplineSample BSplineSE3::sample(Timestamp t_ns) const {
   }
 
   // Rotation: R = R_i prod_j exp(Bc_j(u) Omega_j), Bc the cumulative basis; body angular velocity
-  // accumulates as omega <- A_j^T omega + dBc_j Omega_j.
+  // accumulates as omega <- A_j^T omega + dBc_j Omega_j and, differentiating that with
+  // dA_j/dt = A_j hat(dBc_j Omega_j), body angular acceleration as
+  // alpha <- A_j^T alpha + (A_j^T omega) x (dBc_j Omega_j) + ddBc_j Omega_j (Sommer et al. 2020).
   const double bc[3] = {(5 + 3 * u - 3 * u2 + u3) / 6, (1 + 3 * u + 3 * u2 - 2 * u3) / 6, u3 / 6};
   const double dbc[3] = {(3 - 6 * u + 3 * u2) / 6, (3 + 6 * u - 6 * u2) / 6, 3 * u2 / 6};
+  const double ddbc[3] = {(-6 + 6 * u) / 6, (6 - 12 * u) / 6, 6 * u / 6};
   Eigen::Quaterniond q = control_[i].quaternion();
   Eigen::Vector3d omega = Eigen::Vector3d::Zero();
+  Eigen::Vector3d alpha = Eigen::Vector3d::Zero();
   for (int j = 0; j < 3; ++j) {
     const auto& qa = control_[i + static_cast<std::size_t>(j)].quaternion();
     const auto& qb = control_[i + static_cast<std::size_t>(j) + 1].quaternion();
     const Eigen::Vector3d Omega = so3::log(qa.conjugate() * qb);
     const Eigen::Quaterniond A = so3::expQuat(bc[j] * Omega);
     q = q * A;
+    const Eigen::Vector3d omega_step = dbc[j] / dt * Omega;
+    alpha = A.conjugate() * alpha + (A.conjugate() * omega).cross(omega_step) + ddbc[j] / (dt * dt) * Omega;
     omega = A.conjugate() * omega + dbc[j] / dt * Omega;
   }
   s.T_W_B = SE3(q, p);
   s.omega_B = omega;
+  s.alpha_B = alpha;
   return s;
 }
 

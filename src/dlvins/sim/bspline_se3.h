@@ -2,8 +2,8 @@
 /// \file
 /// Uniform cubic B-spline on SO(3) x R^3 (split representation): a cumulative B-spline for the
 /// rotation (Kim et al. 1995; derivatives as in Sommer et al. 2020) and an ordinary cubic B-spline
-/// for the position. C2-continuous, with analytic angular velocity and linear acceleration, so
-/// the IMU signal is exactly the derivative of the ground-truth trajectory.
+/// for the position. C2-continuous, with analytic angular velocity, angular acceleration and linear
+/// acceleration, so the IMU signal is exactly the derivative of the ground-truth trajectory.
 
 #include <vector>
 
@@ -21,6 +21,8 @@ struct SplineSample {
   Eigen::Vector3d v_W = Eigen::Vector3d::Zero();      ///< linear velocity in W [m/s]
   Eigen::Vector3d a_W = Eigen::Vector3d::Zero();      ///< linear acceleration in W [m/s^2]
   Eigen::Vector3d omega_B = Eigen::Vector3d::Zero();  ///< angular velocity in B [rad/s]
+  /// Angular acceleration in B, d(omega_B)/dt [rad/s^2] (the same vector in W is R_W_B alpha_B).
+  Eigen::Vector3d alpha_B = Eigen::Vector3d::Zero();
 };
 
 class BSplineSE3 {

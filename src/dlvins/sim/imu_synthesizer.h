@@ -30,9 +30,15 @@ struct ImuSequence {
   std::vector<Eigen::Vector3d> accel_bias;  ///< b_a at each sample [m/s^2]
 };
 
-/// Body frame B is the IMU frame: gyr = omega_B + b_g + n_g, acc = R_W_B^T (a_W - g_W) + b_a + n_a
-/// with g_W = (0, 0, -gravity); discrete noise sigma = density * sqrt(rate), bias steps
-/// random_walk * sqrt(1 / rate).
-ImuSequence synthesizeImu(const BSplineSE3& spline, Timestamp begin_ns, Timestamp end_ns, const ImuSynthOptions& options);
+/// Measurements of an IMU rigidly mounted at `T_B_I` (IMU frame I to the spline's body frame B;
+/// identity: the IMU frame is the body frame), expressed in the IMU frame:
+///   gyr = R_I_B omega_B + b_g + n_g                                                    [rad/s]
+///   acc = R_W_I^T (a_W(p_I) - g_W) + b_a + n_a,  p_I = p_W_B + R_W_B t_B_I,            [m/s^2]
+///   a_W(p_I) = a_W + R_W_B (hat(alpha_B) + hat(omega_B)^2) t_B_I  (lever arm),
+/// with g_W = (0, 0, -gravity); biases and white noise are in the IMU frame, discrete noise
+/// sigma = density * sqrt(rate), bias steps random_walk * sqrt(1 / rate). An exactly identity
+/// `T_B_I` gives the same bits as the body-frame formulas (no rotation or lever arm is applied).
+ImuSequence synthesizeImu(const BSplineSE3& spline, Timestamp begin_ns, Timestamp end_ns,
+                          const ImuSynthOptions& options, const SE3& T_B_I = SE3());
 
 }  // namespace dlvins::sim

@@ -1,11 +1,15 @@
 #include "dlvins/sim/sequence_writer.h"
 
+#include <algorithm>
 #include <atomic>
+#include <cctype>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <exception>
 #include <mutex>
 #include <numbers>
+#include <string_view>
 #include <thread>
 
 #include <fmt/format.h>
@@ -60,22 +64,21 @@ void prepareOutput(const fs::path& out) {
     throw InputError("output folder is not writable", {parent.string(), 0, "--out"});
 }
 
-std::string imuSensorYaml(const ImuSynthOptions& imu) {
+std::string imuSensorYaml(const ImuSynthOptions& imu, const SE3& T_B_I) {
   return fmt::format(
       "#Default imu sensor yaml file\n"
       "sensor_type: imu\n"
       "comment: dlvins simulated IMU (EuRoC ADIS16448 noise model)\n\n"
       "# Sensor extrinsics wrt. the body-frame.\n"
       "T_BS:\n  cols: 4\n  rows: 4\n"
-      "  data: [1.0, 0.0, 0.0, 0.0,\n         0.0, 1.0, 0.0, 0.0,\n         0.0, 0.0, 1.0, 0.0,\n"
-      "         0.0, 0.0, 0.0, 1.0]\n"
+      "  data: {}\n"
       "rate_hz: {}\n\n"
       "# inertial sensor noise model parameters (static)\n"
       "gyroscope_noise_density: {}     # [ rad / s / sqrt(Hz) ]   ( gyro \"white noise\" )\n"
       "gyroscope_random_walk: {}       # [ rad / s^2 / sqrt(Hz) ] ( gyro bias diffusion )\n"
       "accelerometer_noise_density: {}  # [ m / s^2 / sqrt(Hz) ]   ( accel \"white noise\" )\n"
       "accelerometer_random_walk: {}    # [ m / s^3 / sqrt(Hz) ].  ( accel bias diffusion )\n",
-      imu.rate_hz, imu.noise_free ? 0.0 : imu.noise.gyro_noise_density,
+      camera::formatMatrixRows(T_B_I.matrix(), 9), imu.rate_hz, imu.noise_free ? 0.0 : imu.noise.gyro_noise_density,
       imu.noise_free ? 0.0 : imu.noise.gyro_random_walk, imu.noise_free ? 0.0 : imu.noise.accel_noise_density,
       imu.noise_free ? 0.0 : imu.noise.accel_random_walk);
 }
@@ -92,6 +95,39 @@ void writeImuCsv(const ImuSequence& imu, const fs::path& path) {
 }
 
 }  // namespace
+
+SE3 poseFromXyzRpyDeg(const Eigen::Vector3d& t, double roll_deg, double pitch_deg, double yaw_deg) {
+  const double k = std::numbers::pi / 180.0;
+  const Eigen::Quaterniond q = Eigen::AngleAxisd(yaw_deg * k, Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(pitch_deg * k, Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(roll_deg * k, Eigen::Vector3d::UnitX());
+  return {q, t};
+}
+
+SE3 parsePoseXyzRpyDeg(const std::string& text, const std::string& field) {
+  constexpr const char* kLayout = "x,y,z,roll_deg,pitch_deg,yaw_deg";
+  std::vector<double> values;
+  std::size_t begin = 0;
+  while (true) {
+    const std::size_t comma = std::min(text.find(',', begin), text.size());
+    std::string_view item(text.data() + begin, comma - begin);
+    while (!item.empty() && std::isspace(static_cast<unsigned char>(item.front()))) item.remove_prefix(1);
+    while (!item.empty() && std::isspace(static_cast<unsigned char>(item.back()))) item.remove_suffix(1);
+    double value = 0.0;
+    const auto [ptr, ec] = std::from_chars(item.data(), item.data() + item.size(), value);
+    if (item.empty() || ec != std::errc() || ptr != item.data() + item.size() || !std::isfinite(value))
+      throw InputError(fmt::format("'{}' is not a number (value {} of {}; translation in metres, angles in degrees)",
+                                   item, values.size() + 1, kLayout),
+                       {"", 0, field});
+    values.push_back(value + 0.0);  // + 0.0: "-0" reads as 0, so an all-zero pose is the exact identity
+    if (comma == text.size()) break;
+    begin = comma + 1;
+  }
+  if (values.size() != 6)
+    throw InputError(fmt::format("expected 6 comma-separated numbers {}, got {} in '{}'", kLayout, values.size(), text),
+                     {"", 0, field});
+  return poseFromXyzRpyDeg({values[0], values[1], values[2]}, values[3], values[4], values[5]);
+}
 
 std::vector<camera::CameraCalibration> builtinCameras(const std::string& name, bool stereo) {
   // EuRoC MH_01 cam0 / cam1 (VI-Sensor MT9M034), from their sensor.yaml files.
@@ -143,7 +179,8 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
   prepareOutput(out);
 
   // Sample the motion: IMU and ground truth on the IMU grid, camera frames on every k-th IMU stamp.
-  const ImuSequence imu = synthesizeImu(motion.spline, motion.begin_ns, motion.end_ns, o.imu);
+  // The ground truth is the body pose and velocity; the IMU is at o.T_B_I in the body.
+  const ImuSequence imu = synthesizeImu(motion.spline, motion.begin_ns, motion.end_ns, o.imu, o.T_B_I);
   io::Trajectory gt;
   gt.states.emplace();
   std::vector<Eigen::Vector3d> positions;
@@ -231,9 +268,11 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
                                   fmt::format("dlvins simulated {} ({})", cam.name, o.camera));
     }
     writeImuCsv(imu, mav0 / "imu0/data.csv");
-    writeFileAtomically(mav0 / "imu0/sensor.yaml", imuSensorYaml(o.imu));
+    writeFileAtomically(mav0 / "imu0/sensor.yaml", imuSensorYaml(o.imu, o.T_B_I));
     io::writeTrajectory(gt, mav0 / "state_groundtruth_estimate0/data.csv", io::TrajectoryFormat::Asl);
-    writeFileAtomically(mav0 / "body.yaml", "comment: dlvins simulated body (IMU frame)\n");
+    const bool imu_is_body = o.T_B_I.translation().isZero(0.0) && o.T_B_I.quaternion().vec().isZero(0.0);
+    writeFileAtomically(mav0 / "body.yaml", imu_is_body ? "comment: dlvins simulated body (IMU frame)\n"
+                                                        : "comment: dlvins simulated body (IMU at imu0 T_BS)\n");
     writeFileAtomically(
         tmp / kMarker,
         fmt::format("# Written by dlvins simulate; its presence lets a later run replace this folder.\n"

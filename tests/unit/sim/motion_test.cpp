@@ -1,6 +1,7 @@
 // The simulator's motion and IMU against independent truth: numeric derivatives of the spline,
 // integration of the synthesized IMU, and the statistics of the noise model.
 #include <cmath>
+#include <cstring>
 #include <numeric>
 
 #include <gmock/gmock.h>
@@ -40,9 +41,12 @@ TEST(BSplineSE3, DerivativesMatchNumericDifferentiation) {
       const Eigen::Vector3d w_num = so3::log(a.quaternion().conjugate() * b.quaternion()) / dt;
       const Eigen::Vector3d a_num =
           (m.spline.sample(t + h).v_W - m.spline.sample(t - h).v_W) / dt;
+      // omega_B's components in the moving frame B: their rate is alpha_B (omega x omega = 0).
+      const Eigen::Vector3d alpha_num = (m.spline.sample(t + h).omega_B - m.spline.sample(t - h).omega_B) / dt;
       EXPECT_LT((s.v_W - v_num).norm(), 1e-5 * (1 + v_num.norm())) << name;
       EXPECT_LT((s.omega_B - w_num).norm(), 1e-5 * (1 + w_num.norm())) << name;
       EXPECT_LT((s.a_W - a_num).norm(), 1e-4 * (1 + a_num.norm())) << name;
+      EXPECT_LT((s.alpha_B - alpha_num).norm(), 1e-4 * (1 + alpha_num.norm())) << name;
     }
   }
 }
@@ -144,6 +148,89 @@ TEST(ImuSynthesis, NoiseFreeImuIntegratesToTheGroundTruthOfARealProfile) {
   o.start_s = 30.0;
   o.duration_s = 10.0;
   expectIntegrationReproducesTruth(buildMotion(o), "V1_01_easy");
+}
+
+/// IMU mounted off the body origin and rotated: 0.1, -0.05, 0.2 m; roll 20, pitch -10, yaw 30 deg.
+SE3 offsetImu() {
+  const double k = M_PI / 180.0;
+  const Eigen::Quaterniond q = Eigen::AngleAxisd(30 * k, Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(-10 * k, Eigen::Vector3d::UnitY()) *
+                               Eigen::AngleAxisd(20 * k, Eigen::Vector3d::UnitX());
+  return SE3(q, Eigen::Vector3d(0.1, -0.05, 0.2));
+}
+
+TEST(ImuSynthesis, OffsetImuMeasuresTheDerivativesOfItsOwnPose) {
+  // Independent truth: finite differences of the IMU's pose T_W_I(t) = T_W_B(t) T_B_I (poses only),
+  // gyro = log(R_W_I(t-h)^T R_W_I(t+h)) / 2h, acc = R_W_I^T (second difference of p_W_I - g_W).
+  const SE3 T_B_I = offsetImu();
+  ImuSynthOptions o;
+  o.noise_free = true;
+  const Eigen::Vector3d g_W(0, 0, -o.gravity);
+  for (const auto& name : motionPresetNames()) {
+    const Motion m = preset(name, 10.0);
+    const ImuSequence imu = synthesizeImu(m.spline, m.begin_ns, m.end_ns, o, T_B_I);
+    const ImuSequence body = synthesizeImu(m.spline, m.begin_ns, m.end_ns, o);
+    ASSERT_EQ(imu.samples.size(), body.samples.size());
+    // Steps: 0.1 ms for the first difference (truncation h^2/6 omega''), 1 ms for the second
+    // (rounding eps |p| / h^2 grows fast below that).
+    const Timestamp hw = 100'000, h = 1'000'000;
+    const double hws = toSeconds(hw), hs = toSeconds(h);
+    double worst_w = 0.0, worst_a = 0.0, lever = 0.0;
+    for (std::size_t k = 1; k + 1 < imu.samples.size(); ++k) {
+      const Timestamp t = imu.samples[k].t_ns;
+      // Away from knots, where the jerk jumps and a second difference would be off by jump * h / 6.
+      const Timestamp u = (t - m.spline.beginTime()) % m.spline.knotSpacing();
+      if (u < 2 * h || u > m.spline.knotSpacing() - 2 * h) continue;
+      const SE3 a = m.spline.pose(t - h) * T_B_I, b = m.spline.pose(t) * T_B_I, c = m.spline.pose(t + h) * T_B_I;
+      const SE3 aw = m.spline.pose(t - hw) * T_B_I, cw = m.spline.pose(t + hw) * T_B_I;
+      const Eigen::Vector3d w_num = so3::log(aw.quaternion().conjugate() * cw.quaternion()) / (2 * hws);
+      const Eigen::Vector3d acc_W = (c.translation() - 2.0 * b.translation() + a.translation()) / (hs * hs);
+      const Eigen::Vector3d f_num = b.quaternion().conjugate() * (acc_W - g_W);
+      worst_w = std::max(worst_w, (imu.samples[k].gyr - w_num).norm() / (1 + w_num.norm()));
+      worst_a = std::max(worst_a, (imu.samples[k].acc - f_num).norm() / (1 + f_num.norm()));
+      // The body-frame signal rotated into I differs from it by the lever-arm acceleration only.
+      lever = std::max(lever, (T_B_I.quaternion().conjugate() * body.samples[k].acc - imu.samples[k].acc).norm());
+    }
+    // Relative errors: at most 2e-7 and 8e-6 (the hand-held shake), 1e-8 elsewhere.
+    EXPECT_LT(worst_w, 1e-6) << name;
+    EXPECT_LT(worst_a, 5e-5) << name;
+    EXPECT_GT(lever, 1e-3) << name << ": the lever arm must show";
+  }
+}
+
+TEST(ImuSynthesis, OffsetImuIntegratesToItsOwnPose) {
+  // RK4 of the offset IMU's samples from the IMU's initial state follows T_W_B(t) T_B_I.
+  const SE3 T_B_I = offsetImu();
+  const Motion m = preset("aerial_fast", 10.0);
+  ImuSynthOptions o;
+  o.noise_free = true;
+  const ImuSequence imu = synthesizeImu(m.spline, m.begin_ns, m.begin_ns + 10 * kNsPerSecond, o, T_B_I);
+  const SplineSample s0 = m.spline.sample(m.begin_ns);
+  const SE3 T0 = s0.T_W_B * T_B_I;
+  const Eigen::Vector3d v0 = s0.v_W + s0.T_W_B.quaternion() * s0.omega_B.cross(T_B_I.translation());
+  const std::vector<State> path = integrate(imu, {T0.quaternion(), T0.translation(), v0}, o.gravity);
+  double max_p = 0.0, max_r = 0.0;
+  for (std::size_t k = 0; k < path.size(); ++k) {
+    const SE3 truth = m.spline.pose(imu.samples[k].t_ns) * T_B_I;
+    max_p = std::max(max_p, (path[k].p - truth.translation()).norm());
+    max_r = std::max(max_r, so3::angle(path[k].q.conjugate() * truth.quaternion()));
+  }
+  EXPECT_LT(max_r * 180.0 / M_PI, 0.01);
+  EXPECT_LT(max_p, 1e-3);
+}
+
+TEST(ImuSynthesis, IdentityImuPoseIsTheBodyFrameToTheBit) {
+  // With noise and biases: an explicit identity T_B_I changes nothing, not even a -0.0.
+  const Motion m = preset("handheld", 4.0);
+  ImuSynthOptions o;
+  const ImuSequence a = synthesizeImu(m.spline, m.begin_ns, m.end_ns, o);
+  const ImuSequence b =
+      synthesizeImu(m.spline, m.begin_ns, m.end_ns, o, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero()));
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  for (std::size_t k = 0; k < a.samples.size(); ++k) {
+    ASSERT_EQ(std::memcmp(a.samples[k].gyr.data(), b.samples[k].gyr.data(), sizeof(double) * 3), 0) << k;
+    ASSERT_EQ(std::memcmp(a.samples[k].acc.data(), b.samples[k].acc.data(), sizeof(double) * 3), 0) << k;
+  }
 }
 
 TEST(ImuSynthesis, StaticBodyMeasuresGravityOnly) {
