@@ -48,8 +48,8 @@ target_link_libraries(dlvins_factor_checks PUBLIC dlvins_test_support dlvins::es
 dlvins_test(estimator_test
   SOURCES unit/estimator/imu_factor_test.cpp unit/estimator/projection_factor_test.cpp
           unit/estimator/marginalization_test.cpp unit/estimator/feature_manager_test.cpp
-          unit/estimator/gauge_factor_test.cpp
-  DEPS dlvins::estimator dlvins::sim dlvins_factor_checks)
+          unit/estimator/gauge_factor_test.cpp unit/estimator/estimator_events_test.cpp
+  DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
 
 dlvins_test(frontend_test
   SOURCES unit/frontend/lk_tracker_test.cpp

@@ -33,7 +33,7 @@ target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 dlvins_module(estimator
   SOURCES estimator/pose_manifold.cpp estimator/factors/imu_factor.cpp estimator/factors/projection_factor.cpp estimator/factors/projection_core.cpp estimator/factors/bias_prior_factor.cpp estimator/factors/gauge_factor.cpp
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
-          estimator/estimator.cpp estimator/estimator_solve.cpp
+          estimator/estimator.cpp estimator/estimator_solve.cpp estimator/estimator_events.cpp estimator/estimator_failure.cpp
   DEPS dlvins::core dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
 
 dlvins_module(init

@@ -83,9 +83,10 @@ std::vector<SE3> Estimator::cameraPoses() const {
   return out;
 }
 
-void Estimator::reset(const std::string& why) {
-  last_failure_ = why;
+void Estimator::reset(Failure why, Timestamp t_ns) {
+  last_failure_ = std::move(why);
   ++resets_;
+  emitReset(t_ns);
   window_.clear();
   features_ = FeatureManager(options_.features);
   prior_.reset();
@@ -97,35 +98,40 @@ void Estimator::reset(const std::string& why) {
   td_ = options_.td;  // as VINS-Fusion: a failure may come from a wrong estimate
 }
 
-std::string Estimator::stateFailureReason() const {
+Failure Estimator::stateFailureReason() const {
   // Also checked on the frame of an initialization, which has no previous output to compare with.
   for (const auto& f : window_) {
     if (!f->p().allFinite() || !f->v().allFinite() || !f->q().coeffs().allFinite() || !f->ba().allFinite() ||
         !f->bg().allFinite())
-      return "non-finite state";
+      return {FailureKind::NonFiniteState, "non-finite state"};
     // Far beyond any platform's speed or range: a diverged solve (seen as 1e19 m after a bad start).
-    if (f->v().norm() > 1e3 || f->p().norm() > 1e7) return fmt::format("diverged state (|v| {:.3g} m/s)", f->v().norm());
+    if (f->v().norm() > 1e3 || f->p().norm() > 1e7)
+      return {FailureKind::DivergedState, fmt::format("diverged state (|v| {:.3g} m/s)", f->v().norm())};
   }
   const Frame& newest = *window_.back();
   if (newest.ba().norm() > options_.max_accel_bias || newest.bg().norm() > options_.max_gyro_bias)
-    return fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})", newest.ba().norm(), newest.bg().norm());
-  return "";
+    return {FailureKind::BiasOutOfRange, fmt::format("bias estimate out of range (|ba| {:.2f}, |bg| {:.3f})",
+                                                     newest.ba().norm(), newest.bg().norm())};
+  return {};
 }
 
-std::string Estimator::failureReason() const {
+Failure Estimator::failureReason() const {
   const Frame& newest = *window_.back();
-  if (std::string why = stateFailureReason(); !why.empty()) return why;
+  if (Failure why = stateFailureReason(); why) return why;
   if (metrics_.tracked_landmarks < options_.min_tracked_landmarks)
-    return fmt::format("too few tracked landmarks ({})", metrics_.tracked_landmarks);
+    return {FailureKind::TooFewLandmarks, fmt::format("too few tracked landmarks ({})", metrics_.tracked_landmarks)};
   if (last_output_) {
     const double dv = (Eigen::Vector3d(newest.v()) - last_output_->v_W).norm();
-    if (dv > options_.max_velocity_jump_mps) return fmt::format("velocity jump of {:.2f} m/s", dv);
+    if (dv > options_.max_velocity_jump_mps)
+      return {FailureKind::VelocityJump, fmt::format("velocity jump of {:.2f} m/s", dv)};
     const double dp = (Eigen::Vector3d(newest.p()) - last_output_->T_W_B.translation()).norm();
-    if (dp > options_.max_position_jump_m) return fmt::format("position jump of {:.2f} m", dp);
+    if (dp > options_.max_position_jump_m)
+      return {FailureKind::PositionJump, fmt::format("position jump of {:.2f} m", dp)};
     const double dq = so3::angle(last_output_->T_W_B.quaternion().conjugate() * Eigen::Quaterniond(newest.q())) * 180.0 / M_PI;
-    if (dq > options_.max_rotation_jump_deg) return fmt::format("attitude jump of {:.1f} deg", dq);
+    if (dq > options_.max_rotation_jump_deg)
+      return {FailureKind::AttitudeJump, fmt::format("attitude jump of {:.1f} deg", dq)};
   }
-  return "";
+  return {};
 }
 
 std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& ff) {
@@ -133,6 +139,8 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   metrics_.t_ns = ff.t_ns;
   // The frame's state lives at its image stamp + the current td estimate, in the IMU clock.
   auto frame = std::make_unique<Frame>();
+  frame->id = next_frame_id_++;
+  if (options_.emit_events) frame->features = std::make_shared<const frontend::FeatureFrame>(ff);
   frame->td = td_;
   frame->t = ff.t_ns + fromSeconds(td_);
   const std::vector<ImuSample> imu = takeImuUntil(frame->t);
@@ -166,7 +174,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   } else {
     Frame& prev = *window_.back();
     if (imu.size() < 2) {
-      reset("no IMU samples between frames");
+      reset({FailureKind::NoImu, "no IMU samples between frames"}, ff.t_ns);
       return std::nullopt;
     }
     frame->pre = std::make_unique<imu::Preintegration>(imu.front(), prev.ba(), prev.bg(), options_.imu);
@@ -226,51 +234,57 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
     features_.triangulate(cameraPoses(), T_C0_C1);
     optimize();
     removeOutliers();
-    if (const std::string why = failureReason(); !why.empty()) {
-      reset(why);
+    if (Failure why = failureReason(); why) {
+      reset(std::move(why), ff.t_ns);
       return std::nullopt;
     }
-    if (!ff.failure.empty()) last_failure_ = ff.failure;
+    if (!ff.failure.empty()) last_failure_ = {FailureKind::FrontendFailure, ff.failure};
   }
   // A tracked frame went through failureReason() above; an initializing one is checked here.
-  if (const std::string why = tracking ? std::string() : stateFailureReason(); !why.empty()) {
-    reset(why);
+  if (Failure why = tracking ? Failure() : stateFailureReason(); why) {
+    reset(std::move(why), ff.t_ns);
     return std::nullopt;
   }
-  StateEstimate out;
   Frame& newest = *window_.back();
+  const SE3 T_win_B = poseOf(newest);  // in the window frame W
+  const Eigen::Vector3d v_win = newest.v();
+  StateEstimate out;
   out.t_ns = newest.t;
-  out.T_W_B = poseOf(newest);
-  out.v_W = newest.v();
   out.ba = newest.ba();
   out.bg = newest.bg();
   metrics_.initialized = true;
   metrics_.window_frames = static_cast<int>(window_.size());
-  metrics_.speed_mps = out.v_W.norm();
+  metrics_.speed_mps = v_win.norm();
   metrics_.ba = out.ba;
   metrics_.bg = out.bg;
   metrics_.td_s = td_;
-  last_output_ = out;
+  last_output_ = WindowState{T_win_B, v_win};
   if (reanchor_) {
     // First estimate after a reset: a yaw and a translation (both frames are gravity-aligned) put
     // it where the last published state predicts.
     const Eigen::Quaterniond q_pred = dead_reckoning_.q;
     const Eigen::Vector3d p_pred = dead_reckoning_.p;
-    const Eigen::Matrix3d dR = q_pred.toRotationMatrix() * out.T_W_B.rotation().transpose();
+    const Eigen::Matrix3d dR = q_pred.toRotationMatrix() * T_win_B.rotation().transpose();
     const double yaw = std::atan2(dR(1, 0) - dR(0, 1), dR(0, 0) + dR(1, 1));
     const Eigen::Quaterniond q_yaw(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()));
-    T_out_W_ = SE3(q_yaw, p_pred - q_yaw * out.T_W_B.translation());
+    T_out_W_ = SE3(q_yaw, p_pred - q_yaw * T_win_B.translation());
     reanchor_ = false;
   }
-  out.T_W_B = T_out_W_ * out.T_W_B;
-  out.v_W = T_out_W_.rotation() * out.v_W;
+  out.T_odom_B = T_out_W_ * T_win_B;
+  out.v_odom = T_out_W_.rotation() * v_win;
+  // The correction stays out of the solve: it only maps the published odometry into W.
+  T_W_odom_frame_ = driftCorrection();
+  out.T_W_B = T_W_odom_frame_ * out.T_odom_B;
   last_published_ = out;
-  dead_reckoning_ = {out.T_W_B.quaternion(), out.T_W_B.translation(), out.v_W, 0.0};
+  dead_reckoning_ = {out.T_odom_B.quaternion(), out.T_odom_B.translation(), out.v_odom, 0.0};
+  emitPublished(out);
   if (static_cast<int>(window_.size()) == options_.window_size + 1) {
     const auto t0 = std::chrono::steady_clock::now();
+    emitBeforeSlide(keyframe);
     marginalizeAndSlide(keyframe);
     metrics_.marginalization_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
+  emitAfterSlide();
   return out;
 }
 

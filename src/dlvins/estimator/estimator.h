@@ -10,6 +10,7 @@
 
 #include <deque>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,6 +18,8 @@
 #include "dlvins/camera/camera_model.h"
 #include "dlvins/core/imu_params.h"
 #include "dlvins/core/packets.h"
+#include "dlvins/estimator/estimator_events.h"
+#include "dlvins/estimator/estimator_failure.h"
 #include "dlvins/estimator/feature_manager.h"
 #include "dlvins/estimator/marginalization/marginalization.h"
 #include "dlvins/frontend/feature_frame.h"
@@ -77,14 +80,8 @@ struct EstimatorOptions {
   double max_position_jump_m = 5.0;     ///< change of the newest position between frames [m]
   double max_rotation_jump_deg = 50.0;  ///< change of the newest attitude between frames [deg]
   int min_tracked_landmarks = 5;        ///< landmarks with depth seen in the newest frame
-};
-
-/// The newest state after a frame.
-struct StateEstimate {
-  Timestamp t_ns = 0;  ///< in the IMU clock: the image stamp + the td the frame was integrated with
-  SE3 T_W_B;
-  Eigen::Vector3d v_W = Eigen::Vector3d::Zero();
-  Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
+  /// Queue events (estimator_events.h) for takeEvents(). Off: none are built, no cost.
+  bool emit_events = false;
 };
 
 /// What the estimator did with one frame (estimator_metrics.csv).
@@ -114,7 +111,8 @@ class Estimator {
   /// Whether the IMU added so far reaches the IMU time of an image stamped `image_t_ns` (stamp +
   /// the current td): a frame should wait for that before addFrame (VINS-Fusion waits as well).
   bool imuReaches(Timestamp image_t_ns) const;
-  /// Processes a frame; returns the newest state once initialized. After a reset the estimates
+  /// Processes a frame; returns the newest state once initialized (poses in the odometry frame,
+  /// and corrected by the drift correction: see estimator_events.h). After a reset the estimates
   /// continue from the last one published, bridged by IMU dead reckoning (position over at most
   /// 2 s of the gap), not from a new origin. Its IMU interval ends at the
   /// stamp + td, or at the newest IMU sample when the IMU does not reach that far (the frame then
@@ -129,7 +127,24 @@ class Estimator {
   int resets() const { return resets_; }
   /// Metric scale of the visual structure at the last mono initialization (1 in stereo).
   double initializationScale() const { return init_scale_; }
-  const std::string& lastFailure() const { return last_failure_; }
+  /// The message of the last reset, or the front-end's failure text of a later tracked frame
+  /// ("" before any): the text summary.json has always held.
+  const std::string& lastFailure() const { return last_failure_.detail; }
+  /// The typed reason of lastFailure() (FailureKind::None before any).
+  FailureKind lastFailureKind() const { return last_failure_.kind; }
+  const Failure& lastFailureInfo() const { return last_failure_; }
+
+  /// The events since the last call, oldest first (empty unless EstimatorOptions::emit_events).
+  /// Call from the thread that calls addFrame. Per addFrame, in this order: KeyframeEvent
+  /// Discarded and ResetEvent (a reset); StateEvent; KeyframeEvent Marginalized; KeyframeEvent
+  /// Entered.
+  std::vector<EstimatorEvent> takeEvents();
+  /// Sets T_W_odom, the pose of the odometry frame in the corrected world frame W (from a loop
+  /// closer). From the next addFrame on, states and events carry T_W_B = T_W_odom * T_odom_B; the
+  /// estimator's own solve and T_odom_B do not change. Thread-safe: may be called from any thread.
+  void setDriftCorrection(const SE3& T_W_odom);
+  /// The last drift correction set (identity before any). Thread-safe.
+  SE3 driftCorrection() const;
   /// Metrics of the last addFrame.
   const EstimatorMetrics& lastMetrics() const { return metrics_; }
 
@@ -137,7 +152,8 @@ class Estimator {
   struct Frame;
 
  private:
-  void reset(const std::string& why);
+  /// Clears the window for a new initialization; `t_ns`: image stamp of the failing frame.
+  void reset(Failure why, Timestamp t_ns);
   void optimize();
   void marginalizeAndSlide(bool keyframe);
   bool tryInitialize();
@@ -153,12 +169,18 @@ class Estimator {
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
   void removeOutliers();
-  /// Why the newest state is not trustworthy, or "" (stateFailureReason, jumps, too few tracks).
-  std::string failureReason() const;
-  /// Non-finite or diverged window states, biases out of range; "" when fine.
-  std::string stateFailureReason() const;
+  /// Why the newest state is not trustworthy, or kind None (stateFailureReason, jumps, too few tracks).
+  Failure failureReason() const;
+  /// Non-finite or diverged window states, biases out of range; kind None when fine.
+  Failure stateFailureReason() const;
   SE3 poseOf(const Frame& f) const;
   std::vector<ImuSample> takeImuUntil(Timestamp t);
+  // Events (estimator_events.cpp).
+  KeyframeEvent keyframeEvent(std::size_t k, KeyframeEvent::Kind kind) const;
+  void emitPublished(const StateEstimate& state);  ///< StateEvent; remembers the published window poses
+  void emitBeforeSlide(bool keyframe);             ///< the oldest leaves (when the slide marginalizes it)
+  void emitAfterSlide();                           ///< frames that became keyframes enter
+  void emitReset(Timestamp t_ns);                  ///< Discarded keyframes, then the ResetEvent
 
   std::vector<camera::CameraCalibration> cameras_;
   EstimatorOptions options_;
@@ -173,9 +195,18 @@ class Estimator {
   std::optional<Timestamp> last_init_attempt_;  ///< mono: the frame of the last failed attempt
   bool initialized_ = false;
   int resets_ = 0;
-  std::string last_failure_;
+  Failure last_failure_;
   EstimatorMetrics metrics_;
-  std::optional<StateEstimate> last_output_;  ///< for the jump checks (window frame W)
+  struct WindowState {
+    SE3 T_W_B;
+    Eigen::Vector3d v_W;
+  };
+  std::optional<WindowState> last_output_;  ///< for the jump checks (window frame W)
+  std::uint64_t next_frame_id_ = 0;
+  std::vector<EstimatorEvent> events_;
+  mutable std::mutex drift_mutex_;
+  SE3 T_W_odom_;             ///< guarded by drift_mutex_
+  SE3 T_W_odom_frame_;       ///< the correction the current frame's outputs use
   // Continuity across resets: outputs are T_out_W_ * (state in W). A re-initialization starts a new
   // W (origin and yaw of its first frame); it is placed (yaw + translation, both frames gravity-
   // aligned) where IMU dead reckoning from the last published state puts the body: attitude by the

@@ -3,6 +3,7 @@
 /// One window frame of the Estimator (internal): parameter blocks and the preintegration from the
 /// previous window frame. Heap-allocated, so block addresses stay valid while the window slides.
 
+#include <cstdint>
 #include <memory>
 
 #include <Eigen/Core>
@@ -18,6 +19,11 @@ struct Estimator::Frame {
   double pose[7] = {0, 0, 0, 0, 0, 0, 1};  ///< [p, q_xyzw] of T_W_B
   double sb[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};  ///< [v_W, b_a, b_g]
   std::unique_ptr<imu::Preintegration> pre;  ///< from the previous window frame to this one
+  // For the events (estimator_events.cpp).
+  std::uint64_t id = 0;     ///< the estimator's frame counter
+  bool entered = false;     ///< a KeyframeEvent Entered went out
+  SE3 T_odom_B_published;   ///< pose at the last published solve (odometry frame)
+  std::shared_ptr<const frontend::FeatureFrame> features;  ///< as received; only with emit_events
 
   Eigen::Map<Eigen::Vector3d> p() { return Eigen::Map<Eigen::Vector3d>(pose); }
   Eigen::Map<Eigen::Quaterniond> q() { return Eigen::Map<Eigen::Quaterniond>(pose + 3); }

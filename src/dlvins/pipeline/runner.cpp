@@ -131,7 +131,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
     }
     if (state) {
       r.odometry.stamps.push_back(state->t_ns);
-      r.odometry.poses.push_back(state->T_W_B);
+      r.odometry.poses.push_back(state->T_odom_B);
       if (r.init_time_s < 0.0) r.init_time_s = toSeconds(features.t_ns - first);
     }
     r.frames.push_back(log);
