@@ -162,7 +162,7 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
     if (state) {
       r.odometry.stamps.push_back(state->t_ns);
       // The estimator works in the IMU frame; the data's ground truth is of its body frame.
-      r.odometry.poses.push_back(rig.bodyPose(state->T_W_B));
+      r.odometry.poses.push_back(rig.bodyPose(state->T_odom_B));
       if (r.init_time_s < 0.0) r.init_time_s = toSeconds(features.t_ns - first);
     }
     r.frames.push_back(log);
