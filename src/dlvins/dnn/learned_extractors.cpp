@@ -33,12 +33,14 @@ void registerLearnedExtractors() {
                                 [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
                                   const auto file = requireModelFile(variant(o, "xfeat", "xfeat"), o.models_dir);
                                   return std::make_unique<LearnedExtractor>(XFeat::fromFile(file), o);
-                                });
+                                },
+                                "XFeat (Potje et al. 2024), LibTorch / oneDNN");
     frontend::registerExtractor(
         "superpoint", [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
           const auto file = requireModelFile(variant(o, "superpoint", "superpoint"), o.models_dir);
           return std::make_unique<LearnedExtractor>(makeSuperPointNetwork(file), o);
-        });
+        },
+        "SuperPoint v1 (DeTone et al. 2018), LibTorch / oneDNN");
     // Default variant: aliked-n16 (the official / LightGlue default); configs/frontends/aliked_lk.yaml
     // picks aliked-t16, the fastest, for tracking.
     frontend::registerExtractor("aliked",
@@ -46,7 +48,8 @@ void registerLearnedExtractors() {
                                   const ModelInfo& m = variant(o, "aliked-n16", "aliked");
                                   const auto file = requireModelFile(m, o.models_dir);
                                   return std::make_unique<LearnedExtractor>(makeAlikedNetwork(m.name, file), o);
-                                });
+                                },
+                                "ALIKED t16/n16/n16rot/n32 (Zhao et al. 2023), LibTorch");
     // RaCo's descriptors are ALIKED-n16's (needed only when descriptors are requested).
     frontend::registerExtractor(
         "raco", [](const frontend::ExtractorOptions& o) -> std::unique_ptr<frontend::Extractor> {
@@ -54,7 +57,8 @@ void registerLearnedExtractors() {
           const auto describer =
               o.descriptors ? requireModelFile(modelInfo("aliked-n16"), o.models_dir) : std::filesystem::path();
           return std::make_unique<LearnedExtractor>(makeRacoNetwork(file, describer), o);
-        });
+        },
+        "RaCo keypoints + covariances (Shenoi et al. 2026), ALIKED-n16 descriptors, LibTorch");
   });
 }
 

@@ -5,7 +5,7 @@
 
 namespace dlvins::dnn {
 
-/// Idempotent. Registered names: "xfeat". Factories resolve the checkpoint through
+/// Idempotent. Registered names: xfeat, superpoint, aliked, raco. Factories resolve the checkpoint through
 /// model_catalog.h (ExtractorOptions.models_dir, models/, ../shared/models).
 void registerLearnedExtractors();
 

@@ -1,4 +1,5 @@
 #include "dlvins/estimator/estimator.h"
+#include "dlvins/core/virtual_focal.h"
 #include "dlvins/estimator/estimator_frame.h"
 #include "dlvins/estimator/factors/bias_prior_factor.h"
 #include "dlvins/estimator/pose_manifold.h"
@@ -315,7 +316,7 @@ bool Estimator::pnp(Frame& frame) {
       Eigen::Matrix<double, 3, 6> dpc;  // right perturbation of T_W_C: [dt, dtheta]
       dpc << -Rt, so3::hat(pc);
       const Eigen::Matrix<double, 2, 6> J = dproj * dpc;
-      const double e = options_.focal_px * r.norm();
+      const double e = kVirtualFocalPx * r.norm();
       const double w = e < 1.0 ? 1.0 : 1.0 / e;
       H += w * J.transpose() * J;
       g += w * J.transpose() * r;

@@ -31,8 +31,7 @@ namespace dlvins::estimator {
 
 struct EstimatorOptions {
   int window_size = 10;               ///< keyframes besides the newest frame
-  double focal_px = 460.0;            ///< virtual focal of the normalized plane
-  double pixel_sigma = 1.5;           ///< reprojection noise [px on focal_px]
+  double pixel_sigma = 1.5;           ///< reprojection noise [px on the virtual focal, kVirtualFocalPx]
   double huber_threshold = 1.0;       ///< scale of the robust loss on whitened reprojection residuals
   std::string robust_loss = "huber";  ///< huber | cauchy (VINS-Fusion's choice)
   int max_iterations = 8;             ///< per solve
@@ -70,7 +69,7 @@ struct EstimatorOptions {
   /// Initial (or, without estimate_td, fixed) camera-IMU time offset [s].
   double td = 0.0;
   /// td stays fixed in a solve whose observations move slower than this on average: without
-  /// image motion td is unobservable and would wander [px/s on focal_px].
+  /// image motion td is unobservable and would wander [px/s on the virtual focal].
   double td_min_image_speed_px_s = 20.0;
   /// Prior on the accelerometer bias of the first window after initialization [m/s^2], 0 = none.
   double accel_bias_prior_sigma = 0.0;

@@ -26,7 +26,6 @@ void describeOptions(config::OptionScope& s, PreintegrationOptions& o) {
 namespace dlvins::init {
 
 void describeOptions(config::OptionScope& s, SfmOptions& o) {
-  s.internal("focal_px", "the virtual focal length, kVirtualFocalPx");
   s.add("min_parallax_px", o.min_parallax_px, "mono init: parallax between the reference and the newest frame [px]")
       .greaterThan(0.0);
   s.add("min_correspondences", o.min_correspondences, "mono init: tracks shared by those two frames").atLeast(8);
@@ -58,13 +57,11 @@ void describeOptions(config::OptionScope& s, FeatureManagerOptions& o) {
   s.add("min_tracked_for_keyframe", o.min_tracked_for_keyframe, "fewer continued tracks also make a keyframe").atLeast(0);
   s.add("min_depth_m", o.min_depth_m, "nearer triangulations are rejected [m]").greaterThan(0.0);
   s.add("max_depth_m", o.max_depth_m, "farther triangulations are rejected [m]").greaterThan(0.0);
-  s.internal("focal_px", "the virtual focal length, kVirtualFocalPx");
   s.check("max_depth_m", [&o] { return o.max_depth_m > o.min_depth_m ? "" : "must be greater than min_depth_m"; });
 }
 
 void describeOptions(config::OptionScope& s, EstimatorOptions& o) {
   s.add("window_size", o.window_size, "keyframes in the window besides the newest frame").atLeast(1);
-  s.internal("focal_px", "the virtual focal length, kVirtualFocalPx");
   s.add("pixel_sigma", o.pixel_sigma, "reprojection noise [px on the virtual focal]").greaterThan(0.0);
   s.add("huber_threshold", o.huber_threshold, "robust loss scale (whitened residual)").greaterThan(0.0);
   s.add("robust_loss", o.robust_loss, "robust loss of reprojection residuals").oneOf({"huber", "cauchy"});
@@ -103,6 +100,7 @@ void describeOptions(config::OptionScope& s, EstimatorOptions& o) {
   s.add("max_position_jump_m", o.max_position_jump_m, "reset above this position change per frame [m]").greaterThan(0.0);
   s.add("max_rotation_jump_deg", o.max_rotation_jump_deg, "reset above this attitude change per frame [deg]").greaterThan(0.0);
   s.add("min_tracked_landmarks", o.min_tracked_landmarks, "reset below this many tracked landmarks").atLeast(0);
+  s.internal("emit_events", "set by the run when a consumer of keyframe events (a loop closer) is attached");
   s.check("gravity", [&o] { return o.gravity.norm() > 1.0 ? "" : "must have a magnitude above 1 m/s^2"; });
 }
 

@@ -4,6 +4,7 @@
 #include <ceres/solver.h>
 
 #include "dlvins/estimator/estimator.h"
+#include "dlvins/core/virtual_focal.h"
 #include "dlvins/estimator/estimator_frame.h"
 #include "dlvins/estimator/factors/gauge_factor.h"
 #include "dlvins/estimator/factors/imu_factor.h"
@@ -112,7 +113,7 @@ void Estimator::optimize() {
                              window_[k]->sb);
   }
   ceres::LossFunction* loss = robustLoss(options_).release();  // owned by the problem
-  const double sqrt_info = options_.focal_px / options_.pixel_sigma;
+  const double sqrt_info = kVirtualFocalPx / options_.pixel_sigma;
   double speed_sum = 0.0;  // of the cam0 observations on the normalized plane [1/s]
   std::size_t speed_count = 0;
   for (auto& [id, l] : features_.landmarks()) {
@@ -124,7 +125,7 @@ void Estimator::optimize() {
     for (const auto& obs : l.observations) speed_sum += obs.cam0.velocity.norm();
     speed_count += l.observations.size();
   }
-  const double image_speed_px_s = speed_count ? options_.focal_px * speed_sum / static_cast<double>(speed_count) : 0.0;
+  const double image_speed_px_s = speed_count ? kVirtualFocalPx * speed_sum / static_cast<double>(speed_count) : 0.0;
   if (!options_.estimate_td || image_speed_px_s < options_.td_min_image_speed_px_s) problem.SetParameterBlockConstant(&td_);
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
@@ -167,7 +168,7 @@ void Estimator::removeOutliers() {
       const Eigen::Vector3d p_C = T_W_C[static_cast<std::size_t>(l.start_frame) + k].inverse() * p_W;
       err += p_C.z() > 0 ? (p_C.head<2>() / p_C.z() - l.observations[k].cam0.point.head<2>()).norm() : 1.0;
     }
-    if (options_.focal_px * err / static_cast<double>(l.observations.size() - 1) > options_.outlier_threshold_px)
+    if (kVirtualFocalPx * err / static_cast<double>(l.observations.size() - 1) > options_.outlier_threshold_px)
       bad.push_back(id);
   }
   features_.remove(bad);
@@ -175,7 +176,7 @@ void Estimator::removeOutliers() {
 
 void Estimator::marginalizeAndSlide(bool keyframe) {
   const std::shared_ptr<ceres::LossFunction> loss = robustLoss(options_);
-  const double sqrt_info = options_.focal_px / options_.pixel_sigma;
+  const double sqrt_info = kVirtualFocalPx / options_.pixel_sigma;
   if (keyframe) {
     Frame& f0 = *window_[0];
     Frame& f1 = *window_[1];

@@ -1,4 +1,5 @@
 #include "dlvins/estimator/feature_manager.h"
+#include "dlvins/core/virtual_focal.h"
 
 #include <Eigen/SVD>
 
@@ -64,7 +65,7 @@ bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, 
     sum += (a.head<2>() - b.head<2>()).norm();
     ++n;
   }
-  last_parallax_px_ = n > 0 ? options_.focal_px * sum / n : 0.0;
+  last_parallax_px_ = n > 0 ? kVirtualFocalPx * sum / n : 0.0;
   return n == 0 || last_parallax_px_ >= options_.min_parallax_px;
 }
 

@@ -32,11 +32,10 @@ struct Landmark {
 };
 
 struct FeatureManagerOptions {
-  double min_parallax_px = 10.0;   ///< average parallax that makes a new keyframe [px, on a 460 px focal]
+  double min_parallax_px = 10.0;   ///< average parallax that makes a new keyframe [px on the virtual focal, kVirtualFocalPx]
   int min_tracked_for_keyframe = 20;  ///< fewer continued tracks also make a keyframe
   double min_depth_m = 0.1;        ///< triangulations nearer than this are rejected [m]
   double max_depth_m = 100.0;
-  double focal_px = 460.0;         ///< virtual focal length of the normalized plane
 };
 
 class FeatureManager {

@@ -1,4 +1,5 @@
 #include "dlvins/init/mono_sfm.h"
+#include "dlvins/core/virtual_focal.h"
 
 #include <algorithm>
 #include <array>
@@ -128,7 +129,7 @@ std::optional<SE3> relativePoseFivePoint(const std::vector<Vector2d>& a, const s
   const cv::Mat K = cv::Mat::eye(3, 3, CV_64F);
   cv::Mat mask;
   // Points of b map into a: x_a ~ R x_b + t, so b is OpenCV's "first" camera.
-  const cv::Mat E = cv::findEssentialMat(pb, pa, K, cv::RANSAC, 0.999, o.ransac_threshold_px / o.focal_px, mask);
+  const cv::Mat E = cv::findEssentialMat(pb, pa, K, cv::RANSAC, 0.999, o.ransac_threshold_px / kVirtualFocalPx, mask);
   if (E.rows != 3 || E.cols != 3) return std::nullopt;
   cv::Mat R, t;
   const int good = cv::recoverPose(E, pb, pa, K, R, t, mask);
@@ -163,7 +164,7 @@ std::optional<SfmResult> solveMonoSfm(const std::vector<SfmTrack>& input, int nu
       parallax += (*xa - *xb).norm();
     }
     if (static_cast<int>(a.size()) < o.min_correspondences) continue;
-    if (o.focal_px * parallax / static_cast<double>(a.size()) < o.min_parallax_px) continue;
+    if (kVirtualFocalPx * parallax / static_cast<double>(a.size()) < o.min_parallax_px) continue;
     if (const auto T = relativePoseFivePoint(a, b, o)) {
       l = f;
       T_l_n = *T;
@@ -221,7 +222,7 @@ std::optional<SfmResult> solveMonoSfm(const std::vector<SfmTrack>& input, int nu
     pts[k] = {t.p_r.x(), t.p_r.y(), t.p_r.z()};
     for (const auto& [f, x] : t.track->observations) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ReprojectionCost, 2, 4, 3, 3>(new ReprojectionCost{x}),
-                               new ceres::HuberLoss(3.0 / o.focal_px), q[static_cast<std::size_t>(f)].data(),
+                               new ceres::HuberLoss(3.0 / kVirtualFocalPx), q[static_cast<std::size_t>(f)].data(),
                                tr[static_cast<std::size_t>(f)].data(), pts[k].data());
       ++residuals;
     }
@@ -264,7 +265,7 @@ std::optional<SfmResult> solveMonoSfm(const std::vector<SfmTrack>& input, int nu
     }
     if (in_front) out.points_r[tracks[k].track->id] = p;
   }
-  out.rms_px = count > 0 ? o.focal_px * std::sqrt(sq / count) : 1e9;
+  out.rms_px = count > 0 ? kVirtualFocalPx * std::sqrt(sq / count) : 1e9;
   if (!(out.rms_px <= o.max_ba_rms_px)) return std::nullopt;
   for (int f = 0; f < num_frames; ++f) {
     const auto& qf = q[static_cast<std::size_t>(f)];

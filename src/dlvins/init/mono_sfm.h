@@ -24,7 +24,6 @@ struct SfmTrack {
 };
 
 struct SfmOptions {
-  double focal_px = 460.0;            ///< virtual focal for pixel thresholds on the normalized plane
   double min_parallax_px = 30.0;      ///< average parallax between l and the newest frame [px]
   int min_correspondences = 20;       ///< tracks shared by l and the newest frame
   double ransac_threshold_px = 0.3;   ///< 5-point RANSAC inlier threshold [px] (VINS-Mono's)

@@ -179,7 +179,7 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
   pipeline::registerRunOptions(o, r);
   const std::string listing = r.describe();
   const std::vector<std::string> keys = r.keys();
-  EXPECT_GT(keys.size(), 90u);
+  EXPECT_GT(keys.size(), 75u);  // 55 were bound by hand before
   for (const std::string key :
        {"tracker.min_distance_px", "extractor.min_distance_px", "extractor.quality_level", "extractor.block_size",
         "tracker.border_px", "tracker.min_tracks", "reader.sync_tolerance_ns", "estimator.min_pnp_points",
