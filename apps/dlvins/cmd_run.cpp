@@ -22,7 +22,7 @@ struct RunArgs {
   std::vector<std::string> config_files;
   std::vector<std::string> assignments;
   bool list_options = false, list_parts = false;
-  std::string frontend, mode, source, extractor, tracker;
+  std::string frontend, mode, source, extractor, tracker, loop;
   bool sequential_flag = false;
 };
 
@@ -46,7 +46,7 @@ void runRun(RunArgs a) {
   }
   // Flags come before --set, so --set wins.
   std::vector<std::string> flags;
-  for (const auto& [key, value] : {std::pair<std::string, std::string>{"frontend", a.frontend}, {"mode", a.mode}, {"source", a.source}})
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"frontend", a.frontend}, {"mode", a.mode}, {"source", a.source}, {"loop.name", a.loop}})
     if (!value.empty()) flags.push_back(key + "=" + value);
   a.assignments.insert(a.assignments.begin(), flags.begin(), flags.end());
   if (a.sequential_flag) a.assignments.push_back("sequential=true");
@@ -81,6 +81,7 @@ void registerRun(CLI::App& app) {
   cmd->add_option("--extractor", a->extractor, "the front-end's extractor alone (gftt, xfeat, superpoint, aliked, raco)");
   cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk)");
   cmd->add_option("--mode", a->mode, "stereo (default) or mono");
+  cmd->add_option("--loop", a->loop, "loop closer (see --list-parts; default none: odometry only); writes loop.tum");
   cmd->add_option("--dataset-config", a->dataset_config, "configs/datasets/<name>.yaml to start from")
       ->capture_default_str();
   cmd->add_option("--config", a->config_files, "further YAML files, applied in order (repeatable)");

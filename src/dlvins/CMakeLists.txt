@@ -65,6 +65,10 @@ endif()
 target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 
+dlvins_module(loop
+  SOURCES loop/loop_closer.cpp
+  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator)
+
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp
-  DEPS dlvins::io dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)
+  DEPS dlvins::loop dlvins::io dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)

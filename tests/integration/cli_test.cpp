@@ -160,7 +160,7 @@ TEST(CliBadInput, EachCaseNamesFileLineAndField) {
   expectError("run --set tracker.max_feature=150 --list-options", "--set: field 'tracker.max_feature'",
               "did you mean tracker.max_features");
   expectError("run --out " + (dir / "o").string() + " --dataset " + (dir / "nowhere").string(),
-              (dir / "nowhere").string(), "dataset folder not found");
+              (dir / "nowhere").string(), "dataset not found");
   // Rejected before anything is simulated or written.
   expectError("simulate --out " + (dir / "sim").string() + " --imu-pose 0.1,0,0", "field '--imu-pose'",
               "expected 6 comma-separated numbers");

@@ -1,6 +1,7 @@
 // The pipeline's seams: a source, a tracker and a verifier written only here plug in by name and
 // run end to end; the stage group's one error path; the IMU frame applied through the Rig.
 #include <atomic>
+#include <set>
 
 #include <gtest/gtest.h>
 
@@ -83,7 +84,25 @@ class CountingVerifier final : public frontend::Verifier {
   frontend::FmRansacVerifier ransac_;
 };
 
+/// A loop closer that records what it gets and, after five marginalized keyframes, reports a
+/// fixed drift correction.
+struct ShiftLoopCloser final : public loop::LoopCloser {
+  static inline const SE3 kDrift{Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),
+                                 Eigen::Vector3d(1.0, -2.0, 0.5)};
+  static inline std::vector<loop::Keyframe> seen;
+  static inline std::size_t marginalized = 0;
+  std::string name() const override { return "test_shift"; }
+  void add(const loop::Keyframe& k) override {
+    seen.push_back(k);
+    if (k.event.kind == estimator::KeyframeEvent::Kind::Marginalized) ++marginalized;
+  }
+  std::optional<SE3> drift() const override { return marginalized >= 5 ? std::optional<SE3>(kDrift) : std::nullopt; }
+};
+
 void registerTestParts() {
+  loop::loopCloserRegistry().add(
+      "test_shift", [](const io::Rig&, const loop::LoopOptions&) { return std::make_unique<ShiftLoopCloser>(); },
+      "test only: a fixed drift correction after five keyframes");
   io::sourceRegistry().add(
       "test_memory",
       {[](const fs::path& p, const io::SourceOptions& o) { return std::make_unique<MemorySource>(p, o); },
@@ -158,6 +177,61 @@ TEST(PipelineParts, PartsWrittenInTheTestPlugInByNameAndRunEndToEnd) {
   unknown = builtin;
   unknown.frontend = "gftt_nothing";
   EXPECT_THROW(runPipeline(seq, unknown), InputError);
+}
+
+TEST(PipelineParts, ALoopCloserGetsTheKeyframesWithImagesAndItsCorrectionComesBack) {
+  registerTestParts();
+  const fs::path seq = simulated("parts_loop", 8.0);
+  RunOptions o;
+  o.sequential = true;
+  const RunResult odometry_only = runPipeline(seq, o);
+  EXPECT_TRUE(odometry_only.loop_closed.empty());
+  o.loop.name = "test_shift";
+  ShiftLoopCloser::seen.clear();
+  ShiftLoopCloser::marginalized = 0;
+  const RunResult r = runPipeline(seq, o);
+  // The odometry is untouched by the loop closer.
+  ASSERT_EQ(r.odometry.size(), odometry_only.odometry.size());
+  for (std::size_t k = 0; k < r.odometry.size(); ++k)
+    EXPECT_EQ(r.odometry.poses[k].translation(), odometry_only.odometry.poses[k].translation()) << k;
+  // Keyframes in order, each entered before it leaves, with its images.
+  ASSERT_GT(ShiftLoopCloser::seen.size(), 20u);
+  EXPECT_EQ(r.loop_keyframes, ShiftLoopCloser::seen.size());
+  std::set<std::uint64_t> alive;
+  for (const auto& k : ShiftLoopCloser::seen) {
+    if (k.event.kind == estimator::KeyframeEvent::Kind::Entered) {
+      EXPECT_TRUE(alive.insert(k.event.frame_id).second);
+    } else {
+      EXPECT_EQ(alive.erase(k.event.frame_id), 1u);
+    }
+    ASSERT_EQ(k.images.size(), 2u) << "seq " << k.event.seq;
+    EXPECT_EQ(k.images[0].get().width, 752);
+    EXPECT_FALSE(k.event.landmarks.empty() && k.event.kind == estimator::KeyframeEvent::Kind::Marginalized);
+  }
+  // Before the correction the loop-closed trajectory is the odometry; after it, T_W_odom * odometry.
+  ASSERT_EQ(r.loop_closed.size(), r.odometry.size());
+  std::size_t corrected = 0;
+  for (std::size_t k = 0; k < r.odometry.size(); ++k) {
+    const SE3& odom = r.odometry.poses[k];
+    const SE3& closed = r.loop_closed.poses[k];
+    const bool shifted = (closed.translation() - odom.translation()).norm() > 0.1;
+    const SE3 expected = shifted ? ShiftLoopCloser::kDrift * odom : odom;
+    EXPECT_LT((closed.translation() - expected.translation()).norm(), 1e-9) << k;
+    EXPECT_LT(closed.quaternion().angularDistance(expected.quaternion()), 1e-9) << k;
+    if (shifted) ++corrected;
+    else EXPECT_EQ(corrected, 0u) << "once corrected, stays corrected";
+  }
+  EXPECT_GT(corrected, r.odometry.size() / 2);
+  // Threaded: the loop closer runs on its own thread; the run completes with both trajectories.
+  o.sequential = false;
+  ShiftLoopCloser::seen.clear();
+  ShiftLoopCloser::marginalized = 0;
+  const RunResult threaded = runPipeline(seq, o);
+  EXPECT_EQ(threaded.loop_closed.size(), threaded.odometry.size());
+  EXPECT_EQ(threaded.loop_keyframes, ShiftLoopCloser::seen.size());
+  const fs::path out = t::makeTempDir("parts_loop_out");
+  writeRunOutputs(threaded, out);
+  EXPECT_TRUE(fs::exists(out / "loop.tum"));
 }
 
 TEST(PipelineParts, AnErrorInAnyStageEndsEveryScheduleWithThatError) {

@@ -138,6 +138,9 @@ class Estimator {
   /// Discarded and ResetEvent (a reset); StateEvent; KeyframeEvent Marginalized; KeyframeEvent
   /// Entered.
   std::vector<EstimatorEvent> takeEvents();
+  /// The FeatureFrame seq of every frame in the window, oldest first (only with emit_events):
+  /// the frames a later keyframe event may still name.
+  std::vector<std::uint64_t> windowSeqs() const;
   /// Sets T_W_odom, the pose of the odometry frame in the corrected world frame W (from a loop
   /// closer). From the next addFrame on, states and events carry T_W_B = T_W_odom * T_odom_B; the
   /// estimator's own solve and T_odom_B do not change. Thread-safe: may be called from any thread.

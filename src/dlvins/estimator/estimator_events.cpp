@@ -29,6 +29,13 @@ SE3 Estimator::driftCorrection() const {
   return T_W_odom_;
 }
 
+std::vector<std::uint64_t> Estimator::windowSeqs() const {
+  std::vector<std::uint64_t> seqs;
+  for (const auto& f : window_)
+    if (f->features) seqs.push_back(f->features->seq);
+  return seqs;
+}
+
 std::vector<EstimatorEvent> Estimator::takeEvents() {
   std::vector<EstimatorEvent> out;
   out.swap(events_);

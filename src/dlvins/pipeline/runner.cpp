@@ -23,6 +23,7 @@ namespace {
 struct Event {
   std::optional<ImuSample> imu;
   frontend::FeatureFrame features;
+  std::vector<LazyImage> images;  // the frame's, kept only for a loop closer
   double frontend_ms = 0.0;
   bool estimate = true;  // false: tracked and logged only (estimate_every)
 };
@@ -47,6 +48,7 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.nested("tracker", o.lk);
   s.nested("verifier", o.verifier);
   s.nested("estimator", o.estimator);
+  s.nested("loop", o.loop);
   s.nested("imu", o.imu_noise);
   s.add("sequential", o.sequential, "all stages on one thread, no solver time cap: the same output every run");
   s.add("queue_capacity", o.queue_capacity, "threaded runs: front-end -> estimator events in flight").atLeast(1);
@@ -91,6 +93,8 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
   // A time cap makes the result depend on the machine's load: a sequential run is the
   // reproducible one, capped by iterations only.
   if (o.sequential) estimator_options.max_solver_time_s = 0.0;
+  const std::unique_ptr<loop::LoopCloser> closer = loop::makeLoopCloser(rig, o.loop);
+  if (closer) estimator_options.emit_events = true;
   estimator::Estimator estimator(cameras, noise, estimator_options);
   RunResult r;
   TimingRecorder timing;
@@ -117,7 +121,7 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
       "frontend", measurements,
       [&](io::Measurement& m, const Emit<Event>& emit) {
         if (const auto* imu = std::get_if<ImuSample>(&m)) {
-          emit(Event{*imu, {}, 0.0});
+          emit(Event{*imu, {}, {}, 0.0});
           return;
         }
         const auto& frame = std::get<ImageFrame>(m);
@@ -128,9 +132,37 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
         e.features = tracker->track(frame.t_ns, frame.seq, images);
         e.frontend_ms = ft.stop();
         e.estimate = tracked++ % static_cast<std::size_t>(o.estimate_every) == 0;
+        if (closer) e.images.assign(frame.images.begin(), frame.images.begin() + static_cast<long>(images.size()));
         emit(std::move(e));
       },
       static_cast<std::size_t>(o.queue_capacity));
+
+  // Loop closer: a sink stage fed with the estimator's keyframe events and the keyframes' images
+  // (kept while their frame is in the estimator's window); its drift correction goes back into
+  // the estimator from the loop thread.
+  std::function<bool(loop::Keyframe&&)> to_loop;
+  std::map<std::uint64_t, std::vector<LazyImage>> window_images;  // by seq, the estimator's window frames
+  if (closer)
+    to_loop = group.sink<loop::Keyframe>(
+        "loop",
+        [&](loop::Keyframe& k) {
+          closer->add(k);
+          if (const auto drift = closer->drift()) estimator.setDriftCorrection(*drift);
+        },
+        64);
+  const auto forwardEvents = [&] {
+    for (auto& event : estimator.takeEvents()) {
+      if (auto* state = std::get_if<estimator::StateEvent>(&event)) {
+        r.loop_closed.stamps.push_back(state->state.t_ns);
+        r.loop_closed.poses.push_back(rig.bodyPose(state->state.T_W_B));
+      } else if (auto* keyframe = std::get_if<estimator::KeyframeEvent>(&event)) {
+        loop::Keyframe k{std::move(*keyframe), {}};
+        if (const auto it = window_images.find(k.event.seq); it != window_images.end()) k.images = it->second;
+        ++r.loop_keyframes;
+        if (!to_loop(std::move(k))) return;
+      }
+    }
+  };
 
   // Estimator, on the caller's thread. A frame waits until the IMU reaches its IMU time (stamp + td).
   std::deque<Event> waiting;
@@ -149,9 +181,17 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
       r.frames.push_back(log);
       return;
     }
+    if (closer) window_images[features.seq] = std::move(e.images);
     ScopedTimer et(timing, "estimator");
     const auto state = estimator.addFrame(features);
     log.estimator_ms = et.stop();
+    if (closer) {
+      forwardEvents();
+      std::map<std::uint64_t, std::vector<LazyImage>> kept;
+      for (const auto seq : estimator.windowSeqs())
+        if (const auto it = window_images.find(seq); it != window_images.end()) kept.insert(*it);
+      window_images = std::move(kept);
+    }
     log.initialized = state.has_value();
     log.metrics = estimator.lastMetrics();
     if (estimator.resets() > r.failures) {
@@ -167,18 +207,22 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
     }
     r.frames.push_back(log);
   };
-  drain<Event>(group, events, [&](Event& e) {
-    if (e.imu) {
-      estimator.addImu(*e.imu);
-    } else {
-      waiting.push_back(std::move(e));
-    }
-    while (!waiting.empty() && estimator.imuReaches(waiting.front().features.t_ns)) {
-      estimate(waiting.front());
-      waiting.pop_front();
-    }
-  });
-  for (auto& e : waiting) estimate(e);  // the IMU ended first
+  drain<Event>(
+      group, events,
+      [&](Event& e) {
+        if (e.imu) {
+          estimator.addImu(*e.imu);
+        } else {
+          waiting.push_back(std::move(e));
+        }
+        while (!waiting.empty() && estimator.imuReaches(waiting.front().features.t_ns)) {
+          estimate(waiting.front());
+          waiting.pop_front();
+        }
+      },
+      [&] {
+        for (auto& e : waiting) estimate(e);  // the IMU ended first
+      });
   r.timing = timing.allStats();
   for (std::size_t c = 0; c < n_cameras; ++c)
     r.extrinsics.push_back(rig.imuIsBody() ? estimator.extrinsics(static_cast<int>(c))
@@ -222,12 +266,14 @@ std::string describeParts() {
   section("extractors (--extractor)", frontend::extractorRegistry());
   section("trackers (--tracker)", frontend::trackerRegistry());
   section("verifiers (--set verifier.name=...)", frontend::verifierRegistry());
+  section("loop closers (--loop)", loop::loopCloserRegistry());
   out += "front-ends (--frontend <extractor>_<tracker>): any extractor with any tracker, e.g. gftt_lk, xfeat_lk\n";
   return out;
 }
 
 void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
+  if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   fmt::memory_buffer csv;
   fmt::format_to(std::back_inserter(csv), "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,failure\n");
   for (const auto& f : r.frames)
@@ -257,6 +303,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["failures"] = r.failures;
   j["failure_reasons"] = r.reset_reasons;
   j["time_offset_s"] = r.time_offset_s;
+  j["loop_keyframes"] = r.loop_keyframes;
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");

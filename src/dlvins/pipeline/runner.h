@@ -17,6 +17,7 @@
 #include "dlvins/frontend/tracker.h"
 #include "dlvins/io/source.h"
 #include "dlvins/io/trajectory.h"
+#include "dlvins/loop/loop_closer.h"
 
 namespace dlvins::pipeline {
 
@@ -30,6 +31,7 @@ struct RunOptions {
   frontend::LkOptions lk;                ///< tracker.*: the lk tracker's
   frontend::VerifierOptions verifier;    ///< verifier.*
   estimator::EstimatorOptions estimator;
+  loop::LoopOptions loop;  ///< loop.*: the loop closer (none = odometry only)
   /// IMU noise densities used by the estimator; 0 = the dataset's imu0/sensor.yaml value. Real
   /// IMUs are usually run with inflated values (VINS-Fusion's EuRoC file: 0.01, 1e-4, 0.1, 1e-3).
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
@@ -56,6 +58,9 @@ struct FrameLog {
 
 struct RunResult {
   io::Trajectory odometry;  ///< body pose per processed frame once initialized
+  /// With a loop closer: the same poses with its drift correction of that moment (T_W_B).
+  io::Trajectory loop_closed;
+  std::size_t loop_keyframes = 0;  ///< keyframe events handed to the loop closer
   std::vector<FrameLog> frames;
   std::size_t frames_in = 0;
   double wall_s = 0.0;
@@ -87,7 +92,8 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& options);
 /// The registered parts, one line each (`dlvins run --list-parts`).
 std::string describeParts();
 
-/// Writes odometry.tum, feature_tracker.csv, estimator_metrics.csv and summary.json into `out`.
+/// Writes odometry.tum (and loop.tum with a loop closer), feature_tracker.csv,
+/// estimator_metrics.csv and summary.json into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
 
 }  // namespace dlvins::pipeline

@@ -6,7 +6,8 @@
 /// offline runs never drop data). Sequential: a stage runs on the consumer's thread when the
 /// consumer pulls, so the same items reach the consumer in the same order (bit-identical runs).
 /// One error path: the first exception of any stage (or of the consumer, through stop()) closes
-/// every queue, the other stages end, and the consumer's pull or join() rethrows it.
+/// every queue, the other stages end, and the consumer's pull or join() rethrows it. A sink is
+/// a stage the consumer pushes into (the loop closer, fed by the estimator's keyframes).
 
 #include <deque>
 #include <exception>
@@ -90,6 +91,50 @@ class StageGroup {
     };
   }
 
+  /// A sink named `name`: the stage at the end of a branch that the consumer pushes into (a loop
+  /// closer fed by the estimator). Threaded: `body` runs on a thread of its own over a queue of
+  /// `capacity`; sequential: on the pusher's thread, within push. finish() ends its input.
+  template <class In>
+  std::function<bool(In&&)> sink(std::string name, std::function<void(In&)> body, std::size_t capacity) {
+    if (schedule_ == Schedule::Sequential)
+      return [body = std::move(body)](In&& item) {
+        body(item);
+        return true;
+      };
+    auto queue = std::make_shared<BoundedQueue<In>>(capacity < 1 ? 1 : capacity);
+    {
+      std::lock_guard lock(mutex_);
+      closers_.push_back([queue] { queue->close(); });
+      sink_closers_.push_back([queue] { queue->close(); });
+    }
+    threads_.emplace_back([this, name = std::move(name), body = std::move(body), queue] {
+      try {
+        while (std::optional<In> item = queue->pop()) body(*item);
+      } catch (...) {
+        fail(std::current_exception());
+      }
+    });
+    return [this, queue](In&& item) {
+      if (!queue->push(std::move(item))) {
+        rethrowError();
+        return false;
+      }
+      return true;
+    };
+  }
+
+  /// The input has ended: the sinks get the end of their input, then every stage is joined and
+  /// the first error of any of them is rethrown.
+  void finish() {
+    std::vector<std::function<void()>> closers;
+    {
+      std::lock_guard lock(mutex_);
+      closers = sink_closers_;
+    }
+    for (const auto& close : closers) close();
+    join();
+  }
+
   /// Ends the run early: every queue closes, so every stage ends at its next push or pull.
   void stop() {
     std::vector<std::function<void()>> closers;
@@ -132,21 +177,24 @@ class StageGroup {
   std::mutex mutex_;
   bool stopping_ = false;
   std::exception_ptr error_;
-  std::vector<std::function<void()>> closers_;
+  std::vector<std::function<void()>> closers_, sink_closers_;
   std::vector<std::jthread> threads_;
 };
 
-/// Runs `consume` on every item of `in` on the caller's thread; an exception of `consume` stops
-/// the group before it propagates, an exception of a stage is rethrown here.
+/// Runs `consume` on every item of `in` on the caller's thread, then `at_end` (if given), then
+/// finishes the group. An exception of `consume` or `at_end` stops the group before it
+/// propagates; an exception of a stage is rethrown here.
 template <class T>
-void drain(StageGroup& group, const Pull<T>& in, const std::function<void(T&)>& consume) {
+void drain(StageGroup& group, const Pull<T>& in, const std::function<void(T&)>& consume,
+           const std::function<void()>& at_end = {}) {
   try {
     while (std::optional<T> item = in()) consume(*item);
+    if (at_end) at_end();
   } catch (...) {
     group.stop();
     throw;
   }
-  group.join();
+  group.finish();
 }
 
 }  // namespace dlvins::pipeline

@@ -168,6 +168,7 @@ TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<init::SfmOptions>(), aggregateFieldCount<init::SfmOptions>());
   EXPECT_EQ(describedFieldCount<init::AlignmentOptions>(), aggregateFieldCount<init::AlignmentOptions>());
   EXPECT_EQ(describedFieldCount<ImuNoise>(), aggregateFieldCount<ImuNoise>());
+  EXPECT_EQ(describedFieldCount<loop::LoopOptions>(), aggregateFieldCount<loop::LoopOptions>());
   // The counter itself, on structs counted by hand.
   EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 5u);
   EXPECT_EQ(aggregateFieldCount<imu::PreintegrationOptions>(), 3u);
@@ -192,7 +193,8 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
     EXPECT_NO_THROW(r.setAssignment(key + "=" + before)) << key;
     EXPECT_EQ(r.value(key), before) << key;
     // A value of the wrong type names the key (strings take any text).
-    if (key == "source" || key == "frontend" || key == "verifier.name" || key.find("model") != std::string::npos ||
+    const bool names_a_part = key.size() > 5 && key.compare(key.size() - 5, 5, ".name") == 0;
+    if (key == "source" || key == "frontend" || names_a_part || key.find("model") != std::string::npos ||
         key.find("models_dir") != std::string::npos)
       continue;
     try {
