@@ -46,7 +46,10 @@ void runRun(RunArgs a) {
   }
   // Flags come before --set, so --set wins.
   std::vector<std::string> flags;
-  for (const auto& [key, value] : {std::pair<std::string, std::string>{"frontend", a.frontend}, {"mode", a.mode}, {"source", a.source}, {"loop.name", a.loop}})
+  for (const auto& [key, value] : {std::pair<std::string, std::string>{"frontend", a.frontend},
+                                   {"mode", a.mode},
+                                   {"source", a.source},
+                                   {"loop.name", a.loop}})
     if (!value.empty()) flags.push_back(key + "=" + value);
   a.assignments.insert(a.assignments.begin(), flags.begin(), flags.end());
   if (a.sequential_flag) a.assignments.push_back("sequential=true");
@@ -71,14 +74,17 @@ void runRun(RunArgs a) {
 
 void registerRun(CLI::App& app) {
   auto a = std::make_shared<RunArgs>();
-  CLI::App* cmd = app.add_subcommand(
-      "run", "Run visual-inertial odometry on a sequence and write odometry.tum, feature_tracker.csv, "
-             "estimator_metrics.csv and summary.json.");
+  CLI::App* cmd =
+      app.add_subcommand("run",
+                         "Run visual-inertial odometry on a sequence and write odometry.tum, feature_tracker.csv, "
+                         "estimator_metrics.csv and summary.json.");
   cmd->add_option("--dataset", a->dataset, "the sequence: an EuRoC/ASL folder (holding mav0/), ...");
   cmd->add_option("--out", a->out, "output folder");
   cmd->add_option("--source", a->source, "input kind (see --list-parts); default auto: detected from --dataset");
-  cmd->add_option("--frontend", a->frontend, "front-end <extractor>_<tracker>: gftt_lk (default), xfeat_lk, aliked_lk, ...");
-  cmd->add_option("--extractor", a->extractor, "the front-end's extractor alone (gftt, xfeat, superpoint, aliked, raco)");
+  cmd->add_option("--frontend", a->frontend,
+                  "front-end <extractor>_<tracker>: gftt_lk (default), xfeat_lk, aliked_lk, ...");
+  cmd->add_option("--extractor", a->extractor,
+                  "the front-end's extractor alone (gftt, xfeat, superpoint, aliked, raco)");
   cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk)");
   cmd->add_option("--mode", a->mode, "stereo (default) or mono");
   cmd->add_option("--loop", a->loop, "loop closer (see --list-parts; default none: odometry only); writes loop.tum");
@@ -86,9 +92,11 @@ void registerRun(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--config", a->config_files, "further YAML files, applied in order (repeatable)");
   cmd->add_option("--set", a->assignments, "key=value, applied last (repeatable), e.g. tracker.max_features=150");
-  cmd->add_option("--configs-dir", a->configs_dir, "where configs/ lives (default: the source tree's, or $DLVINS_CONFIG_DIR)");
+  cmd->add_option("--configs-dir", a->configs_dir,
+                  "where configs/ lives (default: the source tree's, or $DLVINS_CONFIG_DIR)");
   cmd->add_flag("--list-options", a->list_options, "print every option with its composed value and exit");
-  cmd->add_flag("--list-parts", a->list_parts, "print the registered sources, extractors, trackers and verifiers and exit");
+  cmd->add_flag("--list-parts", a->list_parts,
+                "print the registered sources, extractors, trackers and verifiers and exit");
   cmd->add_flag("--sequential", a->sequential_flag,
                 "run every stage on the caller's thread without the solver's time cap: the same output on every "
                 "run and machine (default: front-end and estimator on two threads, solves capped at "

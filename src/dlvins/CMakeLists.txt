@@ -70,5 +70,5 @@ dlvins_module(loop
   DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator)
 
 dlvins_module(pipeline
-  SOURCES pipeline/runner.cpp
+  SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp
   DEPS dlvins::loop dlvins::io dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)

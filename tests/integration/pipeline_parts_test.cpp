@@ -29,7 +29,8 @@ std::atomic<int> g_memory_frames{0}, g_tracked{0}, g_verified{0};
 class MemorySource final : public io::SensorSource {
  public:
   /// `ignore_imu_pose`: read the IMU as if it were the body frame (what dlvins did before the Rig).
-  MemorySource(const fs::path& dataset, const io::SourceOptions& options, int fail_at = -1, bool ignore_imu_pose = false)
+  MemorySource(const fs::path& dataset, const io::SourceOptions& options, int fail_at = -1,
+               bool ignore_imu_pose = false)
       : reader_(dataset, options), fail_at_(fail_at) {
     ImuCalibration imu = reader_.imu();
     if (ignore_imu_pose) imu.T_B_I = SE3();
@@ -128,7 +129,8 @@ fs::path simulated(const std::string& name, double seconds, const SE3& T_B_I = S
 }
 
 double ateOf(const io::Trajectory& est, const fs::path& seq) {
-  const eval::AteResult ate = eval::computeAte(io::readTrajectory(seq / "mav0/state_groundtruth_estimate0/data.csv"), est);
+  const eval::AteResult ate =
+      eval::computeAte(io::readTrajectory(seq / "mav0/state_groundtruth_estimate0/data.csv"), est);
   EXPECT_FALSE(ate.failed) << ate.failure_reason;
   return ate.stats.rmse;
 }
@@ -218,8 +220,10 @@ TEST(PipelineParts, ALoopCloserGetsTheKeyframesWithImagesAndItsCorrectionComesBa
     const SE3 expected = shifted ? ShiftLoopCloser::kDrift * odom : odom;
     EXPECT_LT((closed.translation() - expected.translation()).norm(), 1e-9) << k;
     EXPECT_LT(closed.quaternion().angularDistance(expected.quaternion()), 1e-9) << k;
-    if (shifted) ++corrected;
-    else EXPECT_EQ(corrected, 0u) << "once corrected, stays corrected";
+    if (shifted)
+      ++corrected;
+    else
+      EXPECT_EQ(corrected, 0u) << "once corrected, stays corrected";
   }
   EXPECT_GT(corrected, r.odometry.size() / 2);
   // Threaded: the loop closer runs on its own thread; the run completes with both trajectories.
@@ -250,12 +254,15 @@ TEST(PipelineParts, AnErrorInAnyStageEndsEveryScheduleWithThatError) {
   // A consumer's error stops the stages before they finish their input.
   StageGroup group(Schedule::Threaded);
   int produced = 0;
-  Pull<int> numbers = [&produced]() -> std::optional<int> { return produced < 100000 ? std::optional<int>(produced++) : std::nullopt; };
+  Pull<int> numbers = [&produced]() -> std::optional<int> {
+    return produced < 100000 ? std::optional<int>(produced++) : std::nullopt;
+  };
   const Pull<int> doubled = group.stage<int, int>(
       "double", numbers, [](int& v, const Emit<int>& emit) { emit(2 * v); }, 4);
-  EXPECT_THROW(drain<int>(group, doubled, [](int& v) {
-                 if (v == 20) throw std::runtime_error("consumer");
-               }),
+  EXPECT_THROW(drain<int>(group, doubled,
+                          [](int& v) {
+                            if (v == 20) throw std::runtime_error("consumer");
+                          }),
                std::runtime_error);
   EXPECT_LT(produced, 1000);
 }

@@ -116,15 +116,19 @@ std::string OptionScope::join(std::string_view key) const {
 }
 
 // Each binding keeps a pointer to its field and one to its limits (stable: std::map nodes).
-#define DLVINS_NUMERIC_OPTION(TYPE, PARSE, SHOW)                                                          \
-  OptionLimits& OptionScope::add(std::string_view key, TYPE& value, std::string doc) {                   \
-    ++fields_;                                                                                             \
-    TYPE* v = &value;                                                                                      \
-    auto& e = registry_.insert(join(key), {[v](const std::string& s) { return PARSE(s, *v); },            \
-                                           [v] { return SHOW(*v); }, nullptr, std::move(doc), {}, {}});   \
-    const OptionLimits* limits = &e.limits;                                                                \
-    e.violation = [v, limits] { return limits->violation(static_cast<double>(*v)); };                     \
-    return e.limits;                                                                                       \
+#define DLVINS_NUMERIC_OPTION(TYPE, PARSE, SHOW)                                               \
+  OptionLimits& OptionScope::add(std::string_view key, TYPE& value, std::string doc) {         \
+    ++fields_;                                                                                 \
+    TYPE* v = &value;                                                                          \
+    auto& e = registry_.insert(join(key), {[v](const std::string& s) { return PARSE(s, *v); }, \
+                                           [v] { return SHOW(*v); },                           \
+                                           nullptr,                                            \
+                                           std::move(doc),                                     \
+                                           {},                                                 \
+                                           {}});                                               \
+    const OptionLimits* limits = &e.limits;                                                    \
+    e.violation = [v, limits] { return limits->violation(static_cast<double>(*v)); };          \
+    return e.limits;                                                                           \
   }
 DLVINS_NUMERIC_OPTION(double, parseDouble, showDouble)
 DLVINS_NUMERIC_OPTION(int, parseInt, std::to_string)
@@ -135,8 +139,11 @@ OptionLimits& OptionScope::add(std::string_view key, bool& value, std::string do
   ++fields_;
   bool* v = &value;
   auto& e = registry_.insert(join(key), {[v](const std::string& s) { return parseBool(s, *v); },
-                                         [v] { return std::string(*v ? "true" : "false"); }, [] { return std::string(); },
-                                         std::move(doc), {}, {}});
+                                         [v] { return std::string(*v ? "true" : "false"); },
+                                         [] { return std::string(); },
+                                         std::move(doc),
+                                         {},
+                                         {}});
   return e.limits;
 }
 
@@ -147,7 +154,11 @@ OptionLimits& OptionScope::add(std::string_view key, std::string& value, std::st
                                            *v = s;
                                            return true;
                                          },
-                                         [v] { return *v; }, nullptr, std::move(doc), {}, {}});
+                                         [v] { return *v; },
+                                         nullptr,
+                                         std::move(doc),
+                                         {},
+                                         {}});
   const OptionLimits* limits = &e.limits;
   e.violation = [v, limits] { return limits->violation(*v); };
   return e.limits;
@@ -159,7 +170,9 @@ OptionLimits& OptionScope::add(std::string_view key, Eigen::Vector3d& value, std
   auto& e = registry_.insert(join(key), {[v](const std::string& s) { return parseVector3(s, *v); },
                                          [v] { return fmt::format("{},{},{}", v->x(), v->y(), v->z()); },
                                          [v] { return v->allFinite() ? std::string() : std::string("must be finite"); },
-                                         std::move(doc), {}, {}});
+                                         std::move(doc),
+                                         {},
+                                         {}});
   return e.limits;
 }
 
@@ -177,7 +190,9 @@ OptionRegistry::Entry& OptionRegistry::insert(const std::string& key, Entry entr
 void OptionRegistry::add(const std::string& key, double* v, const std::string& doc) {
   OptionScope(*this, "").add(key, *v, doc);
 }
-void OptionRegistry::add(const std::string& key, int* v, const std::string& doc) { OptionScope(*this, "").add(key, *v, doc); }
+void OptionRegistry::add(const std::string& key, int* v, const std::string& doc) {
+  OptionScope(*this, "").add(key, *v, doc);
+}
 void OptionRegistry::add(const std::string& key, bool* v, const std::string& doc) {
   OptionScope(*this, "").add(key, *v, doc);
 }

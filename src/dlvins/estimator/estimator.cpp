@@ -1,4 +1,6 @@
 #include "dlvins/estimator/estimator.h"
+#include "dlvins/config/option_registry.h"
+#include "dlvins/estimator/estimator_options.h"
 #include "dlvins/core/virtual_focal.h"
 #include "dlvins/estimator/estimator_frame.h"
 #include "dlvins/estimator/factors/bias_prior_factor.h"
@@ -32,9 +34,8 @@ Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNo
                      const EstimatorOptions& options)
     : cameras_(std::move(cameras)), options_(options), features_(options.features), td_(options.td) {
   if (cameras_.empty()) throw InputError("the estimator needs at least one camera", {"", 0, "mode"});
-  if (options_.robust_loss != "huber" && options_.robust_loss != "cauchy")
-    throw InputError(fmt::format("unknown robust loss '{}' (known: huber, cauchy)", options_.robust_loss),
-                     {"", 0, "estimator.robust_loss"});
+  // The same checks as a run's start-up validation, for library users (InputError naming the key).
+  config::validateOptions("estimator", options_);
   options_.imu.noise = noise;
   for (int c = 0; c < 2; ++c) {
     // Mono: the second block mirrors cam0 and stays out of the problem.

@@ -119,6 +119,8 @@ class Estimator {
   std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
 
   bool initialized() const { return initialized_; }
+  /// Cameras the estimator uses (1 mono, 2 stereo).
+  std::size_t cameraCount() const { return cameras_.size(); }
   /// Current T_B_C of camera c (the calibration, or its online estimate).
   SE3 extrinsics(int c) const;
   /// Current camera-IMU time offset estimate [s] (image time + td = IMU time).

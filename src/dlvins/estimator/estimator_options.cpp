@@ -17,7 +17,8 @@ namespace dlvins::imu {
 
 void describeOptions(config::OptionScope& s, PreintegrationOptions& o) {
   s.internal("noise", "the dataset's imu0 noise, or the run's imu.* overrides");
-  s.add("max_accel_bias_change", o.max_accel_bias_change, "re-integrate when b_a moved further [m/s^2]").greaterThan(0.0);
+  s.add("max_accel_bias_change", o.max_accel_bias_change, "re-integrate when b_a moved further [m/s^2]")
+      .greaterThan(0.0);
   s.add("max_gyro_bias_change", o.max_gyro_bias_change, "re-integrate when b_g moved further [rad/s]").greaterThan(0.0);
 }
 
@@ -34,7 +35,8 @@ void describeOptions(config::OptionScope& s, SfmOptions& o) {
   s.add("min_pnp_points", o.min_pnp_points, "mono init: points a PnP needs").atLeast(4);
   s.add("max_ba_rms_px", o.max_ba_rms_px, "mono init: largest RMS reprojection error of the adjustment [px]")
       .greaterThan(0.0);
-  s.add("ba_function_tolerance", o.ba_function_tolerance, "mono init: the adjustment stops at this relative cost change")
+  s.add("ba_function_tolerance", o.ba_function_tolerance,
+        "mono init: the adjustment stops at this relative cost change")
       .greaterThan(0.0);
 }
 
@@ -54,7 +56,8 @@ namespace dlvins::estimator {
 void describeOptions(config::OptionScope& s, FeatureManagerOptions& o) {
   s.add("min_parallax_px", o.min_parallax_px, "average parallax that makes a keyframe [px on the virtual focal]")
       .greaterThan(0.0);
-  s.add("min_tracked_for_keyframe", o.min_tracked_for_keyframe, "fewer continued tracks also make a keyframe").atLeast(0);
+  s.add("min_tracked_for_keyframe", o.min_tracked_for_keyframe, "fewer continued tracks also make a keyframe")
+      .atLeast(0);
   s.add("min_depth_m", o.min_depth_m, "nearer triangulations are rejected [m]").greaterThan(0.0);
   s.add("max_depth_m", o.max_depth_m, "farther triangulations are rejected [m]").greaterThan(0.0);
   s.check("max_depth_m", [&o] { return o.max_depth_m > o.min_depth_m ? "" : "must be greater than min_depth_m"; });
@@ -92,13 +95,17 @@ void describeOptions(config::OptionScope& s, EstimatorOptions& o) {
   s.add("td_min_image_speed_px_s", o.td_min_image_speed_px_s,
         "td stays fixed in a solve whose observations move slower on average [px/s]")
       .atLeast(0.0);
-  s.add("accel_bias_prior_sigma", o.accel_bias_prior_sigma, "b_a prior on the first window after initialization [m/s^2], 0 = none")
+  s.add("accel_bias_prior_sigma", o.accel_bias_prior_sigma,
+        "b_a prior on the first window after initialization [m/s^2], 0 = none")
       .atLeast(0.0);
   s.add("max_accel_bias", o.max_accel_bias, "reset above this |b_a| [m/s^2]").greaterThan(0.0);
   s.add("max_gyro_bias", o.max_gyro_bias, "reset above this |b_g| [rad/s]").greaterThan(0.0);
-  s.add("max_velocity_jump_mps", o.max_velocity_jump_mps, "reset above this velocity change per frame [m/s]").greaterThan(0.0);
-  s.add("max_position_jump_m", o.max_position_jump_m, "reset above this position change per frame [m]").greaterThan(0.0);
-  s.add("max_rotation_jump_deg", o.max_rotation_jump_deg, "reset above this attitude change per frame [deg]").greaterThan(0.0);
+  s.add("max_velocity_jump_mps", o.max_velocity_jump_mps, "reset above this velocity change per frame [m/s]")
+      .greaterThan(0.0);
+  s.add("max_position_jump_m", o.max_position_jump_m, "reset above this position change per frame [m]")
+      .greaterThan(0.0);
+  s.add("max_rotation_jump_deg", o.max_rotation_jump_deg, "reset above this attitude change per frame [deg]")
+      .greaterThan(0.0);
   s.add("min_tracked_landmarks", o.min_tracked_landmarks, "reset below this many tracked landmarks").atLeast(0);
   s.internal("emit_events", "set by the run when a consumer of keyframe events (a loop closer) is attached");
   s.check("gravity", [&o] { return o.gravity.norm() > 1.0 ? "" : "must have a magnitude above 1 m/s^2"; });

@@ -17,8 +17,9 @@ namespace dlvins::frontend {
 Registry<ExtractorFactory>& extractorRegistry() {
   static Registry<ExtractorFactory>* r = [] {
     auto* reg = new Registry<ExtractorFactory>("extractor", "extractor.name");
-    reg->add("gftt", [](const ExtractorOptions& o) { return std::make_unique<GfttExtractor>(o); },
-             "Shi-Tomasi corners (OpenCV goodFeaturesToTrack), VINS-Fusion's detector");
+    reg->add(
+        "gftt", [](const ExtractorOptions& o) { return std::make_unique<GfttExtractor>(o); },
+        "Shi-Tomasi corners (OpenCV goodFeaturesToTrack), VINS-Fusion's detector");
     return reg;
   }();
   return *r;
@@ -27,12 +28,13 @@ Registry<ExtractorFactory>& extractorRegistry() {
 Registry<TrackerFactory>& trackerRegistry() {
   static Registry<TrackerFactory>* r = [] {
     auto* reg = new Registry<TrackerFactory>("tracker", "tracker.name");
-    reg->add("lk",
-             [](TrackerParts p) {
-               return std::make_unique<LkTracker>(std::move(p.cameras), std::move(p.extractor), std::move(p.verifier),
-                                                  p.options.tracker, p.options.lk);
-             },
-             "pyramidal Lucas-Kanade optical flow, temporal and left-right, forward-backward checked");
+    reg->add(
+        "lk",
+        [](TrackerParts p) {
+          return std::make_unique<LkTracker>(std::move(p.cameras), std::move(p.extractor), std::move(p.verifier),
+                                             p.options.tracker, p.options.lk);
+        },
+        "pyramidal Lucas-Kanade optical flow, temporal and left-right, forward-backward checked");
     return reg;
   }();
   return *r;
@@ -41,9 +43,11 @@ Registry<TrackerFactory>& trackerRegistry() {
 Registry<VerifierFactory>& verifierRegistry() {
   static Registry<VerifierFactory>* r = [] {
     auto* reg = new Registry<VerifierFactory>("verifier", "verifier.name");
-    reg->add("fm_ransac", [](const VerifierOptions& o) { return std::make_unique<FmRansacVerifier>(o); },
-             "fundamental-matrix RANSAC on the virtual focal plane (VINS-Fusion's)");
-    reg->add("none", [](const VerifierOptions&) { return std::unique_ptr<Verifier>(); }, "no verification");
+    reg->add(
+        "fm_ransac", [](const VerifierOptions& o) { return std::make_unique<FmRansacVerifier>(o); },
+        "fundamental-matrix RANSAC on the virtual focal plane (VINS-Fusion's)");
+    reg->add(
+        "none", [](const VerifierOptions&) { return std::unique_ptr<Verifier>(); }, "no verification");
     return reg;
   }();
   return *r;
@@ -51,13 +55,16 @@ Registry<VerifierFactory>& verifierRegistry() {
 
 void describeOptions(config::OptionScope& s, ExtractorOptions& o) {
   s.add("min_distance_px", o.min_distance_px, "gftt: minimum spacing of corners [px]").atLeast(0.0);
-  s.add("quality_level", o.quality_level, "gftt: corner quality relative to the best corner").greaterThan(0.0).atMost(1.0);
+  s.add("quality_level", o.quality_level, "gftt: corner quality relative to the best corner")
+      .greaterThan(0.0)
+      .atMost(1.0);
   s.add("block_size", o.block_size, "gftt: structure tensor window [px]").atLeast(1);
   s.add("model", o.model, "learned extractor checkpoint variant, \"\" = the extractor's default");
   s.add("models_dir", o.models_dir, "checkpoints are looked for here first");
   s.add("device", o.device, "cpu or cuda").oneOf({"cpu", "cuda"});
   s.add("threads", o.threads, "LibTorch intra-op threads, 0 = LibTorch's default").atLeast(0);
-  s.add("preprocess", o.preprocess, "letterbox (the paper's) or official (each repository's)").oneOf({"letterbox", "official"});
+  s.add("preprocess", o.preprocess, "letterbox (the paper's) or official (each repository's)")
+      .oneOf({"letterbox", "official"});
   s.add("descriptors", o.descriptors, "run the descriptor head (LK tracking needs none)");
 }
 
@@ -102,8 +109,9 @@ std::pair<std::string, std::string> splitFrontendName(const std::string& fronten
   };
   const auto cut = frontend.rfind('_');
   if (cut == std::string::npos || cut == 0 || cut + 1 == frontend.size())
-    throw InputError(fmt::format("unknown front-end '{}': expected <extractor>_<tracker> (known: {})", frontend, known()),
-                     {"", 0, "--frontend"});
+    throw InputError(
+        fmt::format("unknown front-end '{}': expected <extractor>_<tracker> (known: {})", frontend, known()),
+        {"", 0, "--frontend"});
   std::pair<std::string, std::string> parts{frontend.substr(0, cut), frontend.substr(cut + 1)};
   if (!extractorRegistry().has(parts.first) || !trackerRegistry().has(parts.second))
     throw InputError(fmt::format("unknown front-end '{}' (known: {})", frontend, known()), {"", 0, "--frontend"});

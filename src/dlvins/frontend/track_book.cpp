@@ -76,7 +76,7 @@ bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& 
   f.bearings.push_back(bearing);
   f.normalized.push_back(n);
   f.velocities.push_back(prev != prev_normalized_[c].end() && dt > 0.0 ? Eigen::Vector2d((n - prev->second) / dt)
-                                                                        : Eigen::Vector2d::Zero());
+                                                                       : Eigen::Vector2d::Zero());
   f.scores.push_back(t.score);
   f.track_lengths.push_back(t.length);
   return true;

@@ -24,11 +24,11 @@ namespace dlvins::frontend {
 
 /// Options every tracker shares (keys `tracker.*`).
 struct TrackerOptions {
-  int max_features = 256;          ///< keypoint cap per frame (cam0)
-  double min_distance_px = 30.0;   ///< new keypoints keep this far from live tracks [px]
-  int border_px = 1;               ///< tracks closer than this to the image edge are dropped [px]
-  int min_tracks = 15;             ///< fewer cam0 tracks than this is reported as a failure
-  bool stereo = true;              ///< track into cam1 when there is one
+  int max_features = 256;         ///< keypoint cap per frame (cam0)
+  double min_distance_px = 30.0;  ///< new keypoints keep this far from live tracks [px]
+  int border_px = 1;              ///< tracks closer than this to the image edge are dropped [px]
+  int min_tracks = 15;            ///< fewer cam0 tracks than this is reported as a failure
+  bool stereo = true;             ///< track into cam1 when there is one
 };
 void describeOptions(config::OptionScope& scope, TrackerOptions& options);
 

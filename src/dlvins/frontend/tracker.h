@@ -22,9 +22,9 @@ namespace dlvins::frontend {
 
 /// Options of the LK tracker (keys `tracker.*`, beside the track book's).
 struct LkOptions {
-  int window_px = 21;              ///< LK window side [px]
-  int pyramid_levels = 3;          ///< LK pyramid levels above the base
-  double fb_threshold_px = 0.5;    ///< forward-backward disagreement that rejects a track [px]
+  int window_px = 21;            ///< LK window side [px]
+  int pyramid_levels = 3;        ///< LK pyramid levels above the base
+  double fb_threshold_px = 0.5;  ///< forward-backward disagreement that rejects a track [px]
   /// cam1 search starts where a point at this depth would appear (through both calibrations) [m].
   double stereo_depth_guess_m = 5.0;
   /// Stereo matches farther than this from their epipolar line are dropped [px on the virtual

@@ -22,8 +22,8 @@ struct VerifierOptions {
   std::string name = "fm_ransac";  ///< registry name: fm_ransac | none
   /// Inlier threshold on the virtual focal plane (kVirtualFocalPx), [px].
   double threshold_px = 1.0;
-  double confidence = 0.99;        ///< RANSAC confidence [-]
-  int min_points = 8;              ///< fewer correspondences are not verified (all kept)
+  double confidence = 0.99;  ///< RANSAC confidence [-]
+  int min_points = 8;        ///< fewer correspondences are not verified (all kept)
 };
 void describeOptions(config::OptionScope& scope, VerifierOptions& options);
 

@@ -48,9 +48,10 @@ Registry<SourceKind>& sourceRegistry() {
   static Registry<SourceKind>* registry = [] {
     auto* r = new Registry<SourceKind>("source", "source");
     // Built-in sources: one line each.
-    r->add("euroc", {[](const std::filesystem::path& p, const SourceOptions& o) { return makeEurocSource(p, o); },
-                     &looksLikeEuroc},
-           "EuRoC/ASL folder (mav0/cam0, cam1, imu0; also TUM-VI and `dlvins simulate` output)");
+    r->add(
+        "euroc",
+        {[](const std::filesystem::path& p, const SourceOptions& o) { return makeEurocSource(p, o); }, &looksLikeEuroc},
+        "EuRoC/ASL folder (mav0/cam0, cam1, imu0; also TUM-VI and `dlvins simulate` output)");
     return r;
   }();
   return *registry;

@@ -11,8 +11,8 @@ void describeOptions(config::OptionScope& s, LoopOptions& o) {
 Registry<LoopCloserFactory>& loopCloserRegistry() {
   static Registry<LoopCloserFactory>* r = [] {
     auto* reg = new Registry<LoopCloserFactory>("loop closer", "loop.name");
-    reg->add("none", [](const io::Rig&, const LoopOptions&) { return std::unique_ptr<LoopCloser>(); },
-             "odometry only");
+    reg->add(
+        "none", [](const io::Rig&, const LoopOptions&) { return std::unique_ptr<LoopCloser>(); }, "odometry only");
     return reg;
   }();
   return *r;

@@ -13,20 +13,12 @@
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/estimator/estimator_options.h"
 #include "dlvins/io/trajectory_io.h"
+#include "dlvins/pipeline/estimator_stage.h"
 #include "dlvins/pipeline/stages.h"
 
 namespace dlvins::pipeline {
 
 namespace {
-
-/// What the front-end hands the estimator, in time order.
-struct Event {
-  std::optional<ImuSample> imu;
-  frontend::FeatureFrame features;
-  std::vector<LazyImage> images;  // the frame's, kept only for a loop closer
-  double frontend_ms = 0.0;
-  bool estimate = true;  // false: tracked and logged only (estimate_every)
-};
 
 /// Decodes now; an error is left for the next get(), which raises it again (LazyImage retries).
 void decodeQuietly(const LazyImage& image) {
@@ -40,7 +32,8 @@ void decodeQuietly(const LazyImage& image) {
 
 void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("source", o.source, "input (registry name, see --list-parts), or auto: detected from the dataset path");
-  s.add("frontend", o.frontend, "front-end <extractor>_<tracker> (gftt_lk, xfeat_lk, aliked_lk, ...; see --list-parts)");
+  s.add("frontend", o.frontend,
+        "front-end <extractor>_<tracker> (gftt_lk, xfeat_lk, aliked_lk, ...; see --list-parts)");
   s.add("mode", o.mode, "stereo (cam0 + cam1) or mono (cam0)").oneOf({"stereo", "mono"});
   s.nested("reader", o.reader);
   s.nested("extractor", o.extractor);
@@ -94,12 +87,10 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
   // reproducible one, capped by iterations only.
   if (o.sequential) estimator_options.max_solver_time_s = 0.0;
   const std::unique_ptr<loop::LoopCloser> closer = loop::makeLoopCloser(rig, o.loop);
-  if (closer) estimator_options.emit_events = true;
-  estimator::Estimator estimator(cameras, noise, estimator_options);
   RunResult r;
-  TimingRecorder timing;
   r.odometry.source = "dlvins";
-  Timestamp first = -1;
+  TimingRecorder timing;
+  EstimatorStage estimation(rig, cameras, noise, estimator_options, closer != nullptr, timing, r);
 
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
   Pull<io::Measurement> measurements = [&source]() { return source.next(); };
@@ -117,16 +108,16 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
         16 * static_cast<std::size_t>(o.decode_ahead));
   // Front-end: tracks every frame; IMU samples pass through in order.
   std::size_t tracked = 0;
-  const Pull<Event> events = group.stage<io::Measurement, Event>(
+  const Pull<FrontendEvent> events = group.stage<io::Measurement, FrontendEvent>(
       "frontend", measurements,
-      [&](io::Measurement& m, const Emit<Event>& emit) {
+      [&](io::Measurement& m, const Emit<FrontendEvent>& emit) {
         if (const auto* imu = std::get_if<ImuSample>(&m)) {
-          emit(Event{*imu, {}, {}, 0.0});
+          emit(FrontendEvent{*imu, {}, {}, 0.0});
           return;
         }
         const auto& frame = std::get<ImageFrame>(m);
         ScopedTimer ft(timing, "frontend");
-        Event e;
+        FrontendEvent e;
         std::vector<const Image8U*> images;
         for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c) images.push_back(&frame.images[c].get());
         e.features = tracker->track(frame.t_ns, frame.seq, images);
@@ -136,98 +127,20 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
         emit(std::move(e));
       },
       static_cast<std::size_t>(o.queue_capacity));
-
-  // Loop closer: a sink stage fed with the estimator's keyframe events and the keyframes' images
-  // (kept while their frame is in the estimator's window); its drift correction goes back into
-  // the estimator from the loop thread.
-  std::function<bool(loop::Keyframe&&)> to_loop;
-  std::map<std::uint64_t, std::vector<LazyImage>> window_images;  // by seq, the estimator's window frames
+  // Loop closer: a sink stage fed with the estimator's keyframe events; its drift correction goes
+  // back into the estimator from the loop thread.
   if (closer)
-    to_loop = group.sink<loop::Keyframe>(
+    estimation.setKeyframeSink(group.sink<loop::Keyframe>(
         "loop",
         [&](loop::Keyframe& k) {
           closer->add(k);
-          if (const auto drift = closer->drift()) estimator.setDriftCorrection(*drift);
+          if (const auto drift = closer->drift()) estimation.estimator().setDriftCorrection(*drift);
         },
-        64);
-  const auto forwardEvents = [&] {
-    for (auto& event : estimator.takeEvents()) {
-      if (auto* state = std::get_if<estimator::StateEvent>(&event)) {
-        r.loop_closed.stamps.push_back(state->state.t_ns);
-        r.loop_closed.poses.push_back(rig.bodyPose(state->state.T_W_B));
-      } else if (auto* keyframe = std::get_if<estimator::KeyframeEvent>(&event)) {
-        loop::Keyframe k{std::move(*keyframe), {}};
-        if (const auto it = window_images.find(k.event.seq); it != window_images.end()) k.images = it->second;
-        ++r.loop_keyframes;
-        if (!to_loop(std::move(k))) return;
-      }
-    }
-  };
-
-  // Estimator, on the caller's thread. A frame waits until the IMU reaches its IMU time (stamp + td).
-  std::deque<Event> waiting;
-  const auto estimate = [&](Event& e) {
-    const auto& features = e.features;
-    ++r.frames_in;
-    if (first < 0) first = features.t_ns;
-    FrameLog log;
-    log.t_ns = features.t_ns;
-    log.frontend_ms = e.frontend_ms;
-    log.features_cam0 = features.cameras[0].size();
-    log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
-    log.failure = features.failure;
-    if (!e.estimate) {
-      log.estimated = false;
-      r.frames.push_back(log);
-      return;
-    }
-    if (closer) window_images[features.seq] = std::move(e.images);
-    ScopedTimer et(timing, "estimator");
-    const auto state = estimator.addFrame(features);
-    log.estimator_ms = et.stop();
-    if (closer) {
-      forwardEvents();
-      std::map<std::uint64_t, std::vector<LazyImage>> kept;
-      for (const auto seq : estimator.windowSeqs())
-        if (const auto it = window_images.find(seq); it != window_images.end()) kept.insert(*it);
-      window_images = std::move(kept);
-    }
-    log.initialized = state.has_value();
-    log.metrics = estimator.lastMetrics();
-    if (estimator.resets() > r.failures) {
-      r.failures = estimator.resets();
-      r.reset_reasons.push_back(fmt::format("{}: {}", formatSeconds(features.t_ns), estimator.lastFailure()));
-      log.failure = "estimator reset: " + estimator.lastFailure();
-    }
-    if (state) {
-      r.odometry.stamps.push_back(state->t_ns);
-      // The estimator works in the IMU frame; the data's ground truth is of its body frame.
-      r.odometry.poses.push_back(rig.bodyPose(state->T_odom_B));
-      if (r.init_time_s < 0.0) r.init_time_s = toSeconds(features.t_ns - first);
-    }
-    r.frames.push_back(log);
-  };
-  drain<Event>(
-      group, events,
-      [&](Event& e) {
-        if (e.imu) {
-          estimator.addImu(*e.imu);
-        } else {
-          waiting.push_back(std::move(e));
-        }
-        while (!waiting.empty() && estimator.imuReaches(waiting.front().features.t_ns)) {
-          estimate(waiting.front());
-          waiting.pop_front();
-        }
-      },
-      [&] {
-        for (auto& e : waiting) estimate(e);  // the IMU ended first
-      });
+        64));
+  // Estimator, on the caller's thread.
+  drain<FrontendEvent>(
+      group, events, [&](FrontendEvent& e) { estimation.consume(e); }, [&] { estimation.finish(); });
   r.timing = timing.allStats();
-  for (std::size_t c = 0; c < n_cameras; ++c)
-    r.extrinsics.push_back(rig.imuIsBody() ? estimator.extrinsics(static_cast<int>(c))
-                                           : rig.imu.T_B_I * estimator.extrinsics(static_cast<int>(c)));
-  r.time_offset_s = estimator.timeOffset();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
@@ -275,20 +188,24 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   fmt::memory_buffer csv;
-  fmt::format_to(std::back_inserter(csv), "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,failure\n");
+  fmt::format_to(std::back_inserter(csv),
+                 "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,failure\n");
   for (const auto& f : r.frames)
     fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{}\n", f.t_ns, f.features_cam0, f.features_cam1,
                    f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, f.failure);
   writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
   fmt::memory_buffer m;
-  fmt::format_to(std::back_inserter(m),
-                 "t_ns,initialized,keyframe,window_frames,landmarks,tracked_landmarks,residual_blocks,iterations,"
-                 "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
-                 "td_s\n");
+  fmt::format_to(
+      std::back_inserter(m),
+      "t_ns,initialized,keyframe,window_frames,landmarks,tracked_landmarks,residual_blocks,iterations,"
+      "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
+      "td_s\n");
   for (const auto& f : r.frames) {
     if (!f.estimated) continue;
     const auto& e = f.metrics;
-    fmt::format_to(std::back_inserter(m), "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:.6f},{:.6f},{:.6f}\n",
+    fmt::format_to(std::back_inserter(m),
+                   "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:."
+                   "6f},{:.6f},{:.6f}\n",
                    e.t_ns, e.initialized ? 1 : 0, e.keyframe ? 1 : 0, e.window_frames, e.landmarks, e.tracked_landmarks,
                    e.residual_blocks, e.iterations, e.initial_cost, e.final_cost, e.solve_ms, e.marginalization_ms,
                    e.parallax_px, e.speed_mps, e.ba.x(), e.ba.y(), e.ba.z(), e.bg.x(), e.bg.y(), e.bg.z(), e.td_s);

@@ -35,8 +35,8 @@ struct RunOptions {
   /// IMU noise densities used by the estimator; 0 = the dataset's imu0/sensor.yaml value. Real
   /// IMUs are usually run with inflated values (VINS-Fusion's EuRoC file: 0.01, 1e-4, 0.1, 1e-3).
   ImuNoise imu_noise{0.0, 0.0, 0.0, 0.0};
-  bool sequential = false;          ///< everything on the caller's thread, no solver time cap (reproducible)
-  int queue_capacity = 16;          ///< front-end -> estimator events in flight
+  bool sequential = false;  ///< everything on the caller's thread, no solver time cap (reproducible)
+  int queue_capacity = 16;  ///< front-end -> estimator events in flight
   /// Threaded runs: image frames decoded ahead of the front-end on a thread of their own; 0 = the
   /// front-end decodes (PNG decoding takes about 4.5 ms per 752x480 image here).
   int decode_ahead = 4;
@@ -64,11 +64,11 @@ struct RunResult {
   std::vector<FrameLog> frames;
   std::size_t frames_in = 0;
   double wall_s = 0.0;
-  double init_time_s = -1.0;  ///< from the first frame to the first estimate [s]
-  int failures = 0;           ///< estimator resets
-  std::vector<std::string> reset_reasons;  ///< "<stamp>: <why>" per reset
-  std::vector<SE3> extrinsics;             ///< final T_B_C per camera (estimated when enabled)
-  double time_offset_s = 0.0;              ///< final camera-IMU time offset [s]
+  double init_time_s = -1.0;                  ///< from the first frame to the first estimate [s]
+  int failures = 0;                           ///< estimator resets
+  std::vector<std::string> reset_reasons;     ///< "<stamp>: <why>" per reset
+  std::vector<SE3> extrinsics;                ///< final T_B_C per camera (estimated when enabled)
+  double time_offset_s = 0.0;                 ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
 };
 

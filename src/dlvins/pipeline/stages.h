@@ -48,7 +48,8 @@ class StageGroup {
   /// A stage named `name` that runs `body(item, emit)` for every item of `in`. Threaded, its
   /// outputs wait in a queue of `capacity`.
   template <class In, class Out>
-  Pull<Out> stage(std::string name, Pull<In> in, std::function<void(In&, const Emit<Out>&)> body, std::size_t capacity) {
+  Pull<Out> stage(std::string name, Pull<In> in, std::function<void(In&, const Emit<Out>&)> body,
+                  std::size_t capacity) {
     if (schedule_ == Schedule::Sequential) {
       auto buffer = std::make_shared<std::deque<Out>>();
       return [in = std::move(in), body = std::move(body), buffer]() -> std::optional<Out> {

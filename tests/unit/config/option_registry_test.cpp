@@ -142,7 +142,6 @@ TEST(RunConfiguration, ComposedFromDatasetFrontendModeFilesAndSet) {
     EXPECT_EQ(o2.tracker.min_distance_px, 30) << fe;
     EXPECT_DOUBLE_EQ(o2.lk.stereo_epipolar_px, 2.0) << fe;
     EXPECT_DOUBLE_EQ(o2.verifier.threshold_px, 1.0) << fe;
-
   }
 }
 
@@ -219,9 +218,10 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
     EXPECT_NE(std::string(e.what()).find("must be >= 1, got 0"), std::string::npos) << e.what();
   }
   r.setAssignment("estimator.window_size=10");
-  for (const std::string bad : {"estimator.max_iterations=-3", "estimator.pixel_sigma=0", "estimator.huber_threshold=-1",
-                                "estimator.window_size=-1", "estimator.td=1000", "tracker.window_px=20",
-                                "estimator.robust_loss=l2", "reader.end_s=-1", "estimator.gravity=0,0,0"}) {
+  for (const std::string bad :
+       {"estimator.max_iterations=-3", "estimator.pixel_sigma=0", "estimator.huber_threshold=-1",
+        "estimator.window_size=-1", "estimator.td=1000", "tracker.window_px=20", "estimator.robust_loss=l2",
+        "reader.end_s=-1", "estimator.gravity=0,0,0"}) {
     OptionRegistry fresh;
     pipeline::RunOptions p;
     pipeline::registerRunOptions(p, fresh);

@@ -32,7 +32,8 @@ void describeOptions(config::OptionScope& s, LkOptions& o) {
       .greaterThan(0.0);
   s.add("stereo_depth_guess_m", o.stereo_depth_guess_m, "depth where the cam1 search starts (lk tracker) [m]")
       .greaterThan(0.0);
-  s.add("stereo_epipolar_px", o.stereo_epipolar_px, "stereo epipolar gate (lk tracker) [px on the virtual focal], 0 = off")
+  s.add("stereo_epipolar_px", o.stereo_epipolar_px,
+        "stereo epipolar gate (lk tracker) [px on the virtual focal], 0 = off")
       .atLeast(0.0);
 }
 
@@ -45,8 +46,13 @@ struct LkTracker::Pyramids {
 
 LkTracker::LkTracker(std::vector<camera::CameraCalibration> cameras, std::unique_ptr<Extractor> extractor,
                      std::unique_ptr<Verifier> verifier, const TrackerOptions& options, const LkOptions& lk)
-    : extractor_(std::move(extractor)), verifier_(std::move(verifier)), lk_(lk), book_(std::move(cameras), options),
-      prev_(std::make_unique<Pyramids>()), cur_(std::make_unique<Pyramids>()), right_(std::make_unique<Pyramids>()) {
+    : extractor_(std::move(extractor)),
+      verifier_(std::move(verifier)),
+      lk_(lk),
+      book_(std::move(cameras), options),
+      prev_(std::make_unique<Pyramids>()),
+      cur_(std::make_unique<Pyramids>()),
+      right_(std::make_unique<Pyramids>()) {
   config::validateOptions("tracker", lk_);
   if (!extractor_) throw InputError("the LK tracker needs an extractor", {"", 0, "extractor.name"});
 }

@@ -28,7 +28,8 @@ class LkTracker final : public Tracker {
   struct Pyramids;
   /// Forward LK from `from` to `to` (starting at `to_pts` when `guess`), then backward; keeps
   /// points whose both directions converged and agree within fb_threshold_px.
-  std::vector<bool> trackForwardBackward(const Pyramids& from, const Pyramids& to, const std::vector<Eigen::Vector2f>& from_pts,
+  std::vector<bool> trackForwardBackward(const Pyramids& from, const Pyramids& to,
+                                         const std::vector<Eigen::Vector2f>& from_pts,
                                          std::vector<Eigen::Vector2f>& to_pts, bool guess) const;
 
   std::unique_ptr<Extractor> extractor_;

@@ -11,10 +11,12 @@ FmRansacVerifier::FmRansacVerifier(const VerifierOptions& options) : options_(op
   config::validateOptions("verifier", options_);
 }
 
-std::vector<bool> FmRansacVerifier::inliers(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) {
+std::vector<bool> FmRansacVerifier::inliers(const std::vector<Eigen::Vector3d>& a,
+                                            const std::vector<Eigen::Vector3d>& b) {
   if (a.size() != b.size() || static_cast<int>(a.size()) < options_.min_points) return {};
   const auto plane = [](const Eigen::Vector3d& f) {
-    return cv::Point2f(static_cast<float>(kVirtualFocalPx * f.x() / f.z()), static_cast<float>(kVirtualFocalPx * f.y() / f.z()));
+    return cv::Point2f(static_cast<float>(kVirtualFocalPx * f.x() / f.z()),
+                       static_cast<float>(kVirtualFocalPx * f.y() / f.z()));
   };
   std::vector<cv::Point2f> pa, pb;
   pa.reserve(a.size());
