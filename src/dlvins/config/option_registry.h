@@ -30,26 +30,31 @@ namespace dlvins::config {
 /// Limits of one option, checked by OptionRegistry::validate (fluent, on what `add` returns).
 class OptionLimits {
  public:
+  /// Value >= v.
   OptionLimits& atLeast(double v) {
     min_ = v;
     return *this;
-  }  ///< value >= v
+  }
+  /// Value > v.
   OptionLimits& greaterThan(double v) {
     gt_ = v;
     return *this;
-  }  ///< value > v
+  }
+  /// Value <= v.
   OptionLimits& atMost(double v) {
     max_ = v;
     return *this;
-  }  ///< value <= v
+  }
+  /// A string option takes one of these values.
   OptionLimits& oneOf(std::vector<std::string> c) {
     choices_ = std::move(c);
     return *this;
-  }  ///< strings
+  }
+  /// An integer option must be odd.
   OptionLimits& oddValue() {
     odd_ = true;
     return *this;
-  }  ///< integers
+  }
 
   /// "" when `value` (a number, or the string for choices) is within the limits, else why not.
   std::string violation(double value) const;
