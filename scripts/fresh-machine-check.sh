@@ -3,7 +3,7 @@
 # the same mirror apt uses), copies a clean clone of this repository's HEAD into it, and runs the
 # README's commands inside it (chroot): `apt-get install make` (a bare Debian has no make), then
 # `make demo`, then `make test`. Prints each command's exit code and wall time; exits non-zero
-# when any of them failed. Needs root (or sudo). Too slow for CI: about 37 minutes on a 2-core machine (README).
+# when any of them failed. Needs root (or sudo). Too slow for CI: about 21 minutes on a 2-core machine (README).
 #
 #   scripts/fresh-machine-check.sh [--root DIR] [--keep] [--no-shared]
 #     --root DIR    where the root is made (default /var/tmp/dlvins-fresh-root; emptied first)
