@@ -252,8 +252,8 @@ TEST(PipelineParts, AnErrorInAnyStageEndsEveryScheduleWithThatError) {
     }
   }
   // A consumer's error stops the stages before they finish their input.
+  std::atomic<int> produced{0};  // before the group: its stage counts here
   StageGroup group(Schedule::Threaded);
-  int produced = 0;
   Pull<int> numbers = [&produced]() -> std::optional<int> {
     return produced < 100000 ? std::optional<int>(produced++) : std::nullopt;
   };
@@ -264,7 +264,7 @@ TEST(PipelineParts, AnErrorInAnyStageEndsEveryScheduleWithThatError) {
                             if (v == 20) throw std::runtime_error("consumer");
                           }),
                std::runtime_error);
-  EXPECT_LT(produced, 1000);
+  EXPECT_LT(produced.load(), 1000);
 }
 
 TEST(PipelineParts, AnImuFrameThatIsNotTheBodyFrameGivesTheSameAccuracy) {

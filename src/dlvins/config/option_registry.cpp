@@ -13,17 +13,21 @@
 namespace dlvins::config {
 namespace {
 
-bool parseDouble(const std::string& s, double& out) {
+// The whole text as one number; `out` is left alone unless it is.
+template <class T>
+bool parseNumber(const std::string& s, T& out) {
+  T value{};
   const char* end = s.data() + s.size();
-  auto [ptr, ec] = std::from_chars(s.data(), end, out);
-  return ec == std::errc() && ptr == end && std::isfinite(out);
+  auto [ptr, ec] = std::from_chars(s.data(), end, value);
+  if (ec != std::errc() || ptr != end) return false;
+  if constexpr (std::is_floating_point_v<T>)
+    if (!std::isfinite(value)) return false;
+  out = value;
+  return true;
 }
 
-bool parseInt(const std::string& s, int& out) {
-  const char* end = s.data() + s.size();
-  auto [ptr, ec] = std::from_chars(s.data(), end, out);
-  return ec == std::errc() && ptr == end;
-}
+bool parseDouble(const std::string& s, double& out) { return parseNumber(s, out); }
+bool parseInt(const std::string& s, int& out) { return parseNumber(s, out); }
 
 // Every scalar of `node` as a dotted key; `skip_include` leaves out the top level's `include`.
 void flatten(const YamlFile& file, const YAML::Node& node, const std::string& prefix, OptionRegistry& registry,
@@ -49,11 +53,7 @@ void flatten(const YamlFile& file, const YAML::Node& node, const std::string& pr
   }
 }
 
-bool parseInt64(const std::string& s, std::int64_t& out) {
-  const char* end = s.data() + s.size();
-  auto [ptr, ec] = std::from_chars(s.data(), end, out);
-  return ec == std::errc() && ptr == end;
-}
+bool parseInt64(const std::string& s, std::int64_t& out) { return parseNumber(s, out); }
 
 bool parseBool(const std::string& s, bool& out) {
   if (s == "true" || s == "1") {
@@ -183,7 +183,9 @@ void OptionScope::check(std::string_view key, std::function<std::string()> rule)
 }
 
 OptionRegistry::Entry& OptionRegistry::insert(const std::string& key, Entry entry) {
-  auto [it, inserted] = entries_.insert_or_assign(key, std::move(entry));
+  // Two fields under one key would leave the first unreachable: a description error.
+  auto [it, inserted] = entries_.try_emplace(key, std::move(entry));
+  if (!inserted) throw std::logic_error("option key '" + key + "' is described twice");
   return it->second;
 }
 

@@ -16,7 +16,7 @@ namespace dlvins::frontend {
 
 Registry<ExtractorFactory>& extractorRegistry() {
   static Registry<ExtractorFactory>* r = [] {
-    auto* reg = new Registry<ExtractorFactory>("extractor", "extractor.name");
+    auto* reg = new Registry<ExtractorFactory>("extractor", "--extractor");
     reg->add(
         "gftt", [](const ExtractorOptions& o) { return std::make_unique<GfttExtractor>(o); },
         "Shi-Tomasi corners (OpenCV goodFeaturesToTrack), VINS-Fusion's detector");
@@ -27,7 +27,7 @@ Registry<ExtractorFactory>& extractorRegistry() {
 
 Registry<TrackerFactory>& trackerRegistry() {
   static Registry<TrackerFactory>* r = [] {
-    auto* reg = new Registry<TrackerFactory>("tracker", "tracker.name");
+    auto* reg = new Registry<TrackerFactory>("tracker", "--tracker");
     reg->add(
         "lk",
         [](TrackerParts p) {

@@ -44,6 +44,8 @@ class LoopCloser {
   virtual void add(const Keyframe& keyframe) = 0;
   /// The drift correction T_W_odom after the last add, once a loop has closed.
   virtual std::optional<SE3> drift() const = 0;
+  /// The input has ended (every keyframe was added): a final optimization may run here.
+  virtual void finish() {}
 };
 
 using LoopCloserFactory = std::function<std::unique_ptr<LoopCloser>(const io::Rig&, const LoopOptions&)>;

@@ -92,6 +92,7 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
   TimingRecorder timing;
   EstimatorStage estimation(rig, cameras, noise, estimator_options, closer != nullptr, timing, r);
 
+  std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
   Pull<io::Measurement> measurements = [&source]() { return source.next(); };
   // Decode-ahead: a frame's images are decoded on a thread of their own, then queued with the IMU
@@ -107,7 +108,6 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
         },
         16 * static_cast<std::size_t>(o.decode_ahead));
   // Front-end: tracks every frame; IMU samples pass through in order.
-  std::size_t tracked = 0;
   const Pull<FrontendEvent> events = group.stage<io::Measurement, FrontendEvent>(
       "frontend", measurements,
       [&](io::Measurement& m, const Emit<FrontendEvent>& emit) {
@@ -140,6 +140,7 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
   // Estimator, on the caller's thread.
   drain<FrontendEvent>(
       group, events, [&](FrontendEvent& e) { estimation.consume(e); }, [&] { estimation.finish(); });
+  if (closer) closer->finish();
   r.timing = timing.allStats();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;

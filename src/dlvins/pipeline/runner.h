@@ -23,7 +23,7 @@ namespace dlvins::pipeline {
 
 struct RunOptions {
   std::string source = "auto";       ///< source name (euroc, ...), or auto: detected from the path
-  std::string frontend = "gftt_lk";  ///< "<extractor>_<tracker>": sets extractor.name and tracker.name
+  std::string frontend = "gftt_lk";  ///< "<extractor>_<tracker>" (--frontend; --extractor / --tracker name one part)
   std::string mode = "stereo";       ///< stereo (cam0 + cam1) or mono (cam0)
   io::SourceOptions reader;
   frontend::ExtractorOptions extractor;  ///< extractor.*

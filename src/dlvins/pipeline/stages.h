@@ -106,7 +106,6 @@ class StageGroup {
     {
       std::lock_guard lock(mutex_);
       closers_.push_back([queue] { queue->close(); });
-      sink_closers_.push_back([queue] { queue->close(); });
     }
     threads_.emplace_back([this, name = std::move(name), body = std::move(body), queue] {
       try {
@@ -124,16 +123,23 @@ class StageGroup {
     };
   }
 
-  /// The input has ended: the sinks get the end of their input, then every stage is joined and
-  /// the first error of any of them is rethrown.
+  /// The input has ended: every queue closes (a sink still works off what it holds), every stage
+  /// is joined, and the first error of any of them is rethrown.
   void finish() {
     std::vector<std::function<void()>> closers;
     {
       std::lock_guard lock(mutex_);
-      closers = sink_closers_;
+      closers = closers_;
     }
     for (const auto& close : closers) close();
     join();
+  }
+
+  /// Stops and joins every stage without rethrowing (the consumer's own error is on its way).
+  void abandon() noexcept {
+    stop();
+    for (auto& t : threads_)
+      if (t.joinable()) t.join();
   }
 
   /// Ends the run early: every queue closes, so every stage ends at its next push or pull.
@@ -178,7 +184,7 @@ class StageGroup {
   std::mutex mutex_;
   bool stopping_ = false;
   std::exception_ptr error_;
-  std::vector<std::function<void()>> closers_, sink_closers_;
+  std::vector<std::function<void()>> closers_;
   std::vector<std::jthread> threads_;
 };
 
@@ -192,7 +198,7 @@ void drain(StageGroup& group, const Pull<T>& in, const std::function<void(T&)>& 
     while (std::optional<T> item = in()) consume(*item);
     if (at_end) at_end();
   } catch (...) {
-    group.stop();
+    group.abandon();  // no stage outlives what it captured while this error unwinds
     throw;
   }
   group.finish();

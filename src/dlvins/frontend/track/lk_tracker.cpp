@@ -54,7 +54,7 @@ LkTracker::LkTracker(std::vector<camera::CameraCalibration> cameras, std::unique
       cur_(std::make_unique<Pyramids>()),
       right_(std::make_unique<Pyramids>()) {
   config::validateOptions("tracker", lk_);
-  if (!extractor_) throw InputError("the LK tracker needs an extractor", {"", 0, "extractor.name"});
+  if (!extractor_) throw InputError("the LK tracker needs an extractor", {"", 0, "--extractor"});
 }
 
 LkTracker::LkTracker(std::vector<camera::CameraCalibration> cameras, std::unique_ptr<Extractor> extractor,

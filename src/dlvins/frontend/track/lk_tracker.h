@@ -1,6 +1,6 @@
 #pragma once
 /// \file
-/// The LK tracker (`tracker.name: lk`): an extractor seeds new tracks, pyramidal Lucas-Kanade
+/// The LK tracker (`--tracker lk`): an extractor seeds new tracks, pyramidal Lucas-Kanade
 /// tracks them from frame to frame (forward-backward checked, then the verifier), and left to
 /// right into cam1 (forward-backward checked, epipolar gate). The same tracker serves every
 /// extractor (gftt_lk, aliked_lk, ...).
