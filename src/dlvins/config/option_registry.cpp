@@ -26,9 +26,6 @@ bool parseNumber(const std::string& s, T& out) {
   return true;
 }
 
-bool parseDouble(const std::string& s, double& out) { return parseNumber(s, out); }
-bool parseInt(const std::string& s, int& out) { return parseNumber(s, out); }
-
 // Every scalar of `node` as a dotted key; `skip_include` leaves out the top level's `include`.
 void flatten(const YamlFile& file, const YAML::Node& node, const std::string& prefix, OptionRegistry& registry,
              bool skip_include = false) {
@@ -53,8 +50,6 @@ void flatten(const YamlFile& file, const YAML::Node& node, const std::string& pr
   }
 }
 
-bool parseInt64(const std::string& s, std::int64_t& out) { return parseNumber(s, out); }
-
 bool parseBool(const std::string& s, bool& out) {
   if (s == "true" || s == "1") {
     out = true;
@@ -75,14 +70,17 @@ bool parseVector3(const std::string& s, Eigen::Vector3d& out) {
     std::string part = s.substr(begin, i < 2 ? comma - begin : std::string::npos);
     part.erase(0, part.find_first_not_of(' '));
     part.erase(part.find_last_not_of(' ') + 1);
-    if (!parseDouble(part, v[i])) return false;
+    if (!parseNumber(part, v[i])) return false;
     begin = comma + 1;
   }
   out = v;
   return true;
 }
 
-std::string showDouble(double v) { return fmt::format("{}", v); }
+template <class T>
+std::string showNumber(T v) {
+  return fmt::format("{}", v);
+}
 
 }  // namespace
 
@@ -116,24 +114,30 @@ std::string OptionScope::join(std::string_view key) const {
 }
 
 // Each binding keeps a pointer to its field and one to its limits (stable: std::map nodes).
-#define DLVINS_NUMERIC_OPTION(TYPE, PARSE, SHOW)                                               \
-  OptionLimits& OptionScope::add(std::string_view key, TYPE& value, std::string doc) {         \
-    ++fields_;                                                                                 \
-    TYPE* v = &value;                                                                          \
-    auto& e = registry_.insert(join(key), {[v](const std::string& s) { return PARSE(s, *v); }, \
-                                           [v] { return SHOW(*v); },                           \
-                                           nullptr,                                            \
-                                           std::move(doc),                                     \
-                                           {},                                                 \
-                                           {}});                                               \
-    const OptionLimits* limits = &e.limits;                                                    \
-    e.violation = [v, limits] { return limits->violation(static_cast<double>(*v)); };          \
-    return e.limits;                                                                           \
-  }
-DLVINS_NUMERIC_OPTION(double, parseDouble, showDouble)
-DLVINS_NUMERIC_OPTION(int, parseInt, std::to_string)
-DLVINS_NUMERIC_OPTION(std::int64_t, parseInt64, std::to_string)
-#undef DLVINS_NUMERIC_OPTION
+template <class T>
+OptionLimits& OptionScope::addNumber(std::string_view key, T& value, std::string doc) {
+  ++fields_;
+  T* v = &value;
+  auto& e = registry_.insert(join(key), {[v](const std::string& s) { return parseNumber(s, *v); },
+                                         [v] { return showNumber(*v); },
+                                         nullptr,
+                                         std::move(doc),
+                                         {},
+                                         {}});
+  const OptionLimits* limits = &e.limits;  // stable: a map node
+  e.violation = [v, limits] { return limits->violation(static_cast<double>(*v)); };
+  return e.limits;
+}
+
+OptionLimits& OptionScope::add(std::string_view key, double& v, std::string doc) {
+  return addNumber(key, v, std::move(doc));
+}
+OptionLimits& OptionScope::add(std::string_view key, int& v, std::string doc) {
+  return addNumber(key, v, std::move(doc));
+}
+OptionLimits& OptionScope::add(std::string_view key, std::int64_t& v, std::string doc) {
+  return addNumber(key, v, std::move(doc));
+}
 
 OptionLimits& OptionScope::add(std::string_view key, bool& value, std::string doc) {
   ++fields_;

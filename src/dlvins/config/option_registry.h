@@ -104,6 +104,8 @@ class OptionScope {
 
  private:
   std::string join(std::string_view key) const;
+  template <class T>
+  OptionLimits& addNumber(std::string_view key, T& value, std::string doc);
   OptionRegistry& registry_;
   std::string prefix_;
   int fields_ = 0;

@@ -23,6 +23,11 @@ class Registry {
  public:
   /// `kind` names the part in errors ("extractor", "tracker", ...); `field` is the option key.
   Registry(std::string kind, std::string field) : kind_(std::move(kind)), field_(std::move(field)) {}
+  /// With the built-in entries added by `add_builtins(*this)`.
+  Registry(std::string kind, std::string field, const std::function<void(Registry&)>& add_builtins)
+      : Registry(std::move(kind), std::move(field)) {
+    add_builtins(*this);
+  }
 
   /// Adds or replaces `name`.
   void add(const std::string& name, Factory factory, std::string description) {

@@ -15,42 +15,36 @@
 namespace dlvins::frontend {
 
 Registry<ExtractorFactory>& extractorRegistry() {
-  static Registry<ExtractorFactory>* r = [] {
-    auto* reg = new Registry<ExtractorFactory>("extractor", "--extractor");
-    reg->add(
+  static Registry<ExtractorFactory> r("extractor", "--extractor", [](Registry<ExtractorFactory>& reg) {
+    reg.add(
         "gftt", [](const ExtractorOptions& o) { return std::make_unique<GfttExtractor>(o); },
         "Shi-Tomasi corners (OpenCV goodFeaturesToTrack), VINS-Fusion's detector");
-    return reg;
-  }();
-  return *r;
+  });
+  return r;
 }
 
 Registry<TrackerFactory>& trackerRegistry() {
-  static Registry<TrackerFactory>* r = [] {
-    auto* reg = new Registry<TrackerFactory>("tracker", "--tracker");
-    reg->add(
+  static Registry<TrackerFactory> r("tracker", "--tracker", [](Registry<TrackerFactory>& reg) {
+    reg.add(
         "lk",
         [](TrackerParts p) {
           return std::make_unique<LkTracker>(std::move(p.cameras), std::move(p.extractor), std::move(p.verifier),
                                              p.options.tracker, p.options.lk);
         },
         "pyramidal Lucas-Kanade optical flow, temporal and left-right, forward-backward checked");
-    return reg;
-  }();
-  return *r;
+  });
+  return r;
 }
 
 Registry<VerifierFactory>& verifierRegistry() {
-  static Registry<VerifierFactory>* r = [] {
-    auto* reg = new Registry<VerifierFactory>("verifier", "verifier.name");
-    reg->add(
+  static Registry<VerifierFactory> r("verifier", "verifier.name", [](Registry<VerifierFactory>& reg) {
+    reg.add(
         "fm_ransac", [](const VerifierOptions& o) { return std::make_unique<FmRansacVerifier>(o); },
         "fundamental-matrix RANSAC on the virtual focal plane (VINS-Fusion's)");
-    reg->add(
+    reg.add(
         "none", [](const VerifierOptions&) { return std::unique_ptr<Verifier>(); }, "no verification");
-    return reg;
-  }();
-  return *r;
+  });
+  return r;
 }
 
 void describeOptions(config::OptionScope& s, ExtractorOptions& o) {

@@ -45,16 +45,14 @@ void SourceOptions::validate() const {
 }
 
 Registry<SourceKind>& sourceRegistry() {
-  static Registry<SourceKind>* registry = [] {
-    auto* r = new Registry<SourceKind>("source", "source");
+  static Registry<SourceKind> registry("source", "source", [](Registry<SourceKind>& r) {
     // Built-in sources: one line each.
-    r->add(
+    r.add(
         "euroc",
         {[](const std::filesystem::path& p, const SourceOptions& o) { return makeEurocSource(p, o); }, &looksLikeEuroc},
         "EuRoC/ASL folder (mav0/cam0, cam1, imu0; also TUM-VI and `dlvins simulate` output)");
-    return r;
-  }();
-  return *registry;
+  });
+  return registry;
 }
 
 std::unique_ptr<SensorSource> openSource(const std::string& name, const std::filesystem::path& path,

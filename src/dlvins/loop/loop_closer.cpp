@@ -9,13 +9,11 @@ void describeOptions(config::OptionScope& s, LoopOptions& o) {
 }
 
 Registry<LoopCloserFactory>& loopCloserRegistry() {
-  static Registry<LoopCloserFactory>* r = [] {
-    auto* reg = new Registry<LoopCloserFactory>("loop closer", "loop.name");
-    reg->add(
+  static Registry<LoopCloserFactory> r("loop closer", "loop.name", [](Registry<LoopCloserFactory>& reg) {
+    reg.add(
         "none", [](const io::Rig&, const LoopOptions&) { return std::unique_ptr<LoopCloser>(); }, "odometry only");
-    return reg;
-  }();
-  return *r;
+  });
+  return r;
 }
 
 std::unique_ptr<LoopCloser> makeLoopCloser(const io::Rig& rig, const LoopOptions& options) {

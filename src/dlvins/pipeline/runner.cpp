@@ -51,17 +51,10 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
       .atLeast(1);
 }
 
-RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
-  config::validateOptions("", o);
-  io::SourceOptions source_options = o.reader;
-  // The mode decides which cameras the source delivers: cam0 alone in mono.
-  if (o.mode == "mono") source_options.max_cameras = 1;
-  const auto source = io::openSource(o.source, dataset, source_options);
-  return runPipeline(*source, o);
-}
+namespace {
 
-RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
-  config::validateOptions("", o);
+/// A run of options already validated.
+RunResult run(io::SensorSource& source, const RunOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool mono = o.mode == "mono";
   const io::Rig& rig = source.rig();
@@ -144,6 +137,22 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
   r.timing = timing.allStats();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
+}
+
+}  // namespace
+
+RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
+  config::validateOptions("", o);  // before the source reads anything
+  io::SourceOptions source_options = o.reader;
+  // The mode decides which cameras the source delivers: cam0 alone in mono.
+  if (o.mode == "mono") source_options.max_cameras = 1;
+  const auto source = io::openSource(o.source, dataset, source_options);
+  return run(*source, o);
+}
+
+RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
+  config::validateOptions("", o);
+  return run(source, o);
 }
 
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) { r.describe("", o); }

@@ -19,6 +19,8 @@
 #include <thread>
 #include <vector>
 
+#include <pthread.h>
+
 #include "dlvins/pipeline/bounded_queue.h"
 
 namespace dlvins::pipeline {
@@ -31,6 +33,12 @@ template <class T>
 using Emit = std::function<bool(T&&)>;
 
 enum class Schedule { Sequential, Threaded };
+
+/// Names the calling thread "dlvins:<stage>" (at most 15 characters), as top -H, perf and gdb show it.
+inline void nameThisThread(const std::string& stage) {
+  const std::string name = ("dlvins:" + stage).substr(0, 15);
+  pthread_setname_np(pthread_self(), name.c_str());
+}
 
 class StageGroup {
  public:
@@ -73,6 +81,7 @@ class StageGroup {
       closers_.push_back([queue] { queue->close(); });
     }
     threads_.emplace_back([this, name = std::move(name), in = std::move(in), body = std::move(body), queue] {
+      nameThisThread(name);
       try {
         const Emit<Out> emit = [&](Out&& out) { return queue->push(std::move(out)); };
         while (!stopping()) {
@@ -108,6 +117,7 @@ class StageGroup {
       closers_.push_back([queue] { queue->close(); });
     }
     threads_.emplace_back([this, name = std::move(name), body = std::move(body), queue] {
+      nameThisThread(name);
       try {
         while (std::optional<In> item = queue->pop()) body(*item);
       } catch (...) {
