@@ -4,6 +4,9 @@
 # `apt-get update` runs at most once.
 #   scripts/install-deps.sh                 what `make demo`, `make test` and `make bench` need
 #   scripts/install-deps.sh --fresh-check   also what scripts/fresh-machine-check.sh needs
+#   scripts/install-deps.sh --fixtures      also PyTorch and ONNX for Python, to re-make the parity
+#                                           fixtures in tests/data from official implementations
+#                                           (tools/fixtures/*.py; never needed to build or test)
 # Packages are installed without their "recommends", so every package a step needs is named here.
 set -euo pipefail
 
@@ -31,7 +34,8 @@ PACKAGES=(
 for arg in "$@"; do
   case "$arg" in
     --fresh-check) PACKAGES+=(debootstrap git) ;;
-    -h | --help) sed -n 2,7p "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --fixtures) PACKAGES+=(python3-torch python3-onnx) ;;
+    -h | --help) sed -n 2,10p "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "install-deps: unknown option '$arg' (see --help)" >&2; exit 2 ;;
   esac
 done

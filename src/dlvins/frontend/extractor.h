@@ -25,6 +25,8 @@ struct Keypoints {
   /// Row k is the L2-normalized descriptor of keypoint k (0 columns when the model has none).
   Eigen::MatrixXf descriptors;
   std::vector<Eigen::Matrix2f> covariances;  ///< empty unless the model predicts them
+  std::vector<float> scales;                 ///< SIFT: keypoint size [px] (empty for the others)
+  std::vector<float> orientations;           ///< SIFT: keypoint angle [rad] (empty for the others)
   std::size_t size() const { return px.size(); }
 };
 

@@ -29,12 +29,25 @@ struct CameraFeatures {
   std::size_t size() const { return ids.size(); }
 };
 
+/// What the front-end did this frame, for feature_tracker.csv (0 where a tracker does not do it).
+struct FrontendStats {
+  int detected = 0;             ///< cam0 keypoints detected this frame
+  int temporal_matches = 0;     ///< cam0 correspondences with the previous frame before verification
+  int temporal_rejected = 0;    ///< of those, dropped by the temporal verifier
+  int new_tracks = 0;           ///< tracks started this frame
+  int stereo_matches = 0;       ///< cam0-cam1 correspondences before the stereo gate
+  int stereo_no_disparity = 0;  ///< dropped by the gate: negligible disparity
+  int stereo_depth = 0;         ///< dropped by the gate: depth not positive or out of range
+  int stereo_reprojection = 0;  ///< dropped by the gate: reprojection error too large
+};
+
 struct FeatureFrame {
   Timestamp t_ns = 0;
   std::uint64_t seq = 0;
   std::vector<CameraFeatures> cameras;  ///< cameras[c] belongs to camera c
   /// Empty when tracking went well; otherwise why not (e.g. "too few tracks: 12").
   std::string failure;
+  FrontendStats stats;
 };
 
 }  // namespace dlvins::frontend
