@@ -3,7 +3,7 @@ file(READ ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py DLVINS_PLOT_SCRIPT)
 configure_file(plot_script.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py)
 
-add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp cmd_models.cpp cmd_extract.cpp common.cpp
+add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp cmd_models.cpp cmd_extract.cpp cmd_match.cpp common.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp)
 target_include_directories(dlvins PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(dlvins PRIVATE DLVINS_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

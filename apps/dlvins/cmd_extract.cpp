@@ -59,11 +59,13 @@ void runExtract(ExtractArgs a) {
   auto ex = makeFromArgs(a);
   const frontend::Keypoints k = ex->extract(image, a.max_keypoints, nullptr);
   fmt::memory_buffer csv;
-  fmt::format_to(std::back_inserter(csv), "x,y,score");
+  const bool oriented = k.scales.size() == k.size() && k.orientations.size() == k.size() && k.size() > 0;
+  fmt::format_to(std::back_inserter(csv), "{}", oriented ? "x,y,score,scale,orientation" : "x,y,score");
   for (Eigen::Index j = 0; j < k.descriptors.cols(); ++j) fmt::format_to(std::back_inserter(csv), ",d{}", j);
   fmt::format_to(std::back_inserter(csv), "\n");
   for (size_t i = 0; i < k.size(); ++i) {
     fmt::format_to(std::back_inserter(csv), "{:.3f},{:.3f},{:.6g}", k.px[i].x(), k.px[i].y(), k.scores[i]);
+    if (oriented) fmt::format_to(std::back_inserter(csv), ",{:.6g},{:.6g}", k.scales[i], k.orientations[i]);
     for (Eigen::Index j = 0; j < k.descriptors.cols(); ++j)
       fmt::format_to(std::back_inserter(csv), ",{:.6g}", k.descriptors(static_cast<Eigen::Index>(i), j));
     fmt::format_to(std::back_inserter(csv), "\n");
@@ -141,7 +143,8 @@ void registerExtract(CLI::App& app) {
   auto a = std::make_shared<ExtractArgs>();
   CLI::App* cmd = app.add_subcommand(
       "extract",
-      "Run an extractor on one grey image and write one CSV row per keypoint, best first: x,y,score,d0..dD-1. "
+      "Run an extractor on one grey image and write one CSV row per keypoint, best first: x,y,score,d0..dD-1 "
+      "(SIFT adds scale,orientation after score). "
       "Coordinates are pixels of the original image with (0,0) = the centre of the top-left pixel (OpenCV's "
       "convention); descriptors are L2-normalised (none for gftt or with --no-descriptors).");
   addCommon(cmd, *a);
@@ -163,6 +166,7 @@ void registerBench(CLI::App& app) {
   cmd->add_option("--frames", a->frames, "at most this many images, 0 = all")->capture_default_str();
   cmd->add_option("--json", a->json, "also write {\"median_ms\",\"p90_ms\",\"peak_rss_mb\",\"frames\"} here");
   cmd->callback([a] { runBench(*a); });
+  registerBenchMatch(*bench);
 }
 
 }  // namespace dlvins::app

@@ -52,6 +52,9 @@ void registerRun(CLI::App& app);
 void registerModels(CLI::App& app);
 void registerExtract(CLI::App& app);
 void registerBench(CLI::App& app);
+void registerMatch(CLI::App& app);
+/// `dlvins bench match`, under the bench command.
+void registerBenchMatch(CLI::App& bench);
 
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.

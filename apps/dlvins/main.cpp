@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   dlvins::app::registerDemo(app);
   dlvins::app::registerModels(app);
   dlvins::app::registerExtract(app);
+  dlvins::app::registerMatch(app);
   dlvins::app::registerBench(app);
   try {
     app.parse(argc, argv);

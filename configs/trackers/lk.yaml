@@ -1,6 +1,6 @@
 # The pyramidal Lucas-Kanade tracker every *_lk front-end shares (VINS-Fusion's feature_tracker
-# settings): a front-end differs only in the extractor that seeds new tracks. Included by
-# configs/frontends/*_lk.yaml; configs/modes/stereo.yaml narrows the window afterwards.
+# settings): a front-end differs only in the extractor that seeds new tracks. Read after
+# configs/extractors/<extractor>.yaml; configs/modes/stereo.yaml narrows the window afterwards.
 tracker:
   max_features: 256
   min_distance_px: 30
@@ -12,3 +12,6 @@ tracker:
 verifier:
   name: fm_ransac
   threshold_px: 1.0
+# LK needs no descriptors: the learned extractors skip their descriptor heads.
+extractor:
+  descriptors: false

@@ -27,7 +27,8 @@ dlvins_module(imu
 
 dlvins_module(frontend
   SOURCES frontend/frontend_registry.cpp frontend/extract/gftt_extractor.cpp frontend/track_book.cpp
-          frontend/track/lk_tracker.cpp frontend/verify/fm_ransac.cpp
+          frontend/track/lk_tracker.cpp frontend/verify/fm_ransac.cpp frontend/matcher_registry.cpp
+          frontend/match/nn_matcher.cpp frontend/track/matching_tracker.cpp frontend/verify/stereo_gate.cpp
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d)
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 

@@ -39,6 +39,7 @@ struct FrontendStats {
   int stereo_no_disparity = 0;  ///< dropped by the gate: negligible disparity
   int stereo_depth = 0;         ///< dropped by the gate: depth not positive or out of range
   int stereo_reprojection = 0;  ///< dropped by the gate: reprojection error too large
+  int stereo_epipolar = 0;      ///< LK: dropped by its epipolar gate (tracker.stereo_epipolar_px)
 };
 
 struct FeatureFrame {

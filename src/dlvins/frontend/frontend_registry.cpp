@@ -8,6 +8,7 @@
 #include "dlvins/frontend/extract/gftt_extractor.h"
 #include "dlvins/frontend/extractor.h"
 #include "dlvins/frontend/track/lk_tracker.h"
+#include "dlvins/frontend/track/matching_tracker.h"
 #include "dlvins/frontend/tracker.h"
 #include "dlvins/frontend/verifier.h"
 #include "dlvins/frontend/verify/fm_ransac.h"
@@ -32,6 +33,20 @@ Registry<TrackerFactory>& trackerRegistry() {
                                              p.options.tracker, p.options.lk);
         },
         "pyramidal Lucas-Kanade optical flow, temporal and left-right, forward-backward checked");
+    const auto matching = [](const std::string& tracker, const std::string& matcher) {
+      return [tracker, matcher](TrackerParts p) -> std::unique_ptr<Tracker> {
+        MatcherOptions m = p.options.matcher;
+        m.name = matcher;
+        auto made = makeMatcher(m, p.extractor_name);
+        return std::make_unique<MatchingTracker>(tracker, std::move(p.cameras), std::move(p.extractor),
+                                                 std::move(made), std::move(p.verifier), p.options.tracker,
+                                                 p.options.stereo);
+      };
+    };
+    reg.add("lg", matching("lg", "lightglue"),
+            "LightGlue matching of each frame's detections to the previous frame's tracks and to cam1's");
+    reg.add("nn", matching("nn", "nn"),
+            "mutual nearest-neighbour + ratio-test matching to the previous frame's tracks and to cam1's");
   });
   return r;
 }
@@ -90,6 +105,7 @@ std::unique_ptr<Tracker> makeFrontend(const std::string& extractor, const std::s
   parts.extractor = makeExtractor(extractor, options.extractor);
   parts.verifier = makeVerifier(options.verifier);
   parts.cameras = std::move(cameras);
+  parts.extractor_name = extractor;
   parts.options = options;
   return make_tracker(std::move(parts));
 }

@@ -16,6 +16,9 @@ void describeOptions(config::OptionScope& s, TrackerOptions& o) {
   s.add("border_px", o.border_px, "tracks nearer the image edge are dropped [px]").atLeast(0);
   s.add("min_tracks", o.min_tracks, "fewer cam0 tracks are reported as a front-end failure").atLeast(0);
   s.add("stereo", o.stereo, "track into cam1 when the mode has it");
+  s.add("match_candidates", o.match_candidates,
+        "matching trackers: keypoints detected per frame to match against, 0 = max_features")
+      .atLeast(0);
 }
 
 TrackBook::TrackBook(std::vector<camera::CameraCalibration> cameras, const TrackerOptions& options)
@@ -23,6 +26,18 @@ TrackBook::TrackBook(std::vector<camera::CameraCalibration> cameras, const Track
   config::validateOptions("tracker", options_);
   if (cameras_.empty()) throw InputError("no cameras", {"", 0, "cameras"});
   prev_normalized_.resize(cameras_.size());
+}
+
+void TrackBook::checkImages(const std::vector<const Image8U*>& images) const {
+  if (images.empty() || images.size() > cameras_.size())
+    throw InputError(fmt::format("{} images for {} cameras", images.size(), cameras_.size()), {"", 0, "images"});
+  for (std::size_t c = 0; c < images.size(); ++c) {
+    const auto& m = *cameras_[c].model;
+    if (images[c]->width != m.width() || images[c]->height != m.height() || images[c]->channels != 1)
+      throw InputError(fmt::format("camera {} image is {}x{}x{}, calibration says {}x{} grey", c, images[c]->width,
+                                   images[c]->height, images[c]->channels, m.width(), m.height()),
+                       {"", 0, "images"});
+  }
 }
 
 bool TrackBook::inside(const Eigen::Vector2f& p, int width, int height) const {
@@ -48,12 +63,20 @@ const Mask& TrackBook::spaceTracks(int width, int height) {
   return mask_;
 }
 
-void TrackBook::addDetections(const Keypoints& kp, int width, int height) {
+int TrackBook::addDetections(const Keypoints& kp, int width, int height, const std::vector<bool>* allowed) {
+  int added = 0;
   for (std::size_t k = 0; k < kp.size(); ++k) {
+    if (allowed && !(*allowed)[k]) continue;
     const Eigen::Vector2f p(static_cast<float>(kp.px[k].x()), static_cast<float>(kp.px[k].y()));
     if (!inside(p, width, height)) continue;
-    tracks_.push_back({next_id_++, p, 1, kp.scores[k]});
+    Track t{next_id_++, p, 1, kp.scores[k], {}, 0.0f, 0.0f};
+    if (kp.descriptors.cols() > 0) t.descriptor = kp.descriptors.row(static_cast<Eigen::Index>(k)).transpose();
+    if (k < kp.scales.size()) t.scale = kp.scales[k];
+    if (k < kp.orientations.size()) t.orientation = kp.orientations[k];
+    tracks_.push_back(std::move(t));
+    ++added;
   }
+  return added;
 }
 
 FeatureFrame TrackBook::beginFrame(Timestamp t_ns, std::uint64_t seq, std::size_t cameras) const {

@@ -29,6 +29,10 @@ struct TrackerOptions {
   int border_px = 1;              ///< tracks closer than this to the image edge are dropped [px]
   int min_tracks = 15;            ///< fewer cam0 tracks than this is reported as a failure
   bool stereo = true;             ///< track into cam1 when there is one
+  /// Matching trackers (lg, nn): keypoints detected per frame and camera to match against, 0 =
+  /// max_features. More candidates than the cap keep tracks alive where the detector's best
+  /// max_features change from frame to frame; the tracks stay capped at max_features.
+  int match_candidates = 0;
 };
 void describeOptions(config::OptionScope& scope, TrackerOptions& options);
 
@@ -39,10 +43,15 @@ class TrackBook {
     Eigen::Vector2f px;  ///< in cam0 [px]
     int length = 1;      ///< frames tracked in cam0
     float score = 0.0f;
+    /// The descriptor of its latest detection (matching trackers; empty for LK).
+    Eigen::VectorXf descriptor;
+    float scale = 0.0f, orientation = 0.0f;  ///< SIFT: of its latest detection
   };
 
   TrackBook(std::vector<camera::CameraCalibration> cameras, const TrackerOptions& options);
 
+  /// InputError unless there are 1..cameras images, each grey and of its camera's size.
+  void checkImages(const std::vector<const Image8U*>& images) const;
   /// Whether a previous frame exists (tracks to continue).
   bool hasPrevious() const { return has_previous_; }
   std::vector<Track>& tracks() { return tracks_; }
@@ -55,8 +64,9 @@ class TrackBook {
   const Mask& spaceTracks(int width, int height);
   /// Keypoints still wanted to reach the cap.
   int wanted() const { return options_.max_features - static_cast<int>(tracks_.size()); }
-  /// New tracks from detections (best first), skipping those too near the border.
-  void addDetections(const Keypoints& keypoints, int width, int height);
+  /// New tracks from detections (best first), skipping those too near the border; with
+  /// `allowed`, only detections k with allowed[k]. Returns how many were added.
+  int addDetections(const Keypoints& keypoints, int width, int height, const std::vector<bool>* allowed = nullptr);
 
   /// Starts the output of a frame with `cameras` cameras.
   FeatureFrame beginFrame(Timestamp t_ns, std::uint64_t seq, std::size_t cameras) const;

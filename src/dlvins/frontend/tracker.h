@@ -3,7 +3,7 @@
 /// The tracker abstraction: synchronized images in, a FeatureFrame with persistent track ids out.
 /// A tracker owns an extractor (new tracks) and optionally a verifier (outlier pairs), and keeps
 /// its tracks in a TrackBook (ids, lengths, velocities, bearings, the re-detection policy).
-/// Trackers are chosen by name (built-in: lk); a front-end is an extractor plus a tracker, named
+/// Trackers are chosen by name (built-in: lk, lg, nn); a front-end is an extractor plus a tracker, named
 /// `<extractor>_<tracker>` (`--frontend gftt_lk` = extractor gftt + tracker lk).
 
 #include <memory>
@@ -15,8 +15,10 @@
 #include "dlvins/core/registry.h"
 #include "dlvins/frontend/extractor.h"
 #include "dlvins/frontend/feature_frame.h"
+#include "dlvins/frontend/matcher.h"
 #include "dlvins/frontend/track_book.h"
 #include "dlvins/frontend/verifier.h"
+#include "dlvins/frontend/verify/stereo_gate.h"
 
 namespace dlvins::frontend {
 
@@ -39,6 +41,8 @@ struct FrontendOptions {
   TrackerOptions tracker;
   LkOptions lk;
   VerifierOptions verifier;
+  MatcherOptions matcher;    ///< matching trackers (lg, nn)
+  StereoGateOptions stereo;  ///< matching trackers: the cam0-cam1 gate
 };
 
 class Tracker {
@@ -53,13 +57,14 @@ class Tracker {
 /// What a tracker factory receives.
 struct TrackerParts {
   std::vector<camera::CameraCalibration> cameras;
+  std::string extractor_name;  ///< the extractor's registry name (a matcher picks its weights by it)
   std::unique_ptr<Extractor> extractor;
   std::unique_ptr<Verifier> verifier;  ///< null: no verification
   FrontendOptions options;
 };
 
 using TrackerFactory = std::function<std::unique_ptr<Tracker>(TrackerParts)>;
-/// Trackers by name; built-in: lk.
+/// Trackers by name; built-in: lk, lg (LightGlue matching), nn (mutual nearest neighbour).
 Registry<TrackerFactory>& trackerRegistry();
 
 /// A front-end composed from names: extractor `extractor`, tracker `tracker`, verifier

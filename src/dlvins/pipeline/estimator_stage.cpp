@@ -49,6 +49,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
   log.features_cam0 = features.cameras[0].size();
   log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
   log.failure = features.failure;
+  log.stats = features.stats;
   if (!e.estimate) {
     log.estimated = false;
     r_.frames.push_back(log);

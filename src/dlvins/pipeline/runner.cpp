@@ -40,6 +40,8 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.nested("tracker", o.tracker);
   s.nested("tracker", o.lk);
   s.nested("verifier", o.verifier);
+  s.nested("matcher", o.matcher);
+  s.nested("stereo", o.stereo);
   s.nested("estimator", o.estimator);
   s.nested("loop", o.loop);
   s.nested("imu", o.imu_noise);
@@ -66,7 +68,7 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
   dnn::registerLearnedExtractors();
   const auto [extractor_name, tracker_name] = frontend::splitFrontendName(o.frontend);
   const auto tracker =
-      frontend::makeFrontend(extractor_name, tracker_name, cameras, {o.extractor, o.tracker, o.lk, o.verifier});
+      frontend::makeFrontend(extractor_name, tracker_name, cameras, {o.extractor, o.tracker, o.lk, o.verifier, o.matcher, o.stereo});
   ImuNoise noise = rig.imu.noise;
   const auto override_with = [](double& value, double given) {
     if (given > 0.0) value = given;
@@ -165,13 +167,16 @@ void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, 
   // The front-end and mode may themselves be set on the command line: apply those first.
   for (const auto& a : assignments)
     if (a.rfind("frontend=", 0) == 0 || a.rfind("mode=", 0) == 0) registry.setAssignment(a);
-  (void)frontend::splitFrontendName(o.frontend);  // an unknown front-end is an error before any file
   const auto dataset_file = configs_dir / "datasets" / (dataset + ".yaml");
   if (!std::filesystem::exists(dataset_file))
     throw InputError("no such dataset configuration", {dataset_file.string(), 0, "--dataset-config"});
   registry.loadYaml(dataset_file);
+  // The extractor's settings, the tracker's, those of the pair (when it has any), then the mode's:
+  // each file present is read, later keys override earlier ones.
+  const auto [extractor, tracker] = frontend::splitFrontendName(o.frontend);
   const std::string frontend = o.frontend, mode = o.mode;
-  for (const auto& file : {configs_dir / "frontends" / (frontend + ".yaml"), configs_dir / "modes" / (mode + ".yaml")})
+  for (const auto& file : {configs_dir / "extractors" / (extractor + ".yaml"), configs_dir / "trackers" / (tracker + ".yaml"),
+                           configs_dir / "frontends" / (frontend + ".yaml"), configs_dir / "modes" / (mode + ".yaml")})
     if (std::filesystem::exists(file)) registry.loadYaml(file);
   for (const auto& f : extra_files) registry.loadYaml(f);
   for (const auto& a : assignments) registry.setAssignment(a);
@@ -199,10 +204,16 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   fmt::memory_buffer csv;
   fmt::format_to(std::back_inserter(csv),
-                 "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,failure\n");
-  for (const auto& f : r.frames)
-    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{}\n", f.t_ns, f.features_cam0, f.features_cam1,
-                   f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, f.failure);
+                 "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,detected,temporal_matches,"
+                 "temporal_rejected,new_tracks,stereo_matches,stereo_no_disparity,stereo_depth,stereo_reprojection,"
+                 "stereo_epipolar,failure\n");
+  for (const auto& f : r.frames) {
+    const auto& s = f.stats;
+    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{},{},{},{},{},{},{},{},{},{}\n", f.t_ns,
+                   f.features_cam0, f.features_cam1, f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, s.detected,
+                   s.temporal_matches, s.temporal_rejected, s.new_tracks, s.stereo_matches, s.stereo_no_disparity,
+                   s.stereo_depth, s.stereo_reprojection, s.stereo_epipolar, f.failure);
+  }
   writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
   fmt::memory_buffer m;
   fmt::format_to(

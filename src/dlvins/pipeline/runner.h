@@ -30,6 +30,8 @@ struct RunOptions {
   frontend::TrackerOptions tracker;      ///< tracker.*: every tracker's
   frontend::LkOptions lk;                ///< tracker.*: the lk tracker's
   frontend::VerifierOptions verifier;    ///< verifier.*
+  frontend::MatcherOptions matcher;      ///< matcher.*: the lg / nn trackers' matcher
+  frontend::StereoGateOptions stereo;    ///< stereo.*: the lg / nn trackers' cam0-cam1 gate
   estimator::EstimatorOptions estimator;
   loop::LoopOptions loop;  ///< loop.*: the loop closer (none = odometry only)
   /// IMU noise densities used by the estimator; 0 = the dataset's imu0/sensor.yaml value. Real
@@ -49,6 +51,7 @@ void describeOptions(config::OptionScope& scope, RunOptions& options);
 struct FrameLog {
   Timestamp t_ns = 0;
   std::size_t features_cam0 = 0, features_cam1 = 0;
+  frontend::FrontendStats stats;
   double frontend_ms = 0.0, estimator_ms = 0.0;
   bool initialized = false;
   bool estimated = true;  ///< given to the estimator (see RunOptions::estimate_every)
@@ -76,8 +79,9 @@ struct RunResult {
 /// from the option descriptions of its structs.
 void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
 
-/// Composes a run's configuration: configs/datasets/<dataset>.yaml, configs/frontends/<frontend>.yaml
-/// and configs/modes/<mode>.yaml from `configs_dir` (each if present), then `extra_files`, then
+/// Composes a run's configuration: configs/datasets/<dataset>.yaml, then extractors/<extractor>.yaml,
+/// trackers/<tracker>.yaml, frontends/<extractor>_<tracker>.yaml (the pair's own overrides) and
+/// modes/<mode>.yaml from `configs_dir` (each if present), then `extra_files`, then
 /// `assignments` ("key=value"). The front-end and mode come from `options` unless overridden there.
 /// Validates the result (InputError naming the key).
 void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,

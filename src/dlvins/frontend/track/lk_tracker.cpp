@@ -87,15 +87,7 @@ std::vector<bool> LkTracker::trackForwardBackward(const Pyramids& from, const Py
 
 FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vector<const Image8U*>& images) {
   const auto& cameras = book_.cameras();
-  if (images.empty() || images.size() > cameras.size())
-    throw InputError(fmt::format("{} images for {} cameras", images.size(), cameras.size()), {"", 0, "images"});
-  for (std::size_t c = 0; c < images.size(); ++c) {
-    const auto& m = *cameras[c].model;
-    if (images[c]->width != m.width() || images[c]->height != m.height() || images[c]->channels != 1)
-      throw InputError(fmt::format("camera {} image is {}x{}x{}, calibration says {}x{} grey", c, images[c]->width,
-                                   images[c]->height, images[c]->channels, m.width(), m.height()),
-                       {"", 0, "images"});
-  }
+  book_.checkImages(images);
   const int width = images[0]->width, height = images[0]->height;
   const cv::Size win(lk_.window_px, lk_.window_px);
   const auto pyramid = [&](const Image8U& img, Pyramids& pyr) {
@@ -105,6 +97,7 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
   pyramid(*images[0], *cur_);
   const camera::CameraModel& cam0 = book_.camera(0);
   auto& tracks = book_.tracks();
+  FrontendStats stats;
 
   // 1. Temporal tracking, forward-backward checked.
   if (book_.hasPrevious() && !tracks.empty()) {
@@ -130,11 +123,13 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
                    cam0.unproject(kept[k].px.cast<double>(), b[k]) && b[k].z() > 1e-3;
         if (!valid[k]) a[k] = b[k] = Eigen::Vector3d::UnitZ();
       }
+      stats.temporal_matches = static_cast<int>(kept.size());
       const std::vector<bool> inliers = verifier_->inliers(a, b);
       if (inliers.size() == kept.size()) {
         std::vector<TrackBook::Track> filtered;
         for (std::size_t k = 0; k < kept.size(); ++k)
           if (inliers[k] && valid[k]) filtered.push_back(kept[k]);
+        stats.temporal_rejected = stats.temporal_matches - static_cast<int>(filtered.size());
         kept = std::move(filtered);
       }
     }
@@ -143,8 +138,11 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
 
   // 3. Spacing, then new keypoints where the mask allows, up to the cap.
   const Mask& mask = book_.spaceTracks(width, height);
-  if (const int wanted = book_.wanted(); wanted > 0)
-    book_.addDetections(extractor_->extract(*images[0], wanted, &mask), width, height);
+  if (const int wanted = book_.wanted(); wanted > 0) {
+    const Keypoints detected = extractor_->extract(*images[0], wanted, &mask);
+    stats.detected = static_cast<int>(detected.size());
+    stats.new_tracks = book_.addDetections(detected, width, height);
+  }
 
   // 4. cam0, then the stereo partner.
   FeatureFrame frame = book_.beginFrame(t_ns, seq, images.size());
@@ -166,16 +164,21 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
     const std::vector<bool> ok = trackForwardBackward(*cur_, *right_, left_pts, right_pts, true);
     for (std::size_t k = 0; k < tracks.size(); ++k) {
       if (!ok[k] || !book_.inside(right_pts[k], images[1]->width, images[1]->height)) continue;
+      ++stats.stereo_matches;
       if (lk_.stereo_epipolar_px > 0.0) {
         Eigen::Vector3d b1;
         if (!cameras[1].model->unproject(right_pts[k].cast<double>(), b1) || b1.z() <= 1e-3) continue;
         const Eigen::Vector3d line = E * frame.cameras[0].bearings[k];
         const double dist = kVirtualFocalPx * std::abs((b1 / b1.z()).dot(line)) / line.head<2>().norm();
-        if (dist > lk_.stereo_epipolar_px) continue;
+        if (dist > lk_.stereo_epipolar_px) {
+          ++stats.stereo_epipolar;
+          continue;
+        }
       }
       book_.addObservation(frame, 1, tracks[k], right_pts[k]);
     }
   }
+  frame.stats = stats;
   book_.endFrame(frame);
   std::swap(prev_, cur_);  // the buffers are reused by the next frame
   return frame;

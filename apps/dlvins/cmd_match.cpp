@@ -1,0 +1,288 @@
+// dlvins match / dlvins bench match: match the features of two images (files in `dlvins extract`'s
+// format), or time a matcher.
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <memory>
+#include <random>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "common.h"
+#include "dlvins/core/atomic_write.h"
+#include "dlvins/core/error.h"
+#include "dlvins/dnn/learned_extractors.h"
+#include "dlvins/frontend/extractor.h"
+#include "dlvins/frontend/matcher.h"
+#include "dlvins/io/image_io.h"
+
+namespace dlvins::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct MatchArgs {
+  std::string matcher = "lightglue";
+  std::string extractor;  ///< whose features these are (picks the default checkpoint)
+  std::string features0, features1, image_size, out, json, images;
+  bool no_adaptive = false;
+  int keypoints = 256, batch = 1, runs = 50;
+  frontend::MatcherOptions options;
+};
+
+/// "WxH" -> (W, H); InputError naming --image-size otherwise.
+std::pair<int, int> parseSize(const std::string& text) {
+  int w = 0, h = 0;
+  char x = 0, rest = 0;
+  std::istringstream in(text);
+  if (!(in >> w >> x >> h) || (x != 'x' && x != 'X') || in >> rest || w <= 0 || h <= 0)
+    throw InputError(fmt::format("'{}' is not WIDTHxHEIGHT (e.g. 752x480)", text), {"", 0, "--image-size"});
+  return {w, h};
+}
+
+/// Splits one CSV line at commas.
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream in(line);
+  while (std::getline(in, cell, ',')) out.push_back(cell);
+  if (!line.empty() && line.back() == ',') out.emplace_back();
+  return out;
+}
+
+/// Reads a file written by `dlvins extract`: header x,y,score[,scale,orientation],d0..dD-1.
+frontend::MatchFeatures readFeatures(const std::string& path, int width, int height) {
+  std::ifstream in(path);
+  if (!in) throw InputError("cannot open the features file", {path, 0, "--features"});
+  std::string line;
+  if (!std::getline(in, line)) throw InputError("empty file (expected a header x,y,score,d0,...)", {path, 1, "header"});
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  const std::vector<std::string> header = splitCsv(line);
+  int cx = -1, cy = -1, cscale = -1, cori = -1;
+  std::vector<int> cd;
+  for (int c = 0; c < static_cast<int>(header.size()); ++c) {
+    const std::string& h = header[static_cast<std::size_t>(c)];
+    if (h == "x") cx = c;
+    else if (h == "y") cy = c;
+    else if (h == "scale") cscale = c;
+    else if (h == "orientation") cori = c;
+    else if (h.size() > 1 && h[0] == 'd' && std::all_of(h.begin() + 1, h.end(), ::isdigit)) cd.push_back(c);
+  }
+  if (cx < 0 || cy < 0) throw InputError("the header has no x and y columns", {path, 1, "header"});
+  frontend::MatchFeatures f;
+  f.width = width;
+  f.height = height;
+  std::vector<std::vector<float>> desc;
+  int line_no = 1;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    const std::vector<std::string> cells = splitCsv(line);
+    if (cells.size() != header.size())
+      throw InputError(fmt::format("{} values, the header has {}", cells.size(), header.size()), {path, line_no, "row"});
+    const auto number = [&](int c) {
+      const std::string& s = cells[static_cast<std::size_t>(c)];
+      char* end = nullptr;
+      const double v = std::strtod(s.c_str(), &end);
+      if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
+        throw InputError(fmt::format("'{}' is not a finite number", s), {path, line_no, header[static_cast<std::size_t>(c)]});
+      return v;
+    };
+    const Eigen::Vector2d px(number(cx), number(cy));
+    if (px.x() < -0.5 || px.y() < -0.5 || px.x() > width - 0.5 || px.y() > height - 0.5)
+      throw InputError(fmt::format("keypoint ({:.1f}, {:.1f}) lies outside the {}x{} image (check --image-size)", px.x(),
+                                   px.y(), width, height),
+                       {path, line_no, "x,y"});
+    f.px.push_back(px);
+    if (cscale >= 0) f.scales.push_back(static_cast<float>(number(cscale)));
+    if (cori >= 0) f.orientations.push_back(static_cast<float>(number(cori)));
+    std::vector<float> d;
+    for (int c : cd) d.push_back(static_cast<float>(number(c)));
+    desc.push_back(std::move(d));
+  }
+  if (cd.empty() && !f.px.empty())
+    throw InputError("no descriptor columns (d0, d1, ...): extract without --no-descriptors", {path, 1, "header"});
+  f.descriptors.resize(static_cast<Eigen::Index>(desc.size()), static_cast<Eigen::Index>(cd.size()));
+  for (std::size_t i = 0; i < desc.size(); ++i)
+    for (std::size_t j = 0; j < cd.size(); ++j)
+      f.descriptors(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = desc[i][j];
+  return f;
+}
+
+std::unique_ptr<frontend::Matcher> makeFromArgs(MatchArgs& a) {
+  dnn::registerLearnedExtractors();
+  a.options.name = a.matcher;
+  if (a.no_adaptive) a.options.depth_confidence = a.options.width_confidence = -1.0;
+  return frontend::makeMatcher(a.options, a.extractor);
+}
+
+void addCommon(CLI::App* cmd, MatchArgs& a) {
+  cmd->add_option("--matcher", a.matcher, "lightglue or nn")->capture_default_str();
+  cmd->add_option("--checkpoint", a.options.checkpoint,
+                  "LightGlue weights: a file or a model name (`dlvins models`); default: the one for --extractor");
+  cmd->add_option("--extractor", a.extractor,
+                  "the extractor the features come from (superpoint, aliked, xfeat, sift, raco, disk): picks the "
+                  "default checkpoint");
+  cmd->add_option("--models-dir", a.options.models_dir, "checkpoints are looked for here first");
+  cmd->add_flag("--no-adaptive", a.no_adaptive, "LightGlue without early exit and point pruning");
+  cmd->add_option("--filter-threshold", a.options.filter_threshold, "LightGlue: minimum match score")
+      ->capture_default_str();
+  cmd->add_option("--ratio", a.options.ratio, "nn: Lowe's ratio")->capture_default_str();
+  cmd->add_option("--threads", a.options.threads, "LibTorch intra-op threads, 0 = default")->capture_default_str();
+  cmd->add_option("--device", a.options.device, "cpu or cuda")->capture_default_str();
+}
+
+void runMatch(MatchArgs a) {
+  const auto [w, h] = parseSize(a.image_size);
+  const frontend::MatchFeatures f0 = readFeatures(a.features0, w, h), f1 = readFeatures(a.features1, w, h);
+  auto matcher = makeFromArgs(a);
+  const std::vector<frontend::Match> matches = matcher->match(f0, f1);
+  fmt::memory_buffer csv;
+  fmt::format_to(std::back_inserter(csv), "i,j,score\n");
+  for (const auto& m : matches) fmt::format_to(std::back_inserter(csv), "{},{},{:.6g}\n", m.i, m.j, m.score);
+  if (a.out.empty()) {
+    fmt::print("{}", std::string_view(csv.data(), csv.size()));
+  } else {
+    writeFileAtomically(a.out, std::string_view(csv.data(), csv.size()));
+    fmt::print("{} matches between {} ({} keypoints) and {} ({} keypoints) written to {}\n", matches.size(),
+               a.features0, f0.size(), a.features1, f1.size(), a.out);
+  }
+}
+
+/// Random features: keypoints uniform in a 752x480 image, unit descriptors of `dim`.
+frontend::MatchFeatures randomFeatures(int n, int dim, bool sift, std::mt19937& rng) {
+  frontend::MatchFeatures f;
+  f.width = 752;
+  f.height = 480;
+  std::uniform_real_distribution<double> ux(0.0, 751.0), uy(0.0, 479.0), ua(-3.14159, 3.14159), us(1.0, 12.0);
+  std::normal_distribution<float> g;
+  f.descriptors.resize(n, dim);
+  for (int i = 0; i < n; ++i) {
+    f.px.emplace_back(ux(rng), uy(rng));
+    for (int j = 0; j < dim; ++j) f.descriptors(i, j) = g(rng);
+    if (sift) {
+      f.scales.push_back(static_cast<float>(us(rng)));
+      f.orientations.push_back(static_cast<float>(ua(rng)));
+    }
+  }
+  f.descriptors.rowwise().normalize();
+  return f;
+}
+
+int descriptorDim(const std::string& extractor) {
+  if (extractor == "superpoint") return 256;
+  if (extractor == "xfeat") return 64;
+  return 128;  // aliked, disk, sift, raco (ALIKED descriptors)
+}
+
+double percentile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
+}
+
+void runBenchMatch(MatchArgs a) {
+  if (a.extractor.empty()) a.extractor = "superpoint";
+  if (a.batch < 1) throw InputError("must be at least 1", {"", 0, "--batch"});
+  auto matcher = makeFromArgs(a);
+  // Inputs: consecutive frames of a folder (features from --extractor), or random features.
+  std::vector<frontend::MatchFeatures> frames;
+  if (!a.images.empty()) {
+    std::vector<fs::path> files;
+    std::error_code ec;
+    if (!fs::is_directory(a.images, ec)) throw InputError("not a directory", {a.images, 0, "--images"});
+    for (const auto& e : fs::directory_iterator(a.images))
+      if (e.path().extension() == ".png") files.push_back(e.path());
+    std::sort(files.begin(), files.end());
+    if (files.size() < 2) throw InputError("fewer than 2 .png images", {a.images, 0, "--images"});
+    if (files.size() > static_cast<std::size_t>(a.runs) + 1) files.resize(static_cast<std::size_t>(a.runs) + 1);
+    frontend::ExtractorOptions eo;
+    eo.models_dir = a.options.models_dir;
+    const auto extractor = frontend::makeExtractor(a.extractor, eo);
+    for (const auto& f : files) {
+      const Image8U im = io::readGrayImage(f);
+      const frontend::Keypoints k = extractor->extract(im, a.keypoints, nullptr);
+      frontend::MatchFeatures m;
+      m.px = k.px;
+      m.descriptors = k.descriptors;
+      m.scales = k.scales;
+      m.orientations = k.orientations;
+      m.width = im.width;
+      m.height = im.height;
+      frames.push_back(std::move(m));
+    }
+  } else {
+    std::mt19937 rng(7);
+    for (int i = 0; i <= a.runs; ++i)
+      frames.push_back(randomFeatures(a.keypoints, descriptorDim(a.extractor), a.extractor == "sift", rng));
+  }
+  const int pairs = static_cast<int>(frames.size()) - 1;
+  std::vector<double> ms;
+  double layers = 0.0, matches = 0.0;
+  for (int warm = 0; warm < 2; ++warm) (void)matcher->match(frames[0], frames[1]);
+  for (int p = 0; p < pairs; ++p) {
+    std::vector<std::pair<const frontend::MatchFeatures*, const frontend::MatchFeatures*>> batch;
+    for (int b = 0; b < a.batch; ++b) {
+      const int q = (p + b) % pairs;  // a batch of 2: this pair and the next
+      batch.emplace_back(&frames[static_cast<std::size_t>(q)], &frames[static_cast<std::size_t>(q) + 1]);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto result = matcher->matchBatch(batch);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    layers += matcher->lastStats().layers;
+    matches += static_cast<double>(result[0].size());
+  }
+  const double median = percentile(ms, 0.5), p90 = percentile(ms, 0.9);
+  fmt::print("{} ({} features, {} keypoints, batch {}, {}) on {} {}: median {:.2f} ms, p90 {:.2f} ms per call, "
+             "{:.2f} layers, {:.1f} matches per pair\n",
+             matcher->name(), a.extractor, a.keypoints, a.batch, a.no_adaptive ? "adaptive off" : "adaptive on", pairs,
+             a.images.empty() ? "random pairs" : "consecutive frames", median, p90, layers / pairs, matches / pairs);
+  if (!a.json.empty()) {
+    nlohmann::json j;
+    j["matcher"] = matcher->name();
+    j["extractor"] = a.extractor;
+    j["keypoints"] = a.keypoints;
+    j["batch"] = a.batch;
+    j["adaptive"] = !a.no_adaptive;
+    j["median_ms"] = median;
+    j["p90_ms"] = p90;
+    j["mean_layers"] = layers / pairs;
+    j["mean_matches"] = matches / pairs;
+    j["calls"] = pairs;
+    writeJson(j, a.json);
+  }
+}
+
+}  // namespace
+
+void registerMatch(CLI::App& app) {
+  auto a = std::make_shared<MatchArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "match",
+      "Match the features of two images (files written by `dlvins extract`) and write one CSV row per match: "
+      "i,j,score (row indices into the two files, best first within i order).");
+  addCommon(cmd, *a);
+  cmd->add_option("--features0", a->features0, "features of the first image (dlvins extract's CSV)")->required();
+  cmd->add_option("--features1", a->features1, "features of the second image")->required();
+  cmd->add_option("--image-size", a->image_size, "WIDTHxHEIGHT of both images, e.g. 752x480")->required();
+  cmd->add_option("--out", a->out, "CSV file (default: standard output)");
+  cmd->callback([a] { runMatch(*a); });
+}
+
+void registerBenchMatch(CLI::App& bench) {
+  auto a = std::make_shared<MatchArgs>();
+  CLI::App* cmd = bench.add_subcommand(
+      "match",
+      "Latency of a matcher per call (median, p90; two warm-up calls excluded): random features of --extractor's "
+      "descriptor size, or features of consecutive images of --images.");
+  addCommon(cmd, *a);
+  cmd->add_option("--keypoints", a->keypoints, "keypoints per image")->capture_default_str();
+  cmd->add_option("--batch", a->batch, "pairs per call (2: the temporal and the stereo pair)")->capture_default_str();
+  cmd->add_option("--runs", a->runs, "timed calls")->capture_default_str();
+  cmd->add_option("--images", a->images, "folder of .png images: match consecutive frames (e.g. mav0/cam0/data)");
+  cmd->add_option("--json", a->json, "also write {\"median_ms\",\"p90_ms\",\"mean_layers\",...} here");
+  cmd->callback([a] { runBenchMatch(*a); });
+}
+
+}  // namespace dlvins::app
