@@ -52,7 +52,7 @@ dlvins_test(estimator_test
   DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
 
 dlvins_test(frontend_test
-  SOURCES unit/frontend/lk_tracker_test.cpp
+  SOURCES unit/frontend/lk_tracker_test.cpp unit/frontend/matching_tracker_test.cpp
   DEPS dlvins::frontend dlvins::io dlvins::sim)
 
 dlvins_test(sim_render_test
@@ -88,6 +88,11 @@ dlvins_test(learned_vio_test
   SOURCES integration/learned_vio_test.cpp
   DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(learned_vio_test)
+
+dlvins_test(matching_vio_test
+  SOURCES integration/matching_vio_test.cpp
+  DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)
+dlvins_use_jemalloc(matching_vio_test)
 
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp

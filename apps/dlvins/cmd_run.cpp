@@ -85,7 +85,7 @@ void registerRun(CLI::App& app) {
                   "front-end <extractor>_<tracker>: gftt_lk (default), xfeat_lk, aliked_lk, ...");
   cmd->add_option("--extractor", a->extractor,
                   "the front-end's extractor alone (gftt, xfeat, superpoint, aliked, raco)");
-  cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk)");
+  cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk, lg, nn)");
   cmd->add_option("--mode", a->mode, "stereo (default) or mono");
   cmd->add_option("--loop", a->loop, "loop closer (see --list-parts; default none: odometry only); writes loop.tum");
   cmd->add_option("--dataset-config", a->dataset_config, "configs/datasets/<name>.yaml to start from")

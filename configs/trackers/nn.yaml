@@ -9,6 +9,6 @@ extractor:
   descriptors: true
 verifier:
   name: fm_ransac
-  threshold_px: 1.0
+  threshold_px: 3.0
 matcher:
   ratio: 0.9

@@ -194,8 +194,9 @@ std::string describeParts() {
   section("extractors (--extractor)", frontend::extractorRegistry());
   section("trackers (--tracker)", frontend::trackerRegistry());
   section("verifiers (--set verifier.name=...)", frontend::verifierRegistry());
+  section("matchers (the lg and nn trackers; dlvins match --matcher)", frontend::matcherRegistry());
   section("loop closers (--loop)", loop::loopCloserRegistry());
-  out += "front-ends (--frontend <extractor>_<tracker>): any extractor with any tracker, e.g. gftt_lk, xfeat_lk\n";
+  out += "front-ends (--frontend <extractor>_<tracker>): any extractor with any tracker, e.g. gftt_lk, xfeat_lk, xfeat_lg, aliked_nn\n";
   return out;
 }
 

@@ -168,6 +168,8 @@ TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<init::AlignmentOptions>(), aggregateFieldCount<init::AlignmentOptions>());
   EXPECT_EQ(describedFieldCount<ImuNoise>(), aggregateFieldCount<ImuNoise>());
   EXPECT_EQ(describedFieldCount<loop::LoopOptions>(), aggregateFieldCount<loop::LoopOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::MatcherOptions>(), aggregateFieldCount<frontend::MatcherOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::StereoGateOptions>(), aggregateFieldCount<frontend::StereoGateOptions>());
   // The counter itself, on structs counted by hand.
   EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 5u);
   EXPECT_EQ(aggregateFieldCount<imu::PreintegrationOptions>(), 3u);
@@ -194,7 +196,7 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
     // A value of the wrong type names the key (strings take any text).
     const bool names_a_part = key.size() > 5 && key.compare(key.size() - 5, 5, ".name") == 0;
     if (key == "source" || key == "frontend" || names_a_part || key.find("model") != std::string::npos ||
-        key.find("models_dir") != std::string::npos)
+        key.find("models_dir") != std::string::npos || key == "matcher.checkpoint")
       continue;
     try {
       r.setAssignment(key + "=not-a-value");

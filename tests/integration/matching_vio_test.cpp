@@ -1,0 +1,32 @@
+// The matching front-ends end to end on the real EuRoC clip (MH_01_easy, 400 stereo frames), as
+// `dlvins run --frontend NAME --mode M` composes them: no estimator reset, most frames with a
+// pose, and an ATE (SE(3)-aligned, 50 ms association) that a working VIO reaches easily here
+// (xfeat_lk reaches ~0.005 m stereo and mono).
+
+#include <cstdio>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "dlvins/pipeline/runner.h"
+#include "support/clip_checks.h"
+#include "support/test_paths.h"
+
+namespace dlvins::pipeline {
+namespace {
+
+namespace t = dlvins::testing;
+
+void runClip(const std::string& frontend, const std::string& mode) {
+  DLVINS_REQUIRE_SHARED();
+  const RunOptions o = t::shippedOptions(frontend, mode);
+  ASSERT_EQ(o.frontend, frontend);
+  const double ate = t::expectClipTracked(o, 0.03);
+  std::printf("%s %s: ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), ate);
+}
+
+TEST(MatchingVio, XfeatNnStereo) { runClip("xfeat_nn", "stereo"); }
+TEST(MatchingVio, XfeatNnMono) { runClip("xfeat_nn", "mono"); }
+
+}  // namespace
+}  // namespace dlvins::pipeline
