@@ -15,6 +15,9 @@
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/frontend/extractor.h"
 #include "dlvins/frontend/matcher.h"
+#include "dlvins/core/so3.h"
+#include "dlvins/core/virtual_focal.h"
+#include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/image_io.h"
 
 namespace dlvins::app {
@@ -25,7 +28,7 @@ namespace fs = std::filesystem;
 struct MatchArgs {
   std::string matcher = "lightglue";
   std::string extractor;  ///< whose features these are (picks the default checkpoint)
-  std::string features0, features1, image_size, out, json, images;
+  std::string features0, features1, image_size, out, json, images, stereo;
   bool no_adaptive = false;
   int keypoints = 256, batch = 1, runs = 50;
   frontend::MatcherOptions options;
@@ -182,10 +185,86 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
 }
 
+frontend::MatchFeatures toFeatures(const frontend::Keypoints& k, int width, int height) {
+  frontend::MatchFeatures m;
+  m.px = k.px;
+  m.descriptors = k.descriptors;
+  m.scales = k.scales;
+  m.orientations = k.orientations;
+  m.width = width;
+  m.height = height;
+  return m;
+}
+
+/// Matches on the stereo pairs of an EuRoC folder, checked against its calibration: the share of
+/// matches within 1 px (and 3 px) of their epipolar line, in pixels of the virtual focal.
+void runStereoQuality(MatchArgs& a, frontend::Matcher& matcher) {
+  io::EurocReader reader(a.stereo);
+  const auto& cams = reader.cameras();
+  if (cams.size() < 2) throw InputError("needs cam0 and cam1", {a.stereo, 0, "--stereo"});
+  const SE3 T_C1_C0 = cams[1].T_B_C.inverse() * cams[0].T_B_C;
+  const Eigen::Matrix3d E = so3::hat(T_C1_C0.translation()) * T_C1_C0.rotation();
+  frontend::ExtractorOptions eo;
+  eo.models_dir = a.options.models_dir;
+  const auto extractor = frontend::makeExtractor(a.extractor, eo);
+  int pairs = 0;
+  std::size_t matches = 0, within1 = 0, within3 = 0;
+  std::vector<double> ms;
+  const int stride = 10;  // every 10th frame: 40 pairs of the 400-frame clip
+  int index = 0;
+  while (auto m = reader.next()) {
+    const auto* f = std::get_if<ImageFrame>(&*m);
+    if (!f || f->images.size() < 2 || index++ % stride != 0) continue;
+    const Image8U& l = f->images[0].get();
+    const Image8U& r = f->images[1].get();
+    const auto k = extractor->extractBatch({&l, &r}, a.keypoints, {});
+    const auto f0 = toFeatures(k[0], l.width, l.height), f1 = toFeatures(k[1], r.width, r.height);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto found = matcher.match(f0, f1);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ++pairs;
+    for (const auto& x : found) {
+      Eigen::Vector3d b0, b1;
+      if (!cams[0].model->unproject(f0.px[static_cast<std::size_t>(x.i)], b0) ||
+          !cams[1].model->unproject(f1.px[static_cast<std::size_t>(x.j)], b1) || b1.z() <= 1e-6)
+        continue;
+      const Eigen::Vector3d line = E * b0;
+      const double d = kVirtualFocalPx * std::abs((b1 / b1.z()).dot(line)) / line.head<2>().norm();
+      ++matches;
+      within1 += d <= 1.0;
+      within3 += d <= 3.0;
+    }
+    if (pairs == a.runs) break;
+  }
+  if (pairs == 0) throw InputError("no stereo frames", {a.stereo, 0, "--stereo"});
+  const double share1 = matches ? static_cast<double>(within1) / static_cast<double>(matches) : 0.0;
+  const double share3 = matches ? static_cast<double>(within3) / static_cast<double>(matches) : 0.0;
+  fmt::print("{} on {} stereo pairs of {} ({} features, {} keypoints): {:.1f} matches per pair, {:.1f} % within 1 px "
+             "of the epipolar line, {:.1f} % within 3 px; median {:.2f} ms per pair\n",
+             matcher.name(), pairs, a.stereo, a.extractor, a.keypoints,
+             static_cast<double>(matches) / pairs, 100.0 * share1, 100.0 * share3, percentile(ms, 0.5));
+  if (!a.json.empty()) {
+    nlohmann::json j;
+    j["matcher"] = matcher.name();
+    j["extractor"] = a.extractor;
+    j["keypoints"] = a.keypoints;
+    j["pairs"] = pairs;
+    j["matches_per_pair"] = static_cast<double>(matches) / pairs;
+    j["epipolar_1px_share"] = share1;
+    j["epipolar_3px_share"] = share3;
+    j["median_ms"] = percentile(ms, 0.5);
+    writeJson(j, a.json);
+  }
+}
+
 void runBenchMatch(MatchArgs a) {
   if (a.extractor.empty()) a.extractor = "superpoint";
   if (a.batch < 1) throw InputError("must be at least 1", {"", 0, "--batch"});
   auto matcher = makeFromArgs(a);
+  if (!a.stereo.empty()) {
+    runStereoQuality(a, *matcher);
+    return;
+  }
   // Inputs: consecutive frames of a folder (features from --extractor), or random features.
   std::vector<frontend::MatchFeatures> frames;
   if (!a.images.empty()) {
@@ -202,15 +281,7 @@ void runBenchMatch(MatchArgs a) {
     const auto extractor = frontend::makeExtractor(a.extractor, eo);
     for (const auto& f : files) {
       const Image8U im = io::readGrayImage(f);
-      const frontend::Keypoints k = extractor->extract(im, a.keypoints, nullptr);
-      frontend::MatchFeatures m;
-      m.px = k.px;
-      m.descriptors = k.descriptors;
-      m.scales = k.scales;
-      m.orientations = k.orientations;
-      m.width = im.width;
-      m.height = im.height;
-      frames.push_back(std::move(m));
+      frames.push_back(toFeatures(extractor->extract(im, a.keypoints, nullptr), im.width, im.height));
     }
   } else {
     std::mt19937 rng(7);
@@ -281,6 +352,9 @@ void registerBenchMatch(CLI::App& bench) {
   cmd->add_option("--batch", a->batch, "pairs per call (2: the temporal and the stereo pair)")->capture_default_str();
   cmd->add_option("--runs", a->runs, "timed calls")->capture_default_str();
   cmd->add_option("--images", a->images, "folder of .png images: match consecutive frames (e.g. mav0/cam0/data)");
+  cmd->add_option("--stereo", a->stereo,
+                  "an EuRoC/ASL folder: match cam0 to cam1 on every 10th frame (up to --runs) and report the share of "
+                  "matches within 1 px of the epipolar line of the calibration");
   cmd->add_option("--json", a->json, "also write {\"median_ms\",\"p90_ms\",\"mean_layers\",...} here");
   cmd->callback([a] { runBenchMatch(*a); });
 }
