@@ -26,9 +26,11 @@ dlvins_module(imu
   DEPS dlvins::core)
 
 dlvins_module(frontend
-  SOURCES frontend/frontend_registry.cpp frontend/extract/gftt_extractor.cpp frontend/track_book.cpp
-          frontend/track/lk_tracker.cpp frontend/verify/fm_ransac.cpp
-  DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d)
+  SOURCES frontend/frontend_registry.cpp frontend/extract/gftt_extractor.cpp frontend/extract/sift_extractor.cpp
+          frontend/track_book.cpp frontend/track/lk_tracker.cpp frontend/verify/fm_ransac.cpp
+          frontend/verify/magsac.cpp frontend/verify/stereo_gate.cpp
+  DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_video opencv_calib3d
+       opencv_features2d)
 target_include_directories(dlvins_frontend SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
 dlvins_module(estimator

@@ -25,8 +25,10 @@ struct Keypoints {
   /// Row k is the L2-normalized descriptor of keypoint k (0 columns when the model has none).
   Eigen::MatrixXf descriptors;
   std::vector<Eigen::Matrix2f> covariances;  ///< empty unless the model predicts them
-  std::vector<float> scales;                 ///< SIFT: keypoint size [px] (empty for the others)
-  std::vector<float> orientations;           ///< SIFT: keypoint angle [rad] (empty for the others)
+  /// SIFT: keypoint size, the neighbourhood's diameter = 2 x detection sigma [px] (empty for the others).
+  std::vector<float> scales;
+  /// SIFT: keypoint angle in [0, 2 pi) from +x towards +y (clockwise as displayed) [rad] (empty for the others).
+  std::vector<float> orientations;
   std::size_t size() const { return px.size(); }
 };
 
@@ -68,7 +70,7 @@ struct ExtractorOptions {
 void describeOptions(config::OptionScope& scope, ExtractorOptions& options);
 
 using ExtractorFactory = std::function<std::unique_ptr<Extractor>(const ExtractorOptions&)>;
-/// Extractors by name; built-in: gftt (the learned ones register through dnn::registerLearnedExtractors).
+/// Extractors by name; built-in: gftt, sift (the learned ones register through dnn::registerLearnedExtractors).
 Registry<ExtractorFactory>& extractorRegistry();
 
 /// Makes an extractor by registry name ("gftt", ...); InputError (field "extractor") listing the

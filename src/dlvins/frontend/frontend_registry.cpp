@@ -1,16 +1,19 @@
 // The front-end's registries and its built-in parts, one line each: extractors (gftt; the
-// learned ones come from dnn::registerLearnedExtractors), trackers (lk), verifiers (fm_ransac).
+// learned ones come from dnn::registerLearnedExtractors), sift, trackers (lk), verifiers
+// (fm_ransac, magsac).
 #include <fmt/format.h>
 #include <fmt/ranges.h>
 
 #include "dlvins/config/option_registry.h"
 #include "dlvins/core/error.h"
 #include "dlvins/frontend/extract/gftt_extractor.h"
+#include "dlvins/frontend/extract/sift_extractor.h"
 #include "dlvins/frontend/extractor.h"
 #include "dlvins/frontend/track/lk_tracker.h"
 #include "dlvins/frontend/tracker.h"
 #include "dlvins/frontend/verifier.h"
 #include "dlvins/frontend/verify/fm_ransac.h"
+#include "dlvins/frontend/verify/magsac.h"
 
 namespace dlvins::frontend {
 
@@ -19,6 +22,9 @@ Registry<ExtractorFactory>& extractorRegistry() {
     reg.add(
         "gftt", [](const ExtractorOptions& o) { return std::make_unique<GfttExtractor>(o); },
         "Shi-Tomasi corners (OpenCV goodFeaturesToTrack), VINS-Fusion's detector");
+    reg.add(
+        "sift", [](const ExtractorOptions& o) { return std::make_unique<SiftExtractor>(o); },
+        "SIFT (OpenCV) with RootSIFT descriptors, scales and orientations as sift_lightglue reads them");
   });
   return r;
 }
@@ -42,6 +48,9 @@ Registry<VerifierFactory>& verifierRegistry() {
         "fm_ransac", [](const VerifierOptions& o) { return std::make_unique<FmRansacVerifier>(o); },
         "fundamental-matrix RANSAC on the virtual focal plane (VINS-Fusion's)");
     reg.add(
+        "magsac", [](const VerifierOptions& o) { return std::make_unique<MagsacVerifier>(o); },
+        "MAGSAC++ essential matrix (OpenCV USAC, fixed seed), then a symmetric epipolar gate");
+    reg.add(
         "none", [](const VerifierOptions&) { return std::unique_ptr<Verifier>(); }, "no verification");
   });
   return r;
@@ -63,7 +72,7 @@ void describeOptions(config::OptionScope& s, ExtractorOptions& o) {
 }
 
 void describeOptions(config::OptionScope& s, VerifierOptions& o) {
-  s.add("name", o.name, "verifier of temporal tracks (registry name): fm_ransac | none");
+  s.add("name", o.name, "verifier of temporal tracks (registry name): fm_ransac | magsac | none");
   s.add("threshold_px", o.threshold_px, "inlier threshold [px on the virtual focal plane]").greaterThan(0.0);
   s.add("confidence", o.confidence, "RANSAC confidence").greaterThan(0.0).atMost(1.0);
   s.add("min_points", o.min_points, "fewer correspondences are kept unverified").atLeast(8);

@@ -2,7 +2,8 @@
 /// \file
 /// Geometric verification of correspondences between two views of one camera (temporal tracks)
 /// or of two cameras: given the undistorted bearings of each pair, which pairs are inliers.
-/// Chosen by name (`verifier.name`): fm_ransac (fundamental-matrix RANSAC, VINS-Fusion's), none.
+/// Chosen by name (`verifier.name`): fm_ransac (fundamental-matrix RANSAC, VINS-Fusion's), magsac
+/// (MAGSAC++ essential matrix), none.
 
 #include <memory>
 #include <string>
@@ -19,7 +20,7 @@ class OptionScope;
 namespace dlvins::frontend {
 
 struct VerifierOptions {
-  std::string name = "fm_ransac";  ///< registry name: fm_ransac | none
+  std::string name = "fm_ransac";  ///< registry name: fm_ransac | magsac | none
   /// Inlier threshold on the virtual focal plane (kVirtualFocalPx), [px].
   double threshold_px = 1.0;
   double confidence = 0.99;  ///< RANSAC confidence [-]
@@ -38,7 +39,7 @@ class Verifier {
 };
 
 using VerifierFactory = std::function<std::unique_ptr<Verifier>(const VerifierOptions&)>;
-/// Verifiers by name; built-ins: fm_ransac, none.
+/// Verifiers by name; built-ins: fm_ransac, magsac, none.
 Registry<VerifierFactory>& verifierRegistry();
 /// The verifier `options.name`, or nullptr for "none".
 std::unique_ptr<Verifier> makeVerifier(const VerifierOptions& options);
