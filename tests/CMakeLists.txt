@@ -52,8 +52,9 @@ dlvins_test(estimator_test
   DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
 
 dlvins_test(frontend_test
-  SOURCES unit/frontend/lk_tracker_test.cpp
-  DEPS dlvins::frontend dlvins::io dlvins::sim)
+  SOURCES unit/frontend/lk_tracker_test.cpp unit/frontend/sift_extractor_test.cpp
+          unit/frontend/magsac_verifier_test.cpp unit/frontend/stereo_gate_test.cpp
+  DEPS dlvins::frontend dlvins::io dlvins::sim dlvins_euroc_stereo)
 
 dlvins_test(sim_render_test
   SOURCES unit/sim/renderer_test.cpp unit/sim/world_test.cpp

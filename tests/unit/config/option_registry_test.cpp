@@ -5,6 +5,7 @@
 
 #include "dlvins/config/aggregate_fields.h"
 #include "dlvins/estimator/estimator_options.h"
+#include "dlvins/frontend/verify/stereo_gate.h"
 #include "dlvins/pipeline/runner.h"
 #include "support/test_paths.h"
 
@@ -160,6 +161,7 @@ TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<frontend::TrackerOptions>(), aggregateFieldCount<frontend::TrackerOptions>());
   EXPECT_EQ(describedFieldCount<frontend::LkOptions>(), aggregateFieldCount<frontend::LkOptions>());
   EXPECT_EQ(describedFieldCount<frontend::VerifierOptions>(), aggregateFieldCount<frontend::VerifierOptions>());
+  EXPECT_EQ(describedFieldCount<frontend::StereoGateOptions>(), aggregateFieldCount<frontend::StereoGateOptions>());
   EXPECT_EQ(describedFieldCount<estimator::EstimatorOptions>(), aggregateFieldCount<estimator::EstimatorOptions>());
   EXPECT_EQ(describedFieldCount<estimator::FeatureManagerOptions>(),
             aggregateFieldCount<estimator::FeatureManagerOptions>());
