@@ -97,9 +97,9 @@ TEST(MagsacVerifier, KeepsNoisyInliersAndRejectsOutliersAndOffLinePairs) {
   const double rejection = static_cast<double>(gross_rejected) / gross;
   const double off_rejection = static_cast<double>(off_rejected) / off;
   std::cout << "[magsac] inlier recall " << recall << " (" << in_kept << "/" << in << "), gross outliers rejected "
-            << rejection << " (" << gross_rejected << "/" << gross << "), 1.5-4 px off-line rejected "
-            << off_rejection << " (" << off_rejected << "/" << off << "), pairs > 1 px off the true line kept "
-            << far_kept << "/" << far << "\n";
+            << rejection << " (" << gross_rejected << "/" << gross << "), 1.5-4 px off-line rejected " << off_rejection
+            << " (" << off_rejected << "/" << off << "), pairs > 1 px off the true line kept " << far_kept << "/" << far
+            << "\n";
   EXPECT_GE(recall, 0.90);
   EXPECT_GE(rejection, 0.98);
   EXPECT_GE(off_rejection, 0.97);

@@ -107,7 +107,10 @@ TEST(SiftExtractor, CapScoresScalesAndRootSiftDescriptors) {
   // Without descriptors (LK): same keypoints, no descriptor matrix.
   ExtractorOptions no_desc;
   no_desc.descriptors = false;
+  const auto t1 = std::chrono::steady_clock::now();
   const Keypoints kn = makeExtractor("sift", no_desc)->extract(img, 500, nullptr);
+  std::cout << "[sift] without descriptors: "
+            << std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1).count() << " ms\n";
   EXPECT_EQ(kn.descriptors.size(), 0);
   ASSERT_EQ(kn.size(), k.size());
   for (std::size_t i = 0; i < k.size(); ++i) EXPECT_EQ(kn.px[i], k.px[i]);
@@ -123,7 +126,9 @@ TEST(SiftExtractor, RespectsTheMask) {
       if (!(x >= 150 && x < 250 && y >= 150 && y < 250)) mask.pixels[static_cast<std::size_t>(y) * img.width + x] = 255;
   const Keypoints k = SiftExtractor(ExtractorOptions{}).extract(img, 300, &mask);
   EXPECT_GT(k.size(), 100u);
-  for (const auto& p : k.px) EXPECT_EQ(mask.at(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))), 255) << p.transpose();
+  for (const auto& p : k.px)
+    EXPECT_EQ(mask.at(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))), 255)
+        << p.transpose();
 }
 
 TEST(SiftExtractor, PixelConventionAndOrientationFollowExactRotations) {
@@ -156,8 +161,8 @@ TEST(SiftExtractor, PixelConventionAndOrientationFollowExactRotations) {
         static_cast<double>(dori.size());
     std::cout << "[sift] rotation by " << 90 * turns << " deg: " << dori.size() << "/" << k.size()
               << " keypoints found again; position offset median (" << median(dx) << ", " << median(dy)
-              << ") px; orientation error median " << median(dori) * 180 / kPi << " deg, "
-              << 100 * within10 << " % within 10 deg\n";
+              << ") px; orientation error median " << median(dori) * 180 / kPi << " deg, " << 100 * within10
+              << " % within 10 deg\n";
     ASSERT_GT(dori.size(), k.size() / 2);
     // (0,0) = centre of the top-left pixel: OpenCV's uncorrected positions would be off by 0.5 px
     // here (2 x its 0.25 px offset) in x (quarter turn) or in x and y (half turn).
@@ -208,8 +213,8 @@ TEST(SiftExtractor, StereoMutualNearestNeighboursAreEpipolar) {
   const double share = static_cast<double>(consistent) / matches;
   const double ratio_share = static_cast<double>(ratio_consistent) / ratio_matches;
   for (const double b : {0.5, 2.0, 5.0})
-    std::cout << "[sift] ratio matches within " << b << " px: "
-              << std::count_if(ratio_d.begin(), ratio_d.end(), [b](double d) { return d < b; }) << "\n";
+    std::cout << "[sift] ratio matches within " << b
+              << " px: " << std::count_if(ratio_d.begin(), ratio_d.end(), [b](double d) { return d < b; }) << "\n";
   std::cout << "[sift] cam0-cam1 mutual nearest neighbours over 3 stereo pairs: " << matches << " matches, "
             << 100 * share << " % within 2 px of the epipolar line (keypoints per image " << counts.front()
             << "...); with Lowe's ratio 0.8: " << ratio_matches << " matches, " << 100 * ratio_share << " %\n";

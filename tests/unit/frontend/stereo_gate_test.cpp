@@ -34,10 +34,13 @@ Rig rig() {
     r.source = "EuRoC MH_01 calibration";
   } else {
     // EuRoC-like: 752x480 radtan, 11 cm baseline, a slight relative rotation.
-    r.cam0.model = camera::makeCameraModel("pinhole-radtan", 752, 480, {458.7, 457.3, 367.2, 248.4, -0.28, 0.07, 2e-4, 2e-5});
-    r.cam1.model = camera::makeCameraModel("pinhole-radtan", 752, 480, {457.6, 456.1, 379.9, 255.2, -0.28, 0.07, -1e-4, -2e-5});
+    r.cam0.model =
+        camera::makeCameraModel("pinhole-radtan", 752, 480, {458.7, 457.3, 367.2, 248.4, -0.28, 0.07, 2e-4, 2e-5});
+    r.cam1.model =
+        camera::makeCameraModel("pinhole-radtan", 752, 480, {457.6, 456.1, 379.9, 255.2, -0.28, 0.07, -1e-4, -2e-5});
     r.cam0.T_B_C = SE3(so3::exp(Eigen::Vector3d(0.01, -0.02, 1.55)), Eigen::Vector3d(-0.02, -0.06, 0.01));
-    r.cam1.T_B_C = r.cam0.T_B_C * SE3(so3::exp(Eigen::Vector3d(0.004, -0.002, 0.001)), Eigen::Vector3d(0.11, 0.0, 0.0005));
+    r.cam1.T_B_C =
+        r.cam0.T_B_C * SE3(so3::exp(Eigen::Vector3d(0.004, -0.002, 0.001)), Eigen::Vector3d(0.11, 0.0, 0.0005));
     r.source = "synthetic rig (../shared not found)";
   }
   r.T_C1_C0 = r.cam1.T_B_C.inverse() * r.cam0.T_B_C;
@@ -111,7 +114,8 @@ TEST(StereoGate, KeepsProjectedPointsAndRejectsEachFailureForItsReason) {
   near_only.max_depth_m = 10.0;
   const StereoGate near_gate(r.cam0, r.cam1, near_only);
   int n_far = 0;
-  for (const Pair& p : visiblePairs(r, 15.0, 30.0, 200, 2)) n_far += near_gate.check(p.px0, p.px1) == StereoVerdict::Depth;
+  for (const Pair& p : visiblePairs(r, 15.0, 30.0, 200, 2))
+    n_far += near_gate.check(p.px0, p.px1) == StereoVerdict::Depth;
   EXPECT_EQ(n_far, 200);
 
   // 4. px1 moved 3 px across its epipolar line (vertically: the EuRoC baseline is along x). The
@@ -130,8 +134,8 @@ TEST(StereoGate, KeepsProjectedPointsAndRejectsEachFailureForItsReason) {
     along_reproj += gate.check(p.px0, p.px1 + Eigen::Vector2d(3, 0)) == StereoVerdict::Reprojection;
   }
   std::cout << "[stereo_gate] 3 px across the line rejected: " << n3 << "/300 (bound 1.0 px), " << n3_default
-            << "/300 (default 1.5 px); 4 px: " << n4 << "/300; 3 px along the line as Reprojection: "
-            << along_reproj << "/300\n";
+            << "/300 (default 1.5 px); 4 px: " << n4 << "/300; 3 px along the line as Reprojection: " << along_reproj
+            << "/300\n";
   EXPECT_EQ(n3, 300);
   EXPECT_EQ(n4, 300);
   EXPECT_LE(along_reproj, 3);

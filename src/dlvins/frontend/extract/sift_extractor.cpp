@@ -72,8 +72,7 @@ Keypoints SiftExtractor::extract(const Image8U& image, int max_keypoints, const 
     if (fresh) continue;
     const cv::KeyPoint& held = kps[it->second.index];
     const cv::KeyPoint& now = kps[i];
-    if (now.response > held.response ||
-        (now.response == held.response && std::abs(now.angle) < std::abs(held.angle)))
+    if (now.response > held.response || (now.response == held.response && std::abs(now.angle) < std::abs(held.angle)))
       it->second = Candidate{i, px};
   }
   std::vector<Candidate> kept;

@@ -19,7 +19,10 @@
 /// Keypoints at the same pixel (OpenCV repeats a keypoint for each orientation peak) are reduced
 /// to the strongest one (then the smallest |angle|), as LightGlue's filter_dog_point does with
 /// nms_radius 0. Detector settings are LightGlue's OpenCV ones (contrast threshold 0.0066667,
-/// COLMAP's; edge threshold 10; 4 layers per octave).
+/// COLMAP's; edge threshold 10; 4 layers per octave). Of ExtractorOptions only `descriptors` is
+/// read: spacing comes from the tracker's mask, and LightGlue's SIFT has no minimum distance.
+/// Cost: OpenCV builds the pyramid on the 2x image, ~0.2 s for 752x480 on one loaded core, so
+/// this suits matching and benchmarks more than a 20 Hz LK front-end.
 
 #include "dlvins/frontend/extractor.h"
 

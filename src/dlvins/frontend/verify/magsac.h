@@ -24,8 +24,9 @@ class MagsacVerifier final : public Verifier {
 
   /// Seed of USAC's random generator (any fixed value makes runs repeatable).
   static constexpr int kSeed = 0;
-  /// USAC's iteration cap; MAGSAC++ stops far earlier at the usual outlier shares.
-  static constexpr int kMaxIterations = 1000;
+  /// USAC's iteration cap (UsacParams' default); the confidence stops it far earlier at the usual
+  /// outlier shares (25 iterations at 30 % outliers, 0.99).
+  static constexpr int kMaxIterations = 5000;
 
  private:
   VerifierOptions options_;

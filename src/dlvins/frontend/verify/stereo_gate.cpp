@@ -24,10 +24,14 @@ void describeOptions(config::OptionScope& s, StereoGateOptions& o) {
 
 const char* toString(StereoVerdict verdict) {
   switch (verdict) {
-    case StereoVerdict::Kept: return "kept";
-    case StereoVerdict::NoDisparity: return "no_disparity";
-    case StereoVerdict::Depth: return "depth";
-    case StereoVerdict::Reprojection: return "reprojection";
+    case StereoVerdict::Kept:
+      return "kept";
+    case StereoVerdict::NoDisparity:
+      return "no_disparity";
+    case StereoVerdict::Depth:
+      return "depth";
+    case StereoVerdict::Reprojection:
+      return "reprojection";
   }
   return "?";
 }
