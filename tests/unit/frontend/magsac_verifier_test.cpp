@@ -11,6 +11,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/core/so3.h"
 #include "dlvins/core/virtual_focal.h"
+#include "dlvins/frontend/verify/fm_ransac.h"
 
 namespace dlvins::frontend {
 namespace {
@@ -71,10 +72,19 @@ TEST(MagsacVerifier, KeepsNoisyInliersAndRejectsOutliersAndOffLinePairs) {
   ASSERT_TRUE(verifier);
   EXPECT_EQ(verifier->name(), "magsac");
   int in = 0, in_kept = 0, gross = 0, gross_rejected = 0, off = 0, off_rejected = 0, far = 0, far_kept = 0;
+  FmRansacVerifier fm(VerifierOptions{});  // for context only: VINS-Fusion's verifier on the same pairs
+  int fm_in_kept = 0, fm_out_rejected = 0, fm_off_rejected = 0;
   for (unsigned seed = 1; seed <= 10; ++seed) {
     const Scene s = makeScene(300, 0.3, 30, seed);
     const std::vector<bool> flags = verifier->inliers(s.a, s.b);
     ASSERT_EQ(flags.size(), s.a.size()) << "seed " << seed;
+    const std::vector<bool> fm_flags = fm.inliers(s.a, s.b);
+    ASSERT_EQ(fm_flags.size(), s.a.size());
+    for (std::size_t k = 0; k < fm_flags.size(); ++k) {
+      fm_in_kept += s.kind[k] == 0 && fm_flags[k];
+      fm_out_rejected += s.kind[k] == 1 && !fm_flags[k];
+      fm_off_rejected += s.kind[k] == 2 && !fm_flags[k];
+    }
     for (std::size_t k = 0; k < flags.size(); ++k) {
       if (s.kind[k] == 0) {
         ++in;
@@ -99,7 +109,9 @@ TEST(MagsacVerifier, KeepsNoisyInliersAndRejectsOutliersAndOffLinePairs) {
   std::cout << "[magsac] inlier recall " << recall << " (" << in_kept << "/" << in << "), gross outliers rejected "
             << rejection << " (" << gross_rejected << "/" << gross << "), 1.5-4 px off-line rejected " << off_rejection
             << " (" << off_rejected << "/" << off << "), pairs > 1 px off the true line kept " << far_kept << "/" << far
-            << "\n";
+            << "; fm_ransac on the same pairs: recall " << static_cast<double>(fm_in_kept) / in << ", gross rejected "
+            << static_cast<double>(fm_out_rejected) / gross << ", off-line rejected "
+            << static_cast<double>(fm_off_rejected) / off << "\n";
   EXPECT_GE(recall, 0.90);
   EXPECT_GE(rejection, 0.98);
   EXPECT_GE(off_rejection, 0.97);

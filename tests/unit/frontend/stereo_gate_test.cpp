@@ -25,27 +25,35 @@ struct Rig {
   std::string source;
 };
 
-Rig rig() {
+/// EuRoC-like: 752x480 radtan, 11 cm baseline along x, a slight relative rotation.
+Rig syntheticRig() {
   Rig r;
-  if (!t::sharedDir().empty() && std::filesystem::exists(t::eurocClipMav0() / "cam1/sensor.yaml")) {
-    const t::EurocStereo s = t::loadEurocStereo();
-    r.cam0 = s.cam0;
-    r.cam1 = s.cam1;
-    r.source = "EuRoC MH_01 calibration";
-  } else {
-    // EuRoC-like: 752x480 radtan, 11 cm baseline, a slight relative rotation.
-    r.cam0.model =
-        camera::makeCameraModel("pinhole-radtan", 752, 480, {458.7, 457.3, 367.2, 248.4, -0.28, 0.07, 2e-4, 2e-5});
-    r.cam1.model =
-        camera::makeCameraModel("pinhole-radtan", 752, 480, {457.6, 456.1, 379.9, 255.2, -0.28, 0.07, -1e-4, -2e-5});
-    r.cam0.T_B_C = SE3(so3::exp(Eigen::Vector3d(0.01, -0.02, 1.55)), Eigen::Vector3d(-0.02, -0.06, 0.01));
-    r.cam1.T_B_C =
-        r.cam0.T_B_C * SE3(so3::exp(Eigen::Vector3d(0.004, -0.002, 0.001)), Eigen::Vector3d(0.11, 0.0, 0.0005));
-    r.source = "synthetic rig (../shared not found)";
-  }
+  r.cam0.model =
+      camera::makeCameraModel("pinhole-radtan", 752, 480, {458.7, 457.3, 367.2, 248.4, -0.28, 0.07, 2e-4, 2e-5});
+  r.cam1.model =
+      camera::makeCameraModel("pinhole-radtan", 752, 480, {457.6, 456.1, 379.9, 255.2, -0.28, 0.07, -1e-4, -2e-5});
+  r.cam0.T_B_C = SE3(so3::exp(Eigen::Vector3d(0.01, -0.02, 1.55)), Eigen::Vector3d(-0.02, -0.06, 0.01));
+  r.cam1.T_B_C =
+      r.cam0.T_B_C * SE3(so3::exp(Eigen::Vector3d(0.004, -0.002, 0.001)), Eigen::Vector3d(0.11, 0.0, 0.0005));
   r.T_C1_C0 = r.cam1.T_B_C.inverse() * r.cam0.T_B_C;
+  r.source = "synthetic rig";
   return r;
 }
+
+bool haveEuroc() { return !t::sharedDir().empty() && std::filesystem::exists(t::eurocClipMav0() / "cam1/sensor.yaml"); }
+
+Rig eurocRig() {
+  Rig r;
+  const t::EurocStereo s = t::loadEurocStereo();
+  r.cam0 = s.cam0;
+  r.cam1 = s.cam1;
+  r.T_C1_C0 = r.cam1.T_B_C.inverse() * r.cam0.T_B_C;
+  r.source = "EuRoC MH_01 calibration";
+  return r;
+}
+
+/// The real calibration when ../shared has it, else the synthetic rig.
+Rig rig() { return haveEuroc() ? eurocRig() : syntheticRig(); }
 
 struct Pair {
   Eigen::Vector2d px0, px1;
@@ -73,8 +81,7 @@ std::vector<Pair> visiblePairs(const Rig& r, double z_min, double z_max, int n, 
   return out;
 }
 
-TEST(StereoGate, KeepsProjectedPointsAndRejectsEachFailureForItsReason) {
-  const Rig r = rig();
+void checkVerdicts(const Rig& r) {
   std::cout << "[stereo_gate] rig: " << r.source << "\n";
   const StereoGate gate(r.cam0, r.cam1, StereoGateOptions{});
 
@@ -140,6 +147,13 @@ TEST(StereoGate, KeepsProjectedPointsAndRejectsEachFailureForItsReason) {
   EXPECT_EQ(n4, 300);
   EXPECT_LE(along_reproj, 3);
 }
+
+TEST(StereoGate, EurocCalibrationKeepsProjectedPointsAndRejectsEachFailureForItsReason) {
+  if (!haveEuroc()) GTEST_SKIP() << "../shared/data/euroc_MH_01_easy_clip not found; the synthetic rig test still runs";
+  checkVerdicts(eurocRig());
+}
+
+TEST(StereoGate, SyntheticRigKeepsProjectedPointsAndRejectsEachFailureForItsReason) { checkVerdicts(syntheticRig()); }
 
 TEST(StereoGate, TimingOn256Pairs) {
   const Rig r = rig();
