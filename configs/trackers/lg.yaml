@@ -8,7 +8,7 @@ tracker:
 extractor:
   descriptors: true
 verifier:
-  name: fm_ransac
+  name: magsac
   threshold_px: 1.0
 matcher:
   filter_threshold: 0.1

@@ -8,7 +8,7 @@ tracker:
 extractor:
   descriptors: true
 verifier:
-  name: fm_ransac
+  name: magsac
   threshold_px: 3.0
 matcher:
   ratio: 0.9
