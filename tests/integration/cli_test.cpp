@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <utility>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -41,7 +43,7 @@ std::string peers() { return (t::sharedDir() / "data/peer_trajectories").string(
 TEST(Cli, HelpExplainsEveryCommand) {
   const CliRun top = dlvins("--help");
   EXPECT_EQ(top.rc, 0);
-  for (const char* cmd : {"run", "eval", "plot", "simulate", "demo", "models", "extract", "bench"}) EXPECT_THAT(top.out, HasSubstr(cmd));
+  for (const char* cmd : {"run", "eval", "plot", "simulate", "demo", "models", "extract", "match", "bench"}) EXPECT_THAT(top.out, HasSubstr(cmd));
   const CliRun run = dlvins("run --help");
   EXPECT_EQ(run.rc, 0);
   for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential"})
@@ -263,6 +265,85 @@ TEST(CliBench, ExtractWritesJson) {
   EXPECT_EQ(j["frames"], 3);
   EXPECT_LE(j["median_ms"].get<double>(), j["p90_ms"].get<double>());
   EXPECT_NE(dlvins("bench extract --extractor gftt --images " + (dir / "nope").string()).rc, 0);
+}
+
+/// Reads `dlvins match` output rows (i, j).
+std::vector<std::pair<int, int>> readMatches(const fs::path& file) {
+  std::ifstream in(file);
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "i,j,score");
+  std::vector<std::pair<int, int>> out;
+  while (std::getline(in, line)) {
+    int i = -1, j = -1;
+    double score = -1;
+    EXPECT_EQ(std::sscanf(line.c_str(), "%d,%d,%lf", &i, &j, &score), 3) << line;
+    EXPECT_TRUE(score >= 0.0 && score <= 1.0) << line;
+    out.emplace_back(i, j);
+  }
+  return out;
+}
+
+TEST(CliMatch, FeaturesMatchThemselvesOneToOne) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli_match");
+  const std::string image = (t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data/1403636584763555584.png").string();
+  const std::string a = (dir / "a.csv").string();
+  ASSERT_EQ(dlvins("extract --extractor xfeat --max-keypoints 200 --image " + image + " --out " + a).rc, 0);
+  const CliRun r = dlvins("match --matcher nn --features0 " + a + " --features1 " + a +
+                          " --image-size 752x480 --out " + (dir / "m.csv").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  const auto m = readMatches(dir / "m.csv");
+  // Identical descriptors: each keypoint is its own nearest neighbour at distance 0, so every
+  // keypoint matches itself (XFeat's 200 strongest have distinct descriptors).
+  EXPECT_GE(m.size(), 195u);
+  for (const auto& [i, j] : m) EXPECT_EQ(i, j);
+}
+
+TEST(CliMatch, BadInputNamesTheFileLineAndField) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("cli_match_bad");
+  const std::string image = (t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0/cam0/data/1403636584763555584.png").string();
+  const std::string a = (dir / "a.csv").string();
+  ASSERT_EQ(dlvins("extract --extractor xfeat --max-keypoints 50 --image " + image + " --out " + a).rc, 0);
+  const std::string both = " --features0 " + a + " --features1 " + a;
+  // Keypoints outside the given image size.
+  const CliRun small = dlvins("match --matcher nn" + both + " --image-size 200x100");
+  EXPECT_EQ(small.rc, 1) << small.out;
+  EXPECT_THAT(small.out, HasSubstr(a + ":"));
+  EXPECT_THAT(small.out, HasSubstr("--image-size"));
+  EXPECT_EQ(dlvins("match --matcher nn" + both + " --image-size 752").rc, 1);
+  // A broken number names its line and column.
+  t::writeFile(dir / "bad.csv", "x,y,score,d0,d1\n1,2,0.5,0.6,0.8\n3,oops,0.5,0.6,0.8\n");
+  const CliRun bad =
+      dlvins("match --matcher nn --features0 " + (dir / "bad.csv").string() + " --features1 " + a + " --image-size 752x480");
+  EXPECT_EQ(bad.rc, 1);
+  EXPECT_THAT(bad.out, HasSubstr("bad.csv:3"));
+  EXPECT_THAT(bad.out, HasSubstr("'y'"));
+  // Descriptor sizes that differ are an error; one keypoint is an empty match set.
+  t::writeFile(dir / "one.csv", "x,y,score,d0,d1\n1,2,0.5,0.6,0.8\n");
+  EXPECT_EQ(dlvins("match --matcher nn --features0 " + (dir / "one.csv").string() + " --features1 " + a +
+                   " --image-size 752x480 --out " + (dir / "m1.csv").string())
+                .rc,
+            0);
+  EXPECT_TRUE(readMatches(dir / "m1.csv").empty());
+  t::writeFile(dir / "two.csv", "x,y,score,d0,d1\n1,2,0.5,0.6,0.8\n5,6,0.5,0.8,0.6\n");
+  const CliRun dims = dlvins("match --matcher nn --features0 " + (dir / "two.csv").string() + " --features1 " + a +
+                             " --image-size 752x480");
+  EXPECT_EQ(dims.rc, 1);
+  EXPECT_THAT(dims.out, HasSubstr("descriptor sizes"));
+  EXPECT_EQ(dlvins("match --matcher nosuch" + both + " --image-size 752x480").rc, 1);
+}
+
+TEST(CliBench, MatchWritesJson) {
+  const auto dir = t::makeTempDir("cli_bench_match");
+  const CliRun r = dlvins("bench match --matcher nn --extractor xfeat --keypoints 128 --runs 5 --json " +
+                          (dir / "m.json").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::ifstream in(dir / "m.json");
+  const auto j = nlohmann::json::parse(in);
+  for (const char* key : {"median_ms", "p90_ms", "mean_layers", "mean_matches"}) EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_LE(j["median_ms"].get<double>(), j["p90_ms"].get<double>());
 }
 
 }  // namespace
