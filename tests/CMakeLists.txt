@@ -111,3 +111,8 @@ dlvins_test(dnn_test
   SOURCES unit/dnn/checkpoint_test.cpp unit/dnn/xfeat_test.cpp unit/dnn/xfeat_stem_test.cpp
   DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo opencv_core opencv_calib3d)
 dlvins_use_jemalloc(dnn_test)
+
+dlvins_test(dnn_lightglue_test
+  SOURCES unit/dnn/lightglue_test.cpp unit/dnn/onnx_reader_test.cpp
+  DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo)
+dlvins_use_jemalloc(dnn_lightglue_test)

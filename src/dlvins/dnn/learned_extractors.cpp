@@ -6,10 +6,12 @@
 
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractor.h"
+#include "dlvins/dnn/lightglue_matcher.h"
 #include "dlvins/dnn/model_catalog.h"
 #include "dlvins/dnn/network_adapters.h"
 #include "dlvins/dnn/xfeat.h"
 #include "dlvins/frontend/extractor.h"
+#include "dlvins/frontend/matcher.h"
 
 namespace dlvins::dnn {
 namespace {
@@ -59,6 +61,12 @@ void registerLearnedExtractors() {
           return std::make_unique<LearnedExtractor>(makeRacoNetwork(file, describer), o);
         },
         "RaCo keypoints + covariances (Shenoi et al. 2026), ALIKED-n16 descriptors, LibTorch");
+    frontend::matcherRegistry().add(
+        "lightglue",
+        [](const frontend::MatcherOptions& o, const std::string& extractor) -> std::unique_ptr<frontend::Matcher> {
+          return std::make_unique<LightGlueMatcher>(o, extractor);
+        },
+        "LightGlue (Lindenberger et al. 2023) / XFeat's LighterGlue, LibTorch");
   });
 }
 

@@ -37,6 +37,22 @@ ModelInfo aliked(const std::string& variant, int64_t elements, const std::string
   return m;
 }
 
+ModelInfo lightglue(const std::string& features, const std::string& what, int input_dim, bool scale_ori) {
+  ModelInfo m;
+  m.name = features + "_lightglue";
+  m.description = "LightGlue for " + what + " (Lindenberger et al. 2023), official v0.1_arxiv weights";
+  m.files = {"lightglue/" + features + "_lightglue.pth", features + "_lightglue.pth",
+             "lightglue/" + features + "_lightglue_v0-1_arxiv.pth"};
+  m.url = "https://github.com/cvg/LightGlue/releases/download/v0.1_arxiv/" + features + "_lightglue.pth";
+  m.checks = {{"posenc.Wr.weight", {32, scale_ori ? 4 : 2}},
+              {"self_attn.0.Wqkv.weight", {768, 256}},
+              {"cross_attn.8.to_qk.weight", {256, 256}},
+              {"log_assignment.8.final_proj.weight", {256, 256}},
+              {"token_confidence.7.token.0.weight", {1, 256}}};
+  if (input_dim != 256) m.checks.push_back({"input_proj.weight", {256, input_dim}});
+  return m;
+}
+
 std::vector<ModelInfo> buildCatalog() {
   std::vector<ModelInfo> c;
   {
@@ -77,12 +93,22 @@ std::vector<ModelInfo> buildCatalog() {
     for (const auto& t : racoTensorSpecs(false)) m.checks.push_back({"model." + t.key, t.shape});
     c.push_back(m);
   }
+  // cvg/LightGlue release v0.1_arxiv: 9 layers, width 256, 4 heads, input 256 (superpoint) or 128.
+  c.push_back(lightglue("superpoint", "SuperPoint", 256, false));
+  c.push_back(lightglue("aliked", "ALIKED", 128, false));
+  c.push_back(lightglue("disk", "DISK", 128, false));
+  c.push_back(lightglue("sift", "SIFT (positional input with scale and orientation)", 128, true));
+  // RaCo keypoints with ALIKED descriptors: cvg/LightGlue at 1fd587b does not list it; assumed to
+  // be a release asset of the same tag with ALIKED's configuration (input 128).
+  c.push_back(lightglue("raco_aliked", "RaCo keypoints + ALIKED descriptors (assumed ALIKED's config)", 128, false));
   {
     ModelInfo m;
-    m.name = "lighterglue";
-    m.description = "LighterGlue for XFeat (verlab); the ONNX export holds only 3 of 6 layers";
+    m.name = "xfeat-lighterglue";
+    m.description = "LighterGlue for XFeat (verlab; 6 layers, width 96); the ONNX export holds only 3 of 6 layers";
     m.files = {"xfeat/xfeat-lighterglue.pt", "xfeat-lighterglue.pt", "xfeat/lighterglue_first3of6layers.onnx"};
     m.url = "https://github.com/verlab/accelerated_features/raw/main/weights/xfeat-lighterglue.pt";
+    // No key checks: the official .pt is not available here to confirm its key prefix
+    // (modules/lighterglue.py strips "matcher."); the loader accepts both and checks shapes.
     m.sha256 = {
         {"xfeat/lighterglue_first3of6layers.onnx", "a721f366f54b20328fa98c799cc31478edb1c31f0c941528df3d363c3753760d"}};
     c.push_back(m);
