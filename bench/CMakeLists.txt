@@ -17,3 +17,8 @@ target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOUR
 foreach(b render_bench frontend_bench aliked_bench xfeat_bench)
   dlvins_use_jemalloc(${b})
 endforeach()
+
+add_executable(lightglue_bench lightglue_bench.cpp)
+target_link_libraries(lightglue_bench PRIVATE dlvins::dnn dlvins_warnings)
+target_compile_definitions(lightglue_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+dlvins_use_jemalloc(lightglue_bench)

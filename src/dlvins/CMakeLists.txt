@@ -55,7 +55,7 @@ dlvins_module(dnn
   SOURCES dnn/checkpoint.cpp dnn/sha256.cpp dnn/preprocess.cpp dnn/learned_extractor.cpp dnn/xfeat.cpp
           dnn/model_catalog.cpp dnn/learned_extractors.cpp dnn/superpoint.cpp dnn/aliked_ops.cpp dnn/aliked.cpp
           dnn/raco.cpp dnn/network_adapters.cpp dnn/onednn_convnet.cpp dnn/xfeat_stem.cpp dnn/vector_clones.cpp
-          dnn/onnx_reader.cpp dnn/lightglue.cpp dnn/lightglue_onnx.cpp dnn/lightglue_matcher.cpp
+          dnn/gemm.cpp dnn/onnx_reader.cpp dnn/lightglue.cpp dnn/lightglue_onnx.cpp dnn/lightglue_matcher.cpp
   DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
 if(dnnl_FOUND)
   target_link_libraries(dlvins_dnn PRIVATE DNNL::dnnl)

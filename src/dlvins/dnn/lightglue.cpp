@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <numeric>
+#include <tuple>
 
 #include <fmt/format.h>
 #include <torch/torch.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/gemm.h"
 
 namespace dlvins::dnn {
 namespace {
@@ -70,7 +72,7 @@ double LightGlueConfig::confidenceThreshold(int layer) const {
   return std::clamp(0.8 + 0.1 * std::exp(-4.0 * layer / n_layers), 0.0, 1.0);
 }
 
-torch::Tensor LightGlue::Linear::apply(const torch::Tensor& x2d) const { return torch::addmm(b, x2d, wt); }
+torch::Tensor LightGlue::Linear::apply(const torch::Tensor& x2d) const { return linear(x2d, wt, b); }
 
 std::vector<std::pair<std::string, std::vector<int64_t>>> LightGlue::parameterShapes(const LightGlueConfig& c) {
   const int64_t d = c.descriptor_dim, d2 = 2 * d, dh = d / c.num_heads;
@@ -232,24 +234,45 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
                                       const torch::Tensor& sin, const torch::Tensor& key_bias, int pairs) const {
   const Layer& l = layers_[static_cast<std::size_t>(layer)];
   const int64_t R = x.size(0), L = x.size(1), d = x.size(2), H = config_.num_heads, dh = d / H, half = dh / 2;
+  const int64_t P = pairs, LL = L * L;
+  // Every GEMM below reads its operands in place through leading dimensions: a head's rows of a
+  // [rows, L, H, dh] tensor are an L x dh matrix with stride d (3d inside Wqkv's output).
+  const auto gemms = [&](int64_t count, bool ta, bool tb, int64_t M, int64_t N, int64_t K, const float* A, int64_t lda,
+                         const float* B, int64_t ldb, float* C, int64_t ldc, auto offsets) {
+    if (count >= at::get_num_threads()) {
+      batchedSgemm(count, ta, tb, M, N, K, A, lda, B, ldb, C, ldc, offsets);
+    } else {  // too few to share out: each GEMM on all threads
+      for (int64_t g = 0; g < count; ++g) {
+        const auto [oa, ob, oc] = offsets(g);
+        sgemm(ta, tb, M, N, K, 1.0f, A + oa, lda, B + ob, ldb, 0.0f, C + oc, ldc);
+      }
+    }
+  };
+  using Off = std::tuple<int64_t, int64_t, int64_t>;
   // --- self-attention (both images of every pair in one batch of R = 2P)
   auto xf = x.reshape({R * L, d});
-  const auto qkv = l.wqkv.apply(xf).view({R, L, 3, H, dh}).permute({2, 0, 3, 1, 4});  // [3, R, H, L, dh]
-  const auto rotate = [&](const torch::Tensor& t) {
+  const auto qkv = l.wqkv.apply(xf);  // [R*L, 3d] = (r, l, {q,k,v}, h, j)
+  const auto qkv5 = qkv.view({R, L, 3, H, dh});
+  const auto rotate = [&](const torch::Tensor& t) {  // [R, L, H, dh] -> contiguous
     const auto a = t.narrow(-1, 0, half), b = t.narrow(-1, half, half);
     return torch::cat({a * cos - b * sin, b * cos + a * sin}, -1);
   };
-  const auto q = rotate(qkv[0]), k = rotate(qkv[1]);
-  auto sim = torch::matmul(q, k.transpose(-1, -2));  // [R, H, L, L]
+  const auto q = rotate(qkv5.select(2, 0)), k = rotate(qkv5.select(2, 1));
+  auto sim = torch::empty({R, H, L, L});
+  gemms(R * H, false, true, L, L, dh, q.data_ptr<float>(), d, k.data_ptr<float>(), d, sim.data_ptr<float>(), L,
+        [&](int64_t g) { return Off{(g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh, g * LL}; });
   if (key_bias.defined()) sim.add_(key_bias.view({R, 1, 1, L}));
-  const auto ctx = torch::matmul(torch::softmax(sim, -1), qkv[2]);  // [R, H, L, dh]
-  const auto msg = l.out.apply(ctx.permute({0, 2, 1, 3}).reshape({R * L, d}));
+  const auto attn = torch::softmax(sim, -1);
+  auto ctx = torch::empty({R * L, d});
+  gemms(R * H, false, false, L, dh, L, attn.data_ptr<float>(), L, qkv.data_ptr<float>(), 3 * d, ctx.data_ptr<float>(),
+        d, [&](int64_t g) { return Off{g * LL, (g / H) * L * 3 * d + 2 * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
+  const auto msg = l.out.apply(ctx);
   xf = ffn(l.self_ffn, xf, msg);
   // --- cross-attention: image 0 of pair p (row p) with image 1 (row P + p), one shared similarity
-  const int64_t P = pairs;
-  const auto qk = l.to_qk.apply(xf).view({R, L, H, dh}).permute({0, 2, 1, 3});
-  const auto v = l.to_v.apply(xf).view({R, L, H, dh}).permute({0, 2, 1, 3});
-  auto s01 = torch::matmul(qk.narrow(0, 0, P), qk.narrow(0, P, P).transpose(-1, -2));  // [P, H, L, L]
+  const auto qk = l.to_qk.apply(xf), v = l.to_v.apply(xf);  // [R*L, d]
+  auto s01 = torch::empty({P, H, L, L});
+  gemms(P * H, false, true, L, L, dh, qk.data_ptr<float>(), d, qk.data_ptr<float>(), d, s01.data_ptr<float>(), L,
+        [&](int64_t g) { return Off{(g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh, g * LL}; });
   torch::Tensor a01, a10t;
   if (key_bias.defined()) {
     a01 = torch::softmax(s01 + key_bias.narrow(0, P, P).view({P, 1, 1, L}), -1);
@@ -258,10 +281,14 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
     a01 = torch::softmax(s01, -1);
     a10t = torch::softmax(s01, -2);
   }
-  const auto m0 = torch::matmul(a01, v.narrow(0, P, P));
-  const auto m1 = torch::matmul(a10t.transpose(-1, -2), v.narrow(0, 0, P));
-  const auto m = l.to_out.apply(torch::cat({m0, m1}, 0).permute({0, 2, 1, 3}).reshape({R * L, d}));
-  return ffn(l.cross_ffn, xf, m).view({R, L, d});
+  a01 = a01.contiguous(), a10t = a10t.contiguous();
+  auto m = torch::empty({R * L, d});
+  // m0 = a01 v1 into rows of image 0, m1 = a10t^T v0 into rows of image 1
+  gemms(P * H, false, false, L, dh, L, a01.data_ptr<float>(), L, v.data_ptr<float>(), d, m.data_ptr<float>(), d,
+        [&](int64_t g) { return Off{g * LL, (P + g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
+  gemms(P * H, true, false, L, dh, L, a10t.data_ptr<float>(), L, v.data_ptr<float>(), d, m.data_ptr<float>(), d,
+        [&](int64_t g) { return Off{g * LL, (g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh}; });
+  return ffn(l.cross_ffn, xf, l.to_out.apply(m)).view({R, L, d});
 }
 
 LightGlueResult LightGlue::assign(int layer, const torch::Tensor& d0, const torch::Tensor& d1,
@@ -348,7 +375,7 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
   }
   torch::Tensor x = has_input_proj_ ? input_proj_.apply(desc.view({R * L, -1})).view({R, L, d}) : desc;
   const auto enc = torch::matmul(kpts, wr_t_);  // [R, L, head_dim/2]
-  auto cos = enc.cos().unsqueeze(1), sin = enc.sin().unsqueeze(1);
+  auto cos = enc.cos().unsqueeze(2), sin = enc.sin().unsqueeze(2);  // [R, L, 1, half]
   auto ind = torch::arange(L, torch::kInt64).expand({R, L}).contiguous();
   auto bias = keyBias(counts, L);
   if (trace && slot_pair[0] == 0) {
@@ -382,7 +409,7 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
     L = *std::max_element(counts.begin(), counts.end());
     if (L < x.size(1)) {
       x = x.narrow(1, 0, L).contiguous(), ind = ind.narrow(1, 0, L).contiguous();
-      cos = cos.narrow(2, 0, L).contiguous(), sin = sin.narrow(2, 0, L).contiguous();
+      cos = cos.narrow(1, 0, L).contiguous(), sin = sin.narrow(1, 0, L).contiguous();
     }
     bias = keyBias(counts, L);
   };
@@ -461,8 +488,8 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
     L = idx.size(1);
     x = x.gather(1, idx.unsqueeze(-1).expand({R, L, d}));
     const auto half = cos.size(-1);
-    cos = cos.gather(2, idx.view({R, 1, L, 1}).expand({R, 1, L, half}));
-    sin = sin.gather(2, idx.view({R, 1, L, 1}).expand({R, 1, L, half}));
+    cos = cos.gather(1, idx.view({R, L, 1, 1}).expand({R, L, 1, half}));
+    sin = sin.gather(1, idx.view({R, L, 1, 1}).expand({R, L, 1, half}));
     ind = ind.gather(1, idx);
     bias = keyBias(counts, L);
     // A pair with a side pruned to nothing ends here without matches (upstream: loop break).
