@@ -60,10 +60,15 @@ torch::Tensor keyBias(const std::vector<int64_t>& counts, int64_t length) {
   return bias;
 }
 
-torch::Tensor ffn(const LightGlue::Ffn& f, const torch::Tensor& x, const torch::Tensor& message) {
-  auto h = f.l0.apply(torch::cat({x, message}, 1));
-  h = torch::layer_norm(h, {h.size(1)}, f.ln_w, f.ln_b, 1e-5, false);
-  return x + f.l3.apply(torch::gelu(h));
+/// x + ffn([x, out(ctx)]) (x, ctx [T, d] contiguous).
+torch::Tensor ffn(const LightGlue::Ffn& f, const torch::Tensor& x, const torch::Tensor& ctx) {
+  const int64_t T = x.size(0), d = x.size(1), d2 = 2 * d;
+  auto h = linear(x, f.in_x.wt, f.in_x.b);
+  sgemm(false, false, T, d2, d, 1.0f, ctx.data_ptr<float>(), d, f.in_c.data_ptr<float>(), d2, 1.0f, h.data_ptr<float>(), d2);
+  h = torch::gelu(torch::layer_norm(h, {d2}, f.ln_w, f.ln_b, 1e-5, false));
+  auto y = x + f.l3.b;  // residual and bias, then the GEMM accumulates
+  sgemm(false, false, T, d, d2, 1.0f, h.data_ptr<float>(), d2, f.l3.wt.data_ptr<float>(), d, 1.0f, y.data_ptr<float>(), d);
+  return y;
 }
 
 }  // namespace
@@ -158,9 +163,21 @@ std::unique_ptr<LightGlue> LightGlue::fromStateDict(const StateDict& raw, const 
   const auto linear = [&](const std::string& p, int64_t out, int64_t in) {
     return Linear{tensor(p + ".weight", {out, in}).t().contiguous(), tensor(p + ".bias", {out})};
   };
-  const auto ffnOf = [&](const std::string& p) {
-    return Ffn{linear(p + ".0", 2 * d, 2 * d), linear(p + ".3", d, 2 * d), tensor(p + ".1.weight", {2 * d}),
-               tensor(p + ".1.bias", {2 * d})};
+  // The FFN's first layer with the attention output projection `out` folded in (in double).
+  const auto ffnOf = [&](const std::string& p, const std::string& out) {
+    const auto w0 = tensor(p + ".0.weight", {2 * d, 2 * d}).to(torch::kFloat64);
+    const auto b0 = tensor(p + ".0.bias", {2 * d}).to(torch::kFloat64);
+    const auto wo = tensor(out + ".weight", {d, d}).to(torch::kFloat64);
+    const auto bo = tensor(out + ".bias", {d}).to(torch::kFloat64);
+    const auto w0m = w0.narrow(1, d, d);
+    Ffn f;
+    f.in_x = Linear{w0.narrow(1, 0, d).t().to(torch::kFloat32).contiguous(),
+                    (b0 + torch::mv(w0m, bo)).to(torch::kFloat32).contiguous()};
+    f.in_c = torch::mm(w0m, wo).t().to(torch::kFloat32).contiguous();
+    f.l3 = linear(p + ".3", d, 2 * d);
+    f.ln_w = tensor(p + ".1.weight", {2 * d});
+    f.ln_b = tensor(p + ".1.bias", {2 * d});
+    return f;
   };
   if (net->has_input_proj_) net->input_proj_ = linear("input_proj", d, c.input_dim);
   net->wr_t_ = tensor("posenc.Wr.weight", {dh / 2, wr.size(1)}).t().contiguous();
@@ -188,14 +205,12 @@ std::unique_ptr<LightGlue> LightGlue::fromStateDict(const StateDict& raw, const 
     const auto w = tensor(sa + ".Wqkv.weight", {3 * d, d}).index_select(0, order_t) * qscale.unsqueeze(1);
     const auto b = tensor(sa + ".Wqkv.bias", {3 * d}).index_select(0, order_t) * qscale;
     l.wqkv = Linear{w.t().contiguous(), b.contiguous()};
-    l.out = linear(sa + ".out_proj", d, d);
-    l.self_ffn = ffnOf(sa + ".ffn");
+    l.self_ffn = ffnOf(sa + ".ffn", sa + ".out_proj");
     l.to_qk = linear(ca + ".to_qk", d, d);
     l.to_qk.wt = (l.to_qk.wt * qk_scale).contiguous();
     l.to_qk.b = (l.to_qk.b * qk_scale).contiguous();
     l.to_v = linear(ca + ".to_v", d, d);
-    l.to_out = linear(ca + ".to_out", d, d);
-    l.cross_ffn = ffnOf(ca + ".ffn");
+    l.cross_ffn = ffnOf(ca + ".ffn", ca + ".to_out");
     net->layers_.push_back(std::move(l));
   }
   const float proj_scale = static_cast<float>(std::pow(static_cast<double>(d), -0.25));
@@ -266,8 +281,7 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
   auto ctx = torch::empty({R * L, d});
   gemms(R * H, false, false, L, dh, L, attn.data_ptr<float>(), L, qkv.data_ptr<float>(), 3 * d, ctx.data_ptr<float>(),
         d, [&](int64_t g) { return Off{g * LL, (g / H) * L * 3 * d + 2 * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
-  const auto msg = l.out.apply(ctx);
-  xf = ffn(l.self_ffn, xf, msg);
+  xf = ffn(l.self_ffn, xf, ctx);
   // --- cross-attention: image 0 of pair p (row p) with image 1 (row P + p), one shared similarity
   const auto qk = l.to_qk.apply(xf), v = l.to_v.apply(xf);  // [R*L, d]
   auto s01 = torch::empty({P, H, L, L});
@@ -288,7 +302,7 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
         [&](int64_t g) { return Off{g * LL, (P + g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
   gemms(P * H, true, false, L, dh, L, a10t.data_ptr<float>(), L, v.data_ptr<float>(), d, m.data_ptr<float>(), d,
         [&](int64_t g) { return Off{g * LL, (g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh}; });
-  return ffn(l.cross_ffn, xf, l.to_out.apply(m)).view({R, L, d});
+  return ffn(l.cross_ffn, xf, m).view({R, L, d});
 }
 
 LightGlueResult LightGlue::assign(int layer, const torch::Tensor& d0, const torch::Tensor& d1,

@@ -83,14 +83,18 @@ class LightGlue {
     torch::Tensor wt, b;  ///< weight transposed [in, out] (contiguous, for addmm), bias [out]
     torch::Tensor apply(const torch::Tensor& x2d) const;
   };
+  /// x + ffn([x, out_proj(ctx)]) with out_proj folded into the FFN's first linear layer:
+  /// W0 [x | m] = W0x x + (W0m Wout) ctx + (b0 + W0m bout).
   struct Ffn {
-    Linear l0, l3;
+    Linear in_x;         ///< W0x^T, folded bias
+    torch::Tensor in_c;  ///< (W0m Wout)^T [d, 2d]
+    Linear l3;
     torch::Tensor ln_w, ln_b;
   };
   struct Layer {
-    Linear wqkv, out;  ///< self: q, k, v rows regrouped (see lightglue.cpp), q scaled
+    Linear wqkv;  ///< self: q, k, v rows regrouped (see lightglue.cpp), q scaled
     Ffn self_ffn;
-    Linear to_qk, to_v, to_out;  ///< cross: to_qk scaled by head_dim^-1/4
+    Linear to_qk, to_v;  ///< cross: to_qk scaled by head_dim^-1/4
     Ffn cross_ffn;
   };
   struct Head {
