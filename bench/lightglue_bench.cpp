@@ -67,7 +67,9 @@ std::pair<MatchFeatures, MatchFeatures> features(int n, int dim, unsigned seed) 
   return {a, b};
 }
 
-void report(const char* what, const Times& t) { std::printf("%-52s median %7.2f ms   p90 %7.2f ms\n", what, t.median, t.p90); }
+void report(const char* what, const Times& t) {
+  std::printf("%-52s median %7.2f ms   p90 %7.2f ms\n", what, t.median, t.p90);
+}
 
 }  // namespace
 
@@ -99,7 +101,11 @@ int main(int argc, char** argv) {
   {
     const auto [a, b] = features(256, 256, 1);
     const auto [c, d] = features(256, 256, 2);
-    report("LightGlue 9x256 adaptive off, 256 kpts, batch of 2", timeMs([&] { lg.matchBatch({{&a, &b}, {&c, &d}}); }, reps));
+    report("LightGlue 9x256 adaptive off, 256 kpts, batch of 2", timeMs(
+                                                                     [&] {
+                                                                       lg.matchBatch({{&a, &b}, {&c, &d}});
+                                                                     },
+                                                                     reps));
   }
 
   const fs::path onnx = fs::path(DLVINS_SOURCE_DIR) / "../shared/models/xfeat/lighterglue_first3of6layers.onnx";

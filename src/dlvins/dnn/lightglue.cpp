@@ -64,10 +64,12 @@ torch::Tensor keyBias(const std::vector<int64_t>& counts, int64_t length) {
 torch::Tensor ffn(const LightGlue::Ffn& f, const torch::Tensor& x, const torch::Tensor& ctx) {
   const int64_t T = x.size(0), d = x.size(1), d2 = 2 * d;
   auto h = linear(x, f.in_x.wt, f.in_x.b);
-  sgemm(false, false, T, d2, d, 1.0f, ctx.data_ptr<float>(), d, f.in_c.data_ptr<float>(), d2, 1.0f, h.data_ptr<float>(), d2);
+  sgemm(false, false, T, d2, d, 1.0f, ctx.data_ptr<float>(), d, f.in_c.data_ptr<float>(), d2, 1.0f, h.data_ptr<float>(),
+        d2);
   h = torch::gelu(torch::layer_norm(h, {d2}, f.ln_w, f.ln_b, 1e-5, false));
   auto y = x + f.l3.b;  // residual and bias, then the GEMM accumulates
-  sgemm(false, false, T, d, d2, 1.0f, h.data_ptr<float>(), d2, f.l3.wt.data_ptr<float>(), d, 1.0f, y.data_ptr<float>(), d);
+  sgemm(false, false, T, d, d2, 1.0f, h.data_ptr<float>(), d2, f.l3.wt.data_ptr<float>(), d, 1.0f, y.data_ptr<float>(),
+        d);
   return y;
 }
 
@@ -200,7 +202,8 @@ std::unique_ptr<LightGlue> LightGlue::fromStateDict(const StateDict& raw, const 
   qscale.narrow(0, 0, d).fill_(static_cast<float>(1.0 / std::sqrt(static_cast<double>(dh))));
   const float qk_scale = static_cast<float>(std::pow(static_cast<double>(dh), -0.25));
   for (int i = 0; i < c.n_layers; ++i) {
-    const std::string sa = fmt::format("transformers.{}.self_attn", i), ca = fmt::format("transformers.{}.cross_attn", i);
+    const std::string sa = fmt::format("transformers.{}.self_attn", i),
+                      ca = fmt::format("transformers.{}.cross_attn", i);
     Layer l;
     const auto w = tensor(sa + ".Wqkv.weight", {3 * d, d}).index_select(0, order_t) * qscale.unsqueeze(1);
     const auto b = tensor(sa + ".Wqkv.bias", {3 * d}).index_select(0, order_t) * qscale;
@@ -230,7 +233,8 @@ std::unique_ptr<LightGlue> LightGlue::fromStateDict(const StateDict& raw, const 
     h.present = true;
   }
   bool all_tokens = c.n_layers > 1;
-  for (int i = 0; i + 1 < c.n_layers; ++i) all_tokens &= has(dict, fmt::format("token_confidence.{}.token.0.weight", i));
+  for (int i = 0; i + 1 < c.n_layers; ++i)
+    all_tokens &= has(dict, fmt::format("token_confidence.{}.token.0.weight", i));
   if (all_tokens)
     for (int i = 0; i + 1 < c.n_layers; ++i)
       net->token_.push_back(linear(fmt::format("token_confidence.{}.token.0", i), 1, d));
@@ -275,18 +279,24 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
   const auto q = rotate(qkv5.select(2, 0)), k = rotate(qkv5.select(2, 1));
   auto sim = torch::empty({R, H, L, L});
   gemms(R * H, false, true, L, L, dh, q.data_ptr<float>(), d, k.data_ptr<float>(), d, sim.data_ptr<float>(), L,
-        [&](int64_t g) { return Off{(g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh, g * LL}; });
+        [&](int64_t g) {
+          return Off{(g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh, g * LL};
+        });
   if (key_bias.defined()) sim.add_(key_bias.view({R, 1, 1, L}));
   const auto attn = torch::softmax(sim, -1);
   auto ctx = torch::empty({R * L, d});
   gemms(R * H, false, false, L, dh, L, attn.data_ptr<float>(), L, qkv.data_ptr<float>(), 3 * d, ctx.data_ptr<float>(),
-        d, [&](int64_t g) { return Off{g * LL, (g / H) * L * 3 * d + 2 * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
+        d, [&](int64_t g) {
+          return Off{g * LL, (g / H) * L * 3 * d + 2 * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh};
+        });
   xf = ffn(l.self_ffn, xf, ctx);
   // --- cross-attention: image 0 of pair p (row p) with image 1 (row P + p), one shared similarity
   const auto qk = l.to_qk.apply(xf), v = l.to_v.apply(xf);  // [R*L, d]
   auto s01 = torch::empty({P, H, L, L});
   gemms(P * H, false, true, L, L, dh, qk.data_ptr<float>(), d, qk.data_ptr<float>(), d, s01.data_ptr<float>(), L,
-        [&](int64_t g) { return Off{(g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh, g * LL}; });
+        [&](int64_t g) {
+          return Off{(g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh, g * LL};
+        });
   torch::Tensor a01, a10t;
   if (key_bias.defined()) {
     a01 = torch::softmax(s01 + key_bias.narrow(0, P, P).view({P, 1, 1, L}), -1);
@@ -299,9 +309,13 @@ torch::Tensor LightGlue::layerForward(int layer, const torch::Tensor& x, const t
   auto m = torch::empty({R * L, d});
   // m0 = a01 v1 into rows of image 0, m1 = a10t^T v0 into rows of image 1
   gemms(P * H, false, false, L, dh, L, a01.data_ptr<float>(), L, v.data_ptr<float>(), d, m.data_ptr<float>(), d,
-        [&](int64_t g) { return Off{g * LL, (P + g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh}; });
+        [&](int64_t g) {
+          return Off{g * LL, (P + g / H) * L * d + (g % H) * dh, (g / H) * L * d + (g % H) * dh};
+        });
   gemms(P * H, true, false, L, dh, L, a10t.data_ptr<float>(), L, v.data_ptr<float>(), d, m.data_ptr<float>(), d,
-        [&](int64_t g) { return Off{g * LL, (g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh}; });
+        [&](int64_t g) {
+          return Off{g * LL, (g / H) * L * d + (g % H) * dh, (P + g / H) * L * d + (g % H) * dh};
+        });
   return ffn(l.cross_ffn, xf, m).view({R, L, d});
 }
 
@@ -388,7 +402,7 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
     kpts[r].narrow(0, 0, counts[static_cast<std::size_t>(r)]).copy_(im.keypoints);
   }
   torch::Tensor x = has_input_proj_ ? input_proj_.apply(desc.view({R * L, -1})).view({R, L, d}) : desc;
-  const auto enc = torch::matmul(kpts, wr_t_);  // [R, L, head_dim/2]
+  const auto enc = torch::matmul(kpts, wr_t_);                      // [R, L, head_dim/2]
   auto cos = enc.cos().unsqueeze(2), sin = enc.sin().unsqueeze(2);  // [R, L, 1, half]
   auto ind = torch::arange(L, torch::kInt64).expand({R, L}).contiguous();
   auto bias = keyBias(counts, L);
@@ -478,8 +492,9 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
       }
     }
     if (!pruning) continue;
-    auto keep = torch::sigmoid(heads_[static_cast<std::size_t>(i)].matchability.apply(x.view({R * L, d})))
-                    .view({R, L}) > static_cast<float>(1.0 - config_.width_confidence);
+    auto keep =
+        torch::sigmoid(heads_[static_cast<std::size_t>(i)].matchability.apply(x.view({R * L, d}))).view({R, L}) >
+        static_cast<float>(1.0 - config_.width_confidence);
     if (token.defined()) keep.logical_or_(token <= threshold);
     const auto kp = keep.accessor<bool, 2>();
     std::vector<std::vector<int64_t>> kept(static_cast<std::size_t>(R));

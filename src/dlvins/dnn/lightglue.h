@@ -25,10 +25,10 @@ struct LightGlueConfig {
   int descriptor_dim = 256;  ///< token width d
   int n_layers = 9;
   int num_heads = 4;
-  bool add_scale_ori = false;     ///< SIFT: the positional encoding also sees scale and orientation
-  double depth_confidence = 0.95; ///< early exit when this share of tokens is confident, -1 = off
-  double width_confidence = 0.99; ///< prune tokens with matchability below 1 - this, -1 = off
-  double filter_threshold = 0.1;  ///< matches scoring below this are dropped [-]
+  bool add_scale_ori = false;      ///< SIFT: the positional encoding also sees scale and orientation
+  double depth_confidence = 0.95;  ///< early exit when this share of tokens is confident, -1 = off
+  double width_confidence = 0.99;  ///< prune tokens with matchability below 1 - this, -1 = off
+  double filter_threshold = 0.1;   ///< matches scoring below this are dropped [-]
   /// The confidence threshold of layer i: 0.8 + 0.1 exp(-4 i / n_layers), clipped to [0, 1].
   double confidenceThreshold(int layer) const;
 };
@@ -41,16 +41,16 @@ struct LightGlueImage {
 };
 
 struct LightGlueResult {
-  std::vector<int> i, j;      ///< matched rows of image 0 and image 1 (original indices), sorted by i
-  std::vector<float> scores;  ///< exp of the log-assignment entry, in (filter_threshold, 1]
-  int layers = 0;             ///< transformer layers run for this pair (upstream's `stop`)
+  std::vector<int> i, j;         ///< matched rows of image 0 and image 1 (original indices), sorted by i
+  std::vector<float> scores;     ///< exp of the log-assignment entry, in (filter_threshold, 1]
+  int layers = 0;                ///< transformer layers run for this pair (upstream's `stop`)
   torch::Tensor log_assignment;  ///< [m'+1, n'+1] over the points kept to the end
   torch::Tensor kept0, kept1;    ///< int64 original indices of the rows / columns of log_assignment
 };
 
 /// What one layer left behind, for parity tests (pair 0 of the batch, its kept tokens).
 struct LightGlueTrace {
-  torch::Tensor encoding0, encoding1;  ///< [N, head_dim/2] Wr(keypoints) (before cos / sin)
+  torch::Tensor encoding0, encoding1;       ///< [N, head_dim/2] Wr(keypoints) (before cos / sin)
   std::vector<torch::Tensor> desc0, desc1;  ///< after each layer run, [kept, d]
 };
 
@@ -116,8 +116,8 @@ class LightGlue {
   Linear input_proj_;
   torch::Tensor wr_t_;  ///< positional encoding Wr^T [2 or 4, head_dim/2]
   std::vector<Layer> layers_;
-  std::vector<Head> heads_;     ///< log_assignment per layer (only the last is required)
-  std::vector<Linear> token_;   ///< token_confidence per layer but the last (empty = none)
+  std::vector<Head> heads_;    ///< log_assignment per layer (only the last is required)
+  std::vector<Linear> token_;  ///< token_confidence per layer but the last (empty = none)
 };
 
 /// ONNX LighterGlue export (named initializers + transposed `onnx::MatMul_*` weights named by

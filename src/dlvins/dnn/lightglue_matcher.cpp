@@ -38,9 +38,9 @@ LightGlueImage toImage(const frontend::MatchFeatures& f, const LightGlue& net, i
   LightGlueImage im;
   const int kdim = net.config().add_scale_ori ? 4 : 2;
   if (n > 0 && (f.width <= 0 || f.height <= 0))
-    throw InputError(fmt::format("image size {}x{}: the matcher needs the size the keypoints belong to", f.width,
-                                 f.height),
-                     {"", 0, "width"});
+    throw InputError(
+        fmt::format("image size {}x{}: the matcher needs the size the keypoints belong to", f.width, f.height),
+        {"", 0, "width"});
   if (f.descriptors.rows() < n)
     throw InputError(fmt::format("{} keypoints but {} descriptors", f.size(), f.descriptors.rows()),
                      {"", 0, "descriptors"});
@@ -68,8 +68,8 @@ LightGlueImage toImage(const frontend::MatchFeatures& f, const LightGlue& net, i
     return im;
   }
   // Eigen is column-major: its N x D matrix is torch's [D, N] (rows = keypoints after .t()).
-  const auto all = torch::from_blob(const_cast<float*>(f.descriptors.data()), {cols, f.descriptors.rows()},
-                                    torch::kFloat32);
+  const auto all =
+      torch::from_blob(const_cast<float*>(f.descriptors.data()), {cols, f.descriptors.rows()}, torch::kFloat32);
   im.descriptors = all.narrow(1, 0, n).t();
   return im;
 }
@@ -95,8 +95,7 @@ int extractorDescriptorSize(const std::string& extractor) {
 
 LightGlueMatcher::LightGlueMatcher(const frontend::MatcherOptions& options, const std::string& extractor)
     : options_(options) {
-  if (options.device != "cpu")
-    throw InputError("LightGlue runs on the CPU only for now", {"", 0, "matcher.device"});
+  if (options.device != "cpu") throw InputError("LightGlue runs on the CPU only for now", {"", 0, "matcher.device"});
   applyThreads(options.threads);
   file_ = resolveCheckpoint(options, extractor);
   LightGlueConfig thresholds;

@@ -63,8 +63,7 @@ StateDict lightGlueStateDictFromOnnx(const std::filesystem::path& file) {
       throw InputError(fmt::format("two different weights map to '{}'", key), {file.string(), 0, ""});
     dict[key] = t;
   }
-  if (dict.empty())
-    throw InputError("no LightGlue weights found in the ONNX graph", {file.string(), 0, ""});
+  if (dict.empty()) throw InputError("no LightGlue weights found in the ONNX graph", {file.string(), 0, ""});
   return dict;
 }
 

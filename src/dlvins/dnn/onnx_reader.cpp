@@ -49,11 +49,20 @@ class Wire {
   }
   void skip(int wire_type) {
     switch (wire_type) {
-      case kVarint: varint(); break;
-      case kFixed64: advance(8); break;
-      case kBytes: bytes(); break;
-      case kFixed32: advance(4); break;
-      default: fail(fmt::format("unsupported wire type {}", wire_type));
+      case kVarint:
+        varint();
+        break;
+      case kFixed64:
+        advance(8);
+        break;
+      case kBytes:
+        bytes();
+        break;
+      case kFixed32:
+        advance(4);
+        break;
+      default:
+        fail(fmt::format("unsupported wire type {}", wire_type));
     }
   }
   float fixed32f() {
@@ -120,8 +129,9 @@ Initializer parseTensor(Wire w, const std::string& what) {
       std::memcpy(t.data.data(), raw.data(), raw.size());  // little-endian, as ONNX stores it
     }
     if (static_cast<int64_t>(t.data.size()) != t.numel())
-      throw InputError(fmt::format("initializer '{}' holds {} floats, its dims say {}", t.name, t.data.size(), t.numel()),
-                       {what, 0, ""});
+      throw InputError(
+          fmt::format("initializer '{}' holds {} floats, its dims say {}", t.name, t.data.size(), t.numel()),
+          {what, 0, ""});
   }
   return t;
 }
@@ -135,11 +145,20 @@ Node parseNode(Wire w) {
       continue;
     }
     switch (field) {
-      case 1: n.inputs.push_back(w.string()); break;
-      case 2: n.outputs.push_back(w.string()); break;
-      case 3: n.name = w.string(); break;
-      case 4: n.op_type = w.string(); break;
-      default: w.skip(type);
+      case 1:
+        n.inputs.push_back(w.string());
+        break;
+      case 2:
+        n.outputs.push_back(w.string());
+        break;
+      case 3:
+        n.name = w.string();
+        break;
+      case 4:
+        n.op_type = w.string();
+        break;
+      default:
+        w.skip(type);
     }
   }
   return n;
@@ -167,11 +186,20 @@ Graph parseGraph(Wire w, const std::string& what) {
       continue;
     }
     switch (field) {
-      case 1: g.nodes.push_back(parseNode(w.bytes())); break;
-      case 5: g.initializers.push_back(parseTensor(w.bytes(), what)); break;
-      case 11: g.inputs.push_back(valueName(w.bytes())); break;
-      case 12: g.outputs.push_back(valueName(w.bytes())); break;
-      default: w.skip(type);
+      case 1:
+        g.nodes.push_back(parseNode(w.bytes()));
+        break;
+      case 5:
+        g.initializers.push_back(parseTensor(w.bytes(), what));
+        break;
+      case 11:
+        g.inputs.push_back(valueName(w.bytes()));
+        break;
+      case 12:
+        g.outputs.push_back(valueName(w.bytes()));
+        break;
+      default:
+        w.skip(type);
     }
   }
   return g;

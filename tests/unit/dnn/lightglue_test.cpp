@@ -9,10 +9,10 @@
 #include <random>
 
 #include <c10/core/InferenceMode.h>
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
-#include <fmt/format.h>
 
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/checkpoint.h"
@@ -49,9 +49,7 @@ float maxDiff(const torch::Tensor& a, const torch::Tensor& b) {
 }
 
 /// Upstream's normalize_keypoints: (kpts - size/2) / (max(size)/2).
-torch::Tensor normalize(const torch::Tensor& k, const torch::Tensor& size) {
-  return (k - size / 2) / (size.max() / 2);
-}
+torch::Tensor normalize(const torch::Tensor& k, const torch::Tensor& size) { return (k - size / 2) / (size.max() / 2); }
 
 MatchFeatures features(const torch::Tensor& kpts, const torch::Tensor& desc, const torch::Tensor& size) {
   MatchFeatures f;
@@ -533,15 +531,17 @@ TEST(LighterGlueReal, StereoMatchesFollowTheEpipolarGeometry) {
       s.col(j).maxCoeff(&i2);
       if (i2 != i) continue;
       ++total_nn;
-      const double dist = epipolarDistance(stereo, a.px[static_cast<std::size_t>(i)], b.px[static_cast<std::size_t>(j)]);
+      const double dist =
+          epipolarDistance(stereo, a.px[static_cast<std::size_t>(i)], b.px[static_cast<std::size_t>(j)]);
       good_nn += dist >= 0 && dist < kPx;
     }
   }
   const double share_lg = total_lg ? static_cast<double>(good_lg) / total_lg : 0.0;
   const double share_nn = total_nn ? static_cast<double>(good_nn) / total_nn : 0.0;
-  std::cout << fmt::format("[ LighterGlue ONNX ] 3 stereo pairs: {} matches, {:.1f}% within {} px of the epipolar line; "
-                           "mutual NN: {} matches, {:.1f}%\n",
-                           total_lg, 100 * share_lg, kPx, total_nn, 100 * share_nn);
+  std::cout << fmt::format(
+      "[ LighterGlue ONNX ] 3 stereo pairs: {} matches, {:.1f}% within {} px of the epipolar line; "
+      "mutual NN: {} matches, {:.1f}%\n",
+      total_lg, 100 * share_lg, kPx, total_nn, 100 * share_nn);
   EXPECT_GT(total_lg, 3 * 150);
   EXPECT_GT(share_lg, 0.75);  // measured 80.5% (3 of 6 trained layers); mutual NN 68.5%
   EXPECT_GT(share_lg, share_nn);

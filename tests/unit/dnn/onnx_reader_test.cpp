@@ -30,7 +30,9 @@ std::string varint(uint64_t v) {
   return s;
 }
 std::string key(int field, int type) { return varint(static_cast<uint64_t>(field) << 3 | static_cast<uint64_t>(type)); }
-std::string bytesField(int field, const std::string& payload) { return key(field, 2) + varint(payload.size()) + payload; }
+std::string bytesField(int field, const std::string& payload) {
+  return key(field, 2) + varint(payload.size()) + payload;
+}
 std::string varintField(int field, uint64_t v) { return key(field, 0) + varint(v); }
 std::string floats(const std::vector<float>& v) {
   std::string s(v.size() * 4, '\0');
@@ -43,10 +45,12 @@ std::string handMadeModel() {
   const std::string node = bytesField(1, "x") + bytesField(1, "w") + bytesField(2, "y") + bytesField(3, "/a/MatMul") +
                            bytesField(4, "MatMul");
   const std::string packed_dims = varint(2) + varint(3);
-  const std::string w = bytesField(1, packed_dims) + varintField(2, 1) + bytesField(8, "w") +
-                        bytesField(9, floats({1, 2, 3, 4, 5, 6}));
-  const std::string b = varintField(1, 2) + varintField(2, 1) + bytesField(4, floats({1.5f, -2.0f})) + bytesField(8, "b");
-  const std::string i = varintField(1, 1) + varintField(2, 7) + bytesField(8, "i") + bytesField(9, std::string(8, '\1'));
+  const std::string w =
+      bytesField(1, packed_dims) + varintField(2, 1) + bytesField(8, "w") + bytesField(9, floats({1, 2, 3, 4, 5, 6}));
+  const std::string b =
+      varintField(1, 2) + varintField(2, 1) + bytesField(4, floats({1.5f, -2.0f})) + bytesField(8, "b");
+  const std::string i =
+      varintField(1, 1) + varintField(2, 7) + bytesField(8, "i") + bytesField(9, std::string(8, '\1'));
   const std::string graph = bytesField(1, node) + bytesField(2, "g") + bytesField(5, w) + bytesField(5, b) +
                             bytesField(5, i) + bytesField(11, bytesField(1, "x")) + bytesField(12, bytesField(1, "y"));
   return varintField(1, 8) + bytesField(7, graph) + bytesField(8, varintField(2, 17));
@@ -91,7 +95,8 @@ TEST(OnnxReader, TruncatedOrInconsistentInputIsAnInputErrorNeverACrash) {
   const std::string bad = varintField(1, 3) + varintField(2, 1) + bytesField(8, "v") + bytesField(9, floats({1, 2}));
   EXPECT_THROW(dlvins::onnx::parseOnnx(bytesField(7, bytesField(5, bad)), "bad.onnx"), InputError);
   // external data
-  const std::string ext = varintField(1, 1) + varintField(2, 1) + bytesField(8, "e") + bytesField(13, bytesField(1, "k"));
+  const std::string ext =
+      varintField(1, 1) + varintField(2, 1) + bytesField(8, "e") + bytesField(13, bytesField(1, "k"));
   EXPECT_THROW(dlvins::onnx::parseOnnx(bytesField(7, bytesField(5, ext)), "ext.onnx"), InputError);
   EXPECT_THROW(dlvins::onnx::readOnnx("/nonexistent/model.onnx"), InputError);
 }
