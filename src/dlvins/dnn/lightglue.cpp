@@ -5,6 +5,8 @@
 #include <numeric>
 #include <tuple>
 
+#include <ATen/Parallel.h>
+#include <c10/core/InferenceMode.h>
 #include <fmt/format.h>
 #include <torch/torch.h>
 
@@ -459,7 +461,11 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
       trace->desc1.push_back(x[P].narrow(0, 0, counts[static_cast<std::size_t>(P)]).clone());
     }
     if (i == config_.n_layers - 1) {
-      for (int64_t s = 0; s < P; ++s) finish(s, i);
+      // The pairs' assignment heads side by side (each result has its own slot).
+      at::parallel_for(0, P, 1, [&](int64_t begin, int64_t end) {
+        c10::InferenceMode guard(c10::InferenceMode::is_enabled());
+        for (int64_t s = begin; s < end; ++s) finish(s, i);
+      });
       break;
     }
     const auto threshold = static_cast<float>(config_.confidenceThreshold(i));

@@ -454,6 +454,19 @@ TEST(LightGlueEdges, FewKeypointsGiveEmptyResultsAndBadInputIsRejected) {
   EXPECT_THROW(m.match(short_desc, full), InputError);
 }
 
+TEST(LightGlueEdges, EverythingPrunedGivesAnEmptyResult) {
+  c10::InferenceMode guard;
+  auto f = loadFixture(-1, -1);
+  // Without early exit no token protects a point; width 1e-6 keeps only matchability > 1 - 1e-6.
+  f.net->setAdaptive(-1, 1e-6);
+  const auto p = f.pair();
+  const auto r = f.net->match({p, p});
+  for (const auto& x : r) {
+    EXPECT_TRUE(x.i.empty());
+    EXPECT_EQ(x.layers, 1) << "pruned to nothing after the first layer";
+  }
+}
+
 TEST(LightGlueEdges, SiftNeedsScalesAndOrientations) {
   const auto dir = t::makeTempDir("lightglue_sift");
   const auto file = dir / "sift.pth";
@@ -508,10 +521,10 @@ TEST(LighterGlueReal, StereoMatchesFollowTheEpipolarGeometry) {
   EXPECT_FALSE(lg.network().hasConfidenceHeads());
   const auto stereo = t::loadEurocStereo();
   const auto c0 = frames("cam0"), c1 = frames("cam1");
-  // Threshold: 2 px. The calibration's epipolar error on EuRoC is well under a pixel and XFeat
-  // localizes to about a pixel, so true matches fall within 2 px while a wrong match lands on the
-  // line only by chance (a 4 px band of the 752 px wide image: ~1% of random pairs... but
-  // stereo matches are biased to the same rows, so the bar below is set well above chance).
+  // Threshold: 2 px at cam1's fx (~457 px). EuRoC's calibration puts true correspondences within
+  // a fraction of a pixel of their epipolar lines and XFeat localizes to about a pixel, so 2 px
+  // keeps nearly every true match, while a 4 px band covers ~1% of a 480-row image: wrong matches
+  // fall in it mostly where stereo pairs look alike along the same rows (repetitive texture).
   constexpr double kPx = 2.0;
   int total_lg = 0, good_lg = 0, total_nn = 0, good_nn = 0;
   for (const std::size_t f : {std::size_t{10}, c0.size() / 2, c0.size() - 10}) {
