@@ -10,6 +10,7 @@
 
 #include <c10/core/InferenceMode.h>
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <torch/torch.h>
@@ -19,6 +20,7 @@
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/dnn/lightglue.h"
 #include "dlvins/dnn/lightglue_matcher.h"
+#include "dlvins/dnn/model_catalog.h"
 #include "dlvins/frontend/extractor.h"
 #include "dlvins/frontend/matcher.h"
 #include "dlvins/io/image_io.h"
@@ -351,6 +353,26 @@ TEST(LightGlueRegistry, DefaultCheckpointPerExtractorAndMissingFileMessage) {
   o.checkpoint = (fixtureDir() / "small_lightglue.pth").string();
   EXPECT_THROW(dlvins::frontend::makeMatcher(o, "superpoint"), InputError) << "16-d input, superpoint gives 256";
   EXPECT_NE(dlvins::frontend::makeMatcher(o, ""), nullptr);
+}
+
+TEST(LightGlueRegistry, CatalogChecksAcceptTheOfficialLayout) {
+  // A file with the official names and shapes passes `dlvins models`' checks (and a wrong one fails).
+  const auto root = t::makeTempDir("lightglue_catalog");
+  const auto layouts = officialLayouts();
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto& info = dlvins::dnn::modelInfo(layouts[k].name);
+    EXPECT_THAT(info.url, HasSubstr("https://github.com/cvg/LightGlue/releases/download/v0.1_arxiv/"));
+    fs::create_directories(root / "lightglue");
+    dlvins::dnn::saveCheckpoint(randomWeights(layouts[k].config, true, "", 20), root / info.files.at(0));
+    const auto check = dlvins::dnn::verifyModel(info, root.string());
+    EXPECT_TRUE(check.found && check.ok) << info.name << ": " << fmt::format("{}", fmt::join(check.problems, "; "));
+  }
+  dlvins::dnn::saveCheckpoint(randomWeights(layouts[0].config, true, "", 21),
+                              root / dlvins::dnn::modelInfo("sift_lightglue").files.at(0));
+  EXPECT_FALSE(dlvins::dnn::verifyModel(dlvins::dnn::modelInfo("sift_lightglue"), root.string()).ok)
+      << "SuperPoint's 2-input positional encoding is not SIFT's";
+  EXPECT_NO_THROW(dlvins::dnn::modelInfo("raco_aliked_lightglue"));
+  EXPECT_NO_THROW(dlvins::dnn::modelInfo("xfeat-lighterglue"));
 }
 
 // ---- 3. adaptive on == off where nothing exits or is pruned ----
