@@ -462,8 +462,9 @@ std::vector<LightGlueResult> LightGlue::match(const std::vector<std::pair<LightG
     }
     if (i == config_.n_layers - 1) {
       // The pairs' assignment heads side by side (each result has its own slot).
+      const bool inference = c10::InferenceMode::is_enabled();  // thread-local: carried to the workers
       at::parallel_for(0, P, 1, [&](int64_t begin, int64_t end) {
-        c10::InferenceMode guard(c10::InferenceMode::is_enabled());
+        c10::InferenceMode guard(inference);
         for (int64_t s = begin; s < end; ++s) finish(s, i);
       });
       break;
