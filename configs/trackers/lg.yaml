@@ -2,9 +2,16 @@
 # the previous frame's tracks and, in stereo, to cam1's detections (one batch of 2). The weights
 # follow the extractor (superpoint_lightglue, aliked_lightglue, xfeat-lighterglue, ...; see
 # `dlvins models`), or matcher.checkpoint.
+# Up to 256 tracks, matched against 512 detections per frame and camera: the detector's 256 best
+# change from frame to frame (a tracked point often drops out of them), so more candidates keep
+# tracks alive, at LightGlue's quadratic cost. xfeat_lg on the clip (sequential; 2026-12-22),
+# candidates 256 / 512 / 1024: stereo ATE 0.26 mm over 74 poses (initialized at 16.3 s, no
+# motion left) / 6.9 mm / 5.2 mm, mono not initialized / 7.9 mm / 6.5 mm; front-end 65 / 88 /
+# 178 ms per stereo frame.
 tracker:
   max_features: 256
   min_distance_px: 10
+  match_candidates: 512
 extractor:
   descriptors: true
 # Temporal matches through MAGSAC++ on the essential matrix. 3 px, not 1: detected keypoints sit

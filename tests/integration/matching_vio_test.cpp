@@ -27,6 +27,9 @@ void runClip(const std::string& frontend, const std::string& mode) {
 
 TEST(MatchingVio, XfeatNnStereo) { runClip("xfeat_nn", "stereo"); }
 TEST(MatchingVio, XfeatNnMono) { runClip("xfeat_nn", "mono"); }
+// LighterGlue from the shipped weights (the first 3 of its 6 trained layers).
+TEST(MatchingVio, XfeatLgStereo) { runClip("xfeat_lg", "stereo"); }
+TEST(MatchingVio, XfeatLgMono) { runClip("xfeat_lg", "mono"); }
 
 }  // namespace
 }  // namespace dlvins::pipeline
