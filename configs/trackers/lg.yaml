@@ -21,8 +21,11 @@ extractor:
 verifier:
   name: magsac
   threshold_px: 3.0
+# Two matcher threads: xfeat_lg threaded on the clip, 1 / 2: stereo 12.4 / 14.9 frames/s, mono
+# 22.3 / 21.7 (the estimator's core is idle while LightGlue runs); two extractor threads gained
+# nothing (12.3 stereo).
 matcher:
   filter_threshold: 0.1
   depth_confidence: 0.95
   width_confidence: 0.99
-  threads: 1
+  threads: 2
