@@ -185,16 +185,6 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5))];
 }
 
-frontend::MatchFeatures toFeatures(const frontend::Keypoints& k, int width, int height) {
-  frontend::MatchFeatures m;
-  m.px = k.px;
-  m.descriptors = k.descriptors;
-  m.scales = k.scales;
-  m.orientations = k.orientations;
-  m.width = width;
-  m.height = height;
-  return m;
-}
 
 /// Matches on the stereo pairs of an EuRoC folder, checked against its calibration: the share of
 /// matches within 1 px (and 3 px) of their epipolar line, in pixels of the virtual focal.
@@ -218,7 +208,7 @@ void runStereoQuality(MatchArgs& a, frontend::Matcher& matcher) {
     const Image8U& l = f->images[0].get();
     const Image8U& r = f->images[1].get();
     const auto k = extractor->extractBatch({&l, &r}, a.keypoints, {});
-    const auto f0 = toFeatures(k[0], l.width, l.height), f1 = toFeatures(k[1], r.width, r.height);
+    const auto f0 = frontend::toMatchFeatures(k[0], l.width, l.height), f1 = frontend::toMatchFeatures(k[1], r.width, r.height);
     const auto t0 = std::chrono::steady_clock::now();
     const auto found = matcher.match(f0, f1);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
@@ -281,7 +271,7 @@ void runBenchMatch(MatchArgs a) {
     const auto extractor = frontend::makeExtractor(a.extractor, eo);
     for (const auto& f : files) {
       const Image8U im = io::readGrayImage(f);
-      frames.push_back(toFeatures(extractor->extract(im, a.keypoints, nullptr), im.width, im.height));
+      frames.push_back(frontend::toMatchFeatures(extractor->extract(im, a.keypoints, nullptr), im.width, im.height));
     }
   } else {
     std::mt19937 rng(7);

@@ -19,10 +19,7 @@ namespace t = dlvins::testing;
 
 void runClip(const std::string& frontend, const std::string& mode) {
   DLVINS_REQUIRE_SHARED();
-  const RunOptions o = t::shippedOptions(frontend, mode);
-  ASSERT_EQ(o.frontend, frontend);
-  const double ate = t::expectClipTracked(o, 0.03);
-  std::printf("%s %s: ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), ate);
+  t::expectShippedClipTracked(frontend, mode, 0.03);
 }
 
 TEST(MatchingVio, XfeatNnStereo) { runClip("xfeat_nn", "stereo"); }

@@ -1,5 +1,7 @@
 #include "support/clip_checks.h"
 
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include "dlvins/eval/ate.h"
@@ -12,6 +14,7 @@ pipeline::RunOptions shippedOptions(const std::string& frontend, const std::stri
   pipeline::RunOptions o;
   pipeline::composeRunOptions(o, sourceDir() / "configs", "euroc", {}, {"frontend=" + frontend, "mode=" + mode});
   o.extractor.models_dir = (sharedDir() / "models").string();
+  o.matcher.models_dir = o.extractor.models_dir;
   o.estimator.max_solver_time_s = 0.0;  // results independent of the machine's load
   return o;
 }
@@ -30,6 +33,15 @@ double expectClipTracked(pipeline::RunOptions options, double max_ate_m) {
   EXPECT_LT(ate.stats.rmse, max_ate_m) << options.frontend << " " << options.mode;
   ::testing::Test::RecordProperty("ate_rmse_m", std::to_string(ate.stats.rmse));
   return ate.stats.rmse;
+}
+
+double expectShippedClipTracked(const std::string& frontend, const std::string& mode, double max_ate_m) {
+  const pipeline::RunOptions o = shippedOptions(frontend, mode);
+  EXPECT_EQ(o.frontend, frontend);
+  EXPECT_EQ(o.mode, mode);
+  const double ate = expectClipTracked(o, max_ate_m);
+  std::printf("%s %s: ATE rmse %.4f m\n", frontend.c_str(), mode.c_str(), ate);
+  return ate;
 }
 
 }  // namespace dlvins::testing

@@ -20,4 +20,7 @@ pipeline::RunOptions shippedOptions(const std::string& frontend, const std::stri
 /// DLVINS_REQUIRE_SHARED().
 double expectClipTracked(pipeline::RunOptions options, double max_ate_m);
 
+/// `expectClipTracked(shippedOptions(frontend, mode), max_ate_m)`, printing the ATE.
+double expectShippedClipTracked(const std::string& frontend, const std::string& mode, double max_ate_m);
+
 }  // namespace dlvins::testing

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "dlvins/core/registry.h"
+#include "dlvins/frontend/extractor.h"
 
 namespace dlvins::config {
 class OptionScope;
@@ -32,6 +33,9 @@ struct MatchFeatures {
   int width = 0, height = 0;        ///< the image size (keypoints are normalized by it, as upstream)
   std::size_t size() const { return px.size(); }
 };
+
+/// An extractor's keypoints of a `width` x `height` image as a matcher's input.
+MatchFeatures toMatchFeatures(const Keypoints& keypoints, int width, int height);
 
 struct Match {
   int i = 0;           ///< row in the first image's features

@@ -5,6 +5,17 @@
 
 namespace dlvins::frontend {
 
+MatchFeatures toMatchFeatures(const Keypoints& k, int width, int height) {
+  MatchFeatures f;
+  f.px = k.px;
+  f.descriptors = k.descriptors;
+  f.scales = k.scales;
+  f.orientations = k.orientations;
+  f.width = width;
+  f.height = height;
+  return f;
+}
+
 void describeOptions(config::OptionScope& s, MatcherOptions& o) {
   s.internal("name", "chosen by the tracker: lg -> lightglue, nn -> nn");
   s.add("checkpoint", o.checkpoint,

@@ -40,38 +40,32 @@ std::vector<Match> NnMatcher::matchPair(const MatchFeatures& a, const MatchFeatu
   const auto dist = [&](Eigen::Index i, Eigen::Index j) {
     return std::sqrt(std::max(0.0f, na(i) + nb(j) - 2.0f * similarity_(i, j)));
   };
-  // Best and second-best per row and per column.
+  // Best and second-best per row and per column: the nearest of `outer` row k among `inner`
+  // candidates and its distance ratio to the second nearest.
   constexpr float inf = std::numeric_limits<float>::infinity();
-  std::vector<Eigen::Index> best_ab(n), best_ba(m);
-  std::vector<float> ratio_ab(n), ratio_ba(m);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    float d1 = inf, d2 = inf;
-    for (Eigen::Index j = 0; j < m; ++j) {
-      const float d = dist(i, j);
-      if (d < d1) {
-        d2 = d1;
-        d1 = d;
-        best_ab[i] = j;
-      } else if (d < d2) {
-        d2 = d;
+  const auto nearest = [&](Eigen::Index outer, Eigen::Index inner, bool rows, std::vector<Eigen::Index>& best,
+                           std::vector<float>& ratio) {
+    best.assign(static_cast<std::size_t>(outer), 0);
+    ratio.assign(static_cast<std::size_t>(outer), 1.0f);
+    for (Eigen::Index k = 0; k < outer; ++k) {
+      float d1 = inf, d2 = inf;
+      for (Eigen::Index l = 0; l < inner; ++l) {
+        const float d = rows ? dist(k, l) : dist(l, k);
+        if (d < d1) {
+          d2 = d1;
+          d1 = d;
+          best[static_cast<std::size_t>(k)] = l;
+        } else if (d < d2) {
+          d2 = d;
+        }
       }
+      ratio[static_cast<std::size_t>(k)] = d2 > 0.0f ? d1 / d2 : 1.0f;
     }
-    ratio_ab[i] = d2 > 0.0f ? d1 / d2 : 1.0f;
-  }
-  for (Eigen::Index j = 0; j < m; ++j) {
-    float d1 = inf, d2 = inf;
-    for (Eigen::Index i = 0; i < n; ++i) {
-      const float d = dist(i, j);
-      if (d < d1) {
-        d2 = d1;
-        d1 = d;
-        best_ba[j] = i;
-      } else if (d < d2) {
-        d2 = d;
-      }
-    }
-    ratio_ba[j] = d2 > 0.0f ? d1 / d2 : 1.0f;
-  }
+  };
+  std::vector<Eigen::Index> best_ab, best_ba;
+  std::vector<float> ratio_ab, ratio_ba;
+  nearest(n, m, true, best_ab, ratio_ab);
+  nearest(m, n, false, best_ba, ratio_ba);
   std::vector<Match> out;
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Index j = best_ab[i];

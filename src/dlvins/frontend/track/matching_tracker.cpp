@@ -8,20 +8,6 @@
 #include "dlvins/core/error.h"
 
 namespace dlvins::frontend {
-namespace {
-
-MatchFeatures toMatchFeatures(const Keypoints& k, int width, int height) {
-  MatchFeatures f;
-  f.px = k.px;
-  f.descriptors = k.descriptors;
-  f.scales = k.scales;
-  f.orientations = k.orientations;
-  f.width = width;
-  f.height = height;
-  return f;
-}
-
-}  // namespace
 
 MatchingTracker::MatchingTracker(std::string name, std::vector<camera::CameraCalibration> cameras,
                                  std::unique_ptr<Extractor> extractor, std::unique_ptr<Matcher> matcher,
