@@ -24,11 +24,11 @@ fs::path resolveCheckpoint(const frontend::MatcherOptions& o, const std::string&
                                    "(superpoint, aliked, xfeat, raco, sift and disk have defaults)",
                                    extractor),
                        {"", 0, "matcher.checkpoint"});
-    return requireModelFile(modelInfo(model), o.models_dir);
+    return requireModelFile(modelInfo(model), o.models_dir, "matcher");
   }
   if (fs::is_regular_file(o.checkpoint)) return o.checkpoint;
   for (const auto& m : knownModels())
-    if (m.name == o.checkpoint) return requireModelFile(m, o.models_dir);
+    if (m.name == o.checkpoint) return requireModelFile(m, o.models_dir, "matcher");
   throw InputError(fmt::format("'{}' is neither a file nor a known model (dlvins models lists them)", o.checkpoint),
                    {"", 0, "matcher.checkpoint"});
 }

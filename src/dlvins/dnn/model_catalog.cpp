@@ -177,15 +177,15 @@ std::optional<fs::path> findModelFile(const ModelInfo& model, const std::string&
   return std::nullopt;
 }
 
-fs::path requireModelFile(const ModelInfo& model, const std::string& models_dir) {
+fs::path requireModelFile(const ModelInfo& model, const std::string& models_dir, const std::string& options) {
   if (auto f = findModelFile(model, models_dir)) return *f;
   std::vector<std::string> looked;
   for (const auto& root : modelRoots(models_dir))
     for (const auto& rel : model.files) looked.push_back((root / rel).string());
   throw InputError(fmt::format("checkpoint for model '{}' not found (looked for {}); download it from {} into "
-                               "models/ or pass --set extractor.models_dir=DIR",
-                               model.name, fmt::join(looked, ", "), model.url),
-                   {"", 0, "model"});
+                               "models/ or pass --set {}.models_dir=DIR",
+                               model.name, fmt::join(looked, ", "), model.url, options),
+                   {"", 0, options == "extractor" ? "model" : options + ".checkpoint"});
 }
 
 std::optional<std::string> listedSha256(const fs::path& root, const fs::path& relative) {

@@ -46,7 +46,10 @@ std::vector<std::filesystem::path> modelRoots(const std::string& models_dir);
 /// The first existing candidate file, if any.
 std::optional<std::filesystem::path> findModelFile(const ModelInfo& model, const std::string& models_dir);
 /// The file, or InputError (field "model") naming every place looked at and the download URL.
-std::filesystem::path requireModelFile(const ModelInfo& model, const std::string& models_dir);
+/// `options` is the option prefix the message points to ("extractor": field "model" and
+/// extractor.models_dir; "matcher": matcher.checkpoint and matcher.models_dir).
+std::filesystem::path requireModelFile(const ModelInfo& model, const std::string& models_dir,
+                                       const std::string& options = "extractor");
 
 struct ModelCheck {
   bool found = false;

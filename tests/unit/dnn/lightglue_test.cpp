@@ -347,6 +347,8 @@ TEST(LightGlueRegistry, DefaultCheckpointPerExtractorAndMissingFileMessage) {
     EXPECT_THAT(e.what(), HasSubstr("https://github.com/cvg/LightGlue/releases/download/v0.1_arxiv/"
                                     "superpoint_lightglue.pth"));
     EXPECT_THAT(e.what(), HasSubstr(o.models_dir));
+    EXPECT_THAT(e.what(), HasSubstr("matcher.models_dir"));
+    EXPECT_EQ(e.where().field, "matcher.checkpoint");
   }
   o.checkpoint = "no_such_model";
   EXPECT_THROW(dlvins::frontend::makeMatcher(o, "superpoint"), InputError);
