@@ -1,6 +1,8 @@
 // dlvins match / dlvins bench match: match the features of two images (files in `dlvins extract`'s
 // format), or time a matcher.
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <chrono>
 #include <fstream>
 #include <memory>
@@ -70,7 +72,7 @@ frontend::MatchFeatures readFeatures(const std::string& path, int width, int hei
     else if (h == "y") cy = c;
     else if (h == "scale") cscale = c;
     else if (h == "orientation") cori = c;
-    else if (h.size() > 1 && h[0] == 'd' && std::all_of(h.begin() + 1, h.end(), ::isdigit)) cd.push_back(c);
+    else if (h.size() > 1 && h[0] == 'd' && std::all_of(h.begin() + 1, h.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; })) cd.push_back(c);
   }
   if (cx < 0 || cy < 0) throw InputError("the header has no x and y columns", {path, 1, "header"});
   frontend::MatchFeatures f;
@@ -250,6 +252,8 @@ void runStereoQuality(MatchArgs& a, frontend::Matcher& matcher) {
 void runBenchMatch(MatchArgs a) {
   if (a.extractor.empty()) a.extractor = "superpoint";
   if (a.batch < 1) throw InputError("must be at least 1", {"", 0, "--batch"});
+  if (a.runs < 1) throw InputError("must be at least 1", {"", 0, "--runs"});
+  if (a.keypoints < 2) throw InputError("must be at least 2", {"", 0, "--keypoints"});
   auto matcher = makeFromArgs(a);
   if (!a.stereo.empty()) {
     runStereoQuality(a, *matcher);

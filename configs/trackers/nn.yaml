@@ -14,7 +14,8 @@ extractor:
 # Temporal matches through MAGSAC++ on the essential matrix. 3 px, not 1: detected keypoints sit
 # on whole pixels (XFeat) and move by a pixel between frames, where LK tracks to a tenth. xfeat_nn
 # on the clip, sequential, threshold 1 / 2 / 3 px: rejected per frame 68 / 38 / 26 of 215 matches;
-# mono no initialization / 7.0 mm / 6.5 mm ATE; stereo 10.2 / 5.5 / 4.7 mm.
+# mono no initialization / 7.0 mm / 6.5 mm ATE; stereo 10.2 / 5.5 / 4.7 mm (measured before new
+# tracks were spaced from each other).
 verifier:
   name: magsac
   threshold_px: 3.0

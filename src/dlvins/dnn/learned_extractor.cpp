@@ -11,7 +11,7 @@ LearnedExtractor::LearnedExtractor(std::unique_ptr<KeypointNetwork> network, con
                                    int warmup_width, int warmup_height)
     : network_(std::move(network)), options_(options), device_(selectDevice(options.device)) {
   official_ = isOfficialPreprocess(options.preprocess);
-  applyThreads(options.threads);
+  checkThreads(options.threads, "extractor.threads");
   network_->to(device_);
   if (warmup_width > 0 && warmup_height > 0) {
     Image8U zero;
@@ -33,6 +33,7 @@ frontend::Keypoints LearnedExtractor::extract(const Image8U& image, int max_keyp
 std::vector<frontend::Keypoints> LearnedExtractor::extractBatch(const std::vector<const Image8U*>& images,
                                                                 int max_keypoints,
                                                                 const std::vector<const frontend::Mask*>& masks) {
+  const ScopedThreads threads(options_.threads);
   if (!masks.empty() && masks.size() != images.size())
     throw InputError("one mask per image (or none) expected", {"", 0, "mask"});
   std::vector<frontend::Keypoints> out(images.size());

@@ -240,14 +240,15 @@ std::unique_ptr<LightGlue> LightGlue::fromStateDict(const StateDict& raw, const 
   if (all_tokens)
     for (int i = 0; i + 1 < c.n_layers; ++i)
       net->token_.push_back(linear(fmt::format("token_confidence.{}.token.0", i), 1, d));
-  if (net->token_.empty()) c.depth_confidence = -1;
+  // Early exit and pruning both read the assignment head of the layer they stop at.
+  if (net->token_.empty() || !all_heads) c.depth_confidence = -1;
   if (!all_heads) c.width_confidence = -1;
   return net;
 }
 
 void LightGlue::setAdaptive(double depth_confidence, double width_confidence) {
-  config_.depth_confidence = token_.empty() ? -1 : depth_confidence;
   const bool all_heads = std::all_of(heads_.begin(), heads_.end(), [](const Head& h) { return h.present; });
+  config_.depth_confidence = token_.empty() || !all_heads ? -1 : depth_confidence;
   config_.width_confidence = all_heads ? width_confidence : -1;
 }
 

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <torch/torch.h>
 
+#include "dlvins/config/option_registry.h"
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/lightglue.h"
 #include "dlvins/dnn/model_catalog.h"
@@ -96,7 +97,8 @@ int extractorDescriptorSize(const std::string& extractor) {
 LightGlueMatcher::LightGlueMatcher(const frontend::MatcherOptions& options, const std::string& extractor)
     : options_(options) {
   if (options.device != "cpu") throw InputError("LightGlue runs on the CPU only for now", {"", 0, "matcher.device"});
-  applyThreads(options.threads);
+  config::validateOptions("matcher", options);
+  checkThreads(options.threads, "matcher.threads");
   file_ = resolveCheckpoint(options, extractor);
   LightGlueConfig thresholds;
   thresholds.filter_threshold = options.filter_threshold;
@@ -119,6 +121,7 @@ LightGlueMatcher::~LightGlueMatcher() = default;
 std::vector<std::vector<frontend::Match>> LightGlueMatcher::matchBatch(
     const std::vector<std::pair<const frontend::MatchFeatures*, const frontend::MatchFeatures*>>& pairs) {
   c10::InferenceMode guard;
+  const ScopedThreads threads(options_.threads);
   std::vector<std::pair<LightGlueImage, LightGlueImage>> in;
   in.reserve(pairs.size());
   for (const auto& [a, b] : pairs)

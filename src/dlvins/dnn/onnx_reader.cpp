@@ -3,6 +3,7 @@
 #include <cstring>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 #include <fmt/format.h>
 
@@ -208,8 +209,12 @@ Graph parseGraph(Wire w, const std::string& what) {
 }  // namespace
 
 int64_t Initializer::numel() const {
+  // -1 for a negative dimension or a product beyond int64 (never equal to a real data size).
   int64_t n = 1;
-  for (const int64_t d : dims) n *= d;
+  for (const int64_t d : dims) {
+    if (d < 0 || (d > 0 && n > std::numeric_limits<int64_t>::max() / d)) return -1;
+    n *= d;
+  }
   return n;
 }
 

@@ -79,9 +79,20 @@ torch::Device selectDevice(const std::string& name) {
   throw InputError(fmt::format("unknown device '{}' (valid: cpu, cuda)", name), {"", 0, "extractor.device"});
 }
 
-void applyThreads(int threads) {
-  if (threads < 0) throw InputError("thread count must be >= 0", {"", 0, "extractor.threads"});
-  if (threads > 0 && at::get_num_threads() != threads) at::set_num_threads(threads);
+void checkThreads(int threads, const std::string& field) {
+  if (threads < 0) throw InputError("thread count must be >= 0", {"", 0, field});
+}
+
+ScopedThreads::ScopedThreads(int threads) {
+  const int current = at::get_num_threads();
+  if (threads > 0 && current != threads) {
+    previous_ = current;
+    at::set_num_threads(threads);
+  }
+}
+
+ScopedThreads::~ScopedThreads() {
+  if (previous_ > 0) at::set_num_threads(previous_);
 }
 
 }  // namespace dlvins::dnn

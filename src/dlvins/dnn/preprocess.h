@@ -55,7 +55,21 @@ torch::Tensor preprocess(const std::vector<const Image8U*>& images, const Prepro
 /// "cpu" or "cuda" (InputError naming field "extractor.device" when CUDA is unavailable or the
 /// name is unknown).
 torch::Device selectDevice(const std::string& name);
-/// at::set_num_threads(threads) when threads > 0 (InputError when negative).
-void applyThreads(int threads);
+/// InputError naming `field` when `threads` is negative (0 = LibTorch's default).
+void checkThreads(int threads, const std::string& field);
+
+/// LibTorch's intra-op thread count is one process-wide value: this sets it to `threads` (when
+/// > 0) for the scope and restores the previous count, so that an extractor and a matcher on the
+/// same thread each run with their own setting.
+class ScopedThreads {
+ public:
+  explicit ScopedThreads(int threads);
+  ~ScopedThreads();
+  ScopedThreads(const ScopedThreads&) = delete;
+  ScopedThreads& operator=(const ScopedThreads&) = delete;
+
+ private:
+  int previous_ = 0;
+};
 
 }  // namespace dlvins::dnn

@@ -55,7 +55,9 @@ const Mask& TrackBook::spaceTracks(int width, int height) {
   std::vector<Track> spaced;
   for (const auto& t : tracks_) {
     const cv::Point2f p(t.px.x(), t.px.y());
-    if (mask.at<uchar>(cvRound(p.y), cvRound(p.x)) == 0) continue;
+    // Clamped: with border_px = 0 a track may round onto the row / column past the last one.
+    const int x = std::clamp(cvRound(p.x), 0, width - 1), y = std::clamp(cvRound(p.y), 0, height - 1);
+    if (mask.at<uchar>(y, x) == 0) continue;
     spaced.push_back(t);
     cv::circle(mask, p, radius, 0, -1);
   }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <random>
 
+#include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -122,7 +123,17 @@ TEST(Preprocess, DeviceAndBadInput) {
   }
   EXPECT_THROW(dlvins::dnn::selectDevice("tpu"), InputError);
   EXPECT_THROW(dlvins::dnn::isOfficialPreprocess("stretch"), InputError);
-  EXPECT_THROW(dlvins::dnn::applyThreads(-1), InputError);
+  EXPECT_THROW(dlvins::dnn::checkThreads(-1, "extractor.threads"), InputError);
+  {
+    // Thread counts are scoped: an extractor and a matcher on one thread keep their own.
+    const int before = at::get_num_threads();
+    const int other = before == 1 ? 2 : 1;
+    {
+      const dlvins::dnn::ScopedThreads scoped(other);
+      EXPECT_EQ(at::get_num_threads(), other);
+    }
+    EXPECT_EQ(at::get_num_threads(), before);
+  }
   Image8U empty;
   InputGeometry g;
   EXPECT_THROW(dlvins::dnn::preprocess({&empty}, {}, false, torch::kCPU, g), InputError);

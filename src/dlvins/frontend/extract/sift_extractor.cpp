@@ -6,9 +6,11 @@
 #include <numbers>
 #include <utility>
 
+#include <fmt/format.h>
 #include <opencv2/features2d.hpp>
 
 #include "dlvins/config/option_registry.h"
+#include "dlvins/core/error.h"
 
 namespace dlvins::frontend {
 namespace {
@@ -44,6 +46,11 @@ SiftExtractor::SiftExtractor(const ExtractorOptions& options) : options_(options
 Keypoints SiftExtractor::extract(const Image8U& image, int max_keypoints, const Mask* mask) {
   Keypoints out;
   if (max_keypoints <= 0 || image.empty()) return out;
+  if (image.channels != 1) throw InputError("sift needs a grey image", {"", 0, "image"});
+  if (mask && (mask->width != image.width || mask->height != image.height ||
+               mask->pixels.size() != static_cast<std::size_t>(image.width) * image.height))
+    throw InputError(fmt::format("mask is {}x{}, the image {}x{}", mask->width, mask->height, image.width, image.height),
+                     {"", 0, "mask"});
   const cv::Mat img(image.height, image.width, CV_8UC1, const_cast<std::uint8_t*>(image.pixels.data()));
   cv::Mat cv_mask;
   if (mask) cv_mask = cv::Mat(mask->height, mask->width, CV_8UC1, const_cast<std::uint8_t*>(mask->pixels.data()));

@@ -4,6 +4,7 @@
 #include <unordered_map>
 
 #include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
 
 #include "dlvins/core/error.h"
 
@@ -104,7 +105,10 @@ FeatureFrame MatchingTracker::track(Timestamp t_ns, std::uint64_t seq, const std
   }
 
   // 4. Spacing (longest first), then unmatched detections where the mask allows, up to the cap.
-  const Mask& mask = book_.spaceTracks(width, height);
+  // The mask is copied: each accepted detection blocks its own neighbourhood for the next ones.
+  mask_ = book_.spaceTracks(width, height);
+  cv::Mat mask(height, width, CV_8UC1, mask_.pixels.data());
+  const int radius = static_cast<int>(book_.options().min_distance_px);
   int wanted = book_.wanted();
   std::vector<bool> allowed(det.size(), false);
   std::vector<int> new_rows;
@@ -114,8 +118,8 @@ FeatureFrame MatchingTracker::track(Timestamp t_ns, std::uint64_t seq, const std
     if (!book_.inside(p, width, height)) continue;
     const int x = std::min(width - 1, static_cast<int>(p.x() + 0.5f));
     const int y = std::min(height - 1, static_cast<int>(p.y() + 0.5f));
-    if (mask.pixels[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x)] == 0)
-      continue;
+    if (mask.at<std::uint8_t>(y, x) == 0) continue;
+    if (radius > 0) cv::circle(mask, cv::Point2f(p.x(), p.y()), radius, 0, -1);
     allowed[k] = true;
     new_rows.push_back(static_cast<int>(k));
     --wanted;

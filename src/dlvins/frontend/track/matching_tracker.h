@@ -39,6 +39,7 @@ class MatchingTracker final : public Tracker {
   TrackBook book_;
   std::optional<StereoGate> gate_;  ///< with two cameras
   MatchFeatures prev_;              ///< the previous frame's tracks, in book_.tracks() order
+  Mask mask_;                       ///< where new tracks may start (reused)
 };
 
 }  // namespace dlvins::frontend

@@ -70,7 +70,9 @@ std::vector<bool> MagsacVerifier::inliers(const std::vector<Eigen::Vector3d>& a,
       best = std::move(flags);
     }
   }
-  if (best_count < 5) return {};
+  // A model was found: its verdict stands even when it keeps few pairs (an almost-all-outlier
+  // frame must not pass unverified); no finite model at all leaves the decision to the caller.
+  if (best_count < 0) return {};
   return best;
 }
 

@@ -19,7 +19,8 @@ class MagsacVerifier final : public Verifier {
   explicit MagsacVerifier(const VerifierOptions& options);
   std::string name() const override { return "magsac"; }
   /// Empty (caller keeps every pair) when a and b differ in size, hold fewer than min_points
-  /// pairs, OpenCV finds no model, or fewer than 5 pairs (the minimal sample) pass the gate.
+  /// pairs, or OpenCV finds no finite model; otherwise the model's verdict, even when it keeps
+  /// few pairs (an almost-all-outlier frame is not let through unverified).
   std::vector<bool> inliers(const std::vector<Eigen::Vector3d>& a, const std::vector<Eigen::Vector3d>& b) override;
 
   /// Seed of USAC's random generator (any fixed value makes runs repeatable).
