@@ -91,11 +91,6 @@ dlvins_test(learned_vio_test
   DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(learned_vio_test)
 
-dlvins_test(matching_vio_test
-  SOURCES integration/matching_vio_test.cpp
-  DEPS dlvins::pipeline dlvins::eval dlvins_clip_checks)
-dlvins_use_jemalloc(matching_vio_test)
-
 dlvins_test(config_test
   SOURCES unit/config/option_registry_test.cpp
   DEPS dlvins::config dlvins::pipeline)

@@ -2,9 +2,8 @@
 // format), or time a matcher.
 #include <algorithm>
 #include <cctype>
-#include <cmath>
 #include <chrono>
-#include <fstream>
+#include <cmath>
 #include <memory>
 #include <random>
 #include <sstream>
@@ -14,13 +13,15 @@
 #include "common.h"
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
-#include "dlvins/dnn/learned_extractors.h"
-#include "dlvins/frontend/extractor.h"
-#include "dlvins/frontend/matcher.h"
 #include "dlvins/core/so3.h"
 #include "dlvins/core/virtual_focal.h"
+#include "dlvins/dnn/learned_extractors.h"
+#include "dlvins/dnn/lightglue_matcher.h"
+#include "dlvins/frontend/extractor.h"
+#include "dlvins/frontend/matcher.h"
 #include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/image_io.h"
+#include "dlvins/io/text_table.h"
 
 namespace dlvins::app {
 namespace {
@@ -46,24 +47,12 @@ std::pair<int, int> parseSize(const std::string& text) {
   return {w, h};
 }
 
-/// Splits one CSV line at commas.
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream in(line);
-  while (std::getline(in, cell, ',')) out.push_back(cell);
-  if (!line.empty() && line.back() == ',') out.emplace_back();
-  return out;
-}
-
 /// Reads a file written by `dlvins extract`: header x,y,score[,scale,orientation],d0..dD-1.
 frontend::MatchFeatures readFeatures(const std::string& path, int width, int height) {
-  std::ifstream in(path);
-  if (!in) throw InputError("cannot open the features file", {path, 0, "--features"});
-  std::string line;
-  if (!std::getline(in, line)) throw InputError("empty file (expected a header x,y,score,d0,...)", {path, 1, "header"});
-  if (!line.empty() && line.back() == '\r') line.pop_back();
-  const std::vector<std::string> header = splitCsv(line);
+  const io::TextTable table = io::readTextTable(path, io::Delimiter::Comma);
+  if (table.rows.empty()) throw InputError("empty file (expected a header x,y,score,d0,...)", {path, 1, "header"});
+  const io::TextRow& head = table.rows.front();
+  const std::vector<std::string>& header = head.fields;
   int cx = -1, cy = -1, cscale = -1, cori = -1;
   std::vector<int> cd;
   for (int c = 0; c < static_cast<int>(header.size()); ++c) {
@@ -72,47 +61,36 @@ frontend::MatchFeatures readFeatures(const std::string& path, int width, int hei
     else if (h == "y") cy = c;
     else if (h == "scale") cscale = c;
     else if (h == "orientation") cori = c;
-    else if (h.size() > 1 && h[0] == 'd' && std::all_of(h.begin() + 1, h.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; })) cd.push_back(c);
+    else if (h.size() > 1 && h[0] == 'd' &&
+             std::all_of(h.begin() + 1, h.end(), [](unsigned char ch) { return std::isdigit(ch) != 0; }))
+      cd.push_back(c);
   }
-  if (cx < 0 || cy < 0) throw InputError("the header has no x and y columns", {path, 1, "header"});
+  if (cx < 0 || cy < 0) throw InputError("the header has no x and y columns", table.at(head, "header"));
   frontend::MatchFeatures f;
   f.width = width;
   f.height = height;
-  std::vector<std::vector<float>> desc;
-  int line_no = 1;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty()) continue;
-    const std::vector<std::string> cells = splitCsv(line);
-    if (cells.size() != header.size())
-      throw InputError(fmt::format("{} values, the header has {}", cells.size(), header.size()), {path, line_no, "row"});
+  f.descriptors.resize(static_cast<Eigen::Index>(table.rows.size() - 1), static_cast<Eigen::Index>(cd.size()));
+  for (std::size_t r = 1; r < table.rows.size(); ++r) {
+    const io::TextRow& row = table.rows[r];
+    if (row.fields.size() != header.size())
+      throw InputError(fmt::format("{} values, the header has {}", row.fields.size(), header.size()),
+                       table.at(row, "row"));
     const auto number = [&](int c) {
-      const std::string& s = cells[static_cast<std::size_t>(c)];
-      char* end = nullptr;
-      const double v = std::strtod(s.c_str(), &end);
-      if (s.empty() || end != s.c_str() + s.size() || !std::isfinite(v))
-        throw InputError(fmt::format("'{}' is not a finite number", s), {path, line_no, header[static_cast<std::size_t>(c)]});
-      return v;
+      return table.number(row, static_cast<std::size_t>(c), header[static_cast<std::size_t>(c)]);
     };
     const Eigen::Vector2d px(number(cx), number(cy));
     if (px.x() < -0.5 || px.y() < -0.5 || px.x() > width - 0.5 || px.y() > height - 0.5)
       throw InputError(fmt::format("keypoint ({:.1f}, {:.1f}) lies outside the {}x{} image (check --image-size)", px.x(),
                                    px.y(), width, height),
-                       {path, line_no, "x,y"});
+                       table.at(row, "x,y"));
     f.px.push_back(px);
     if (cscale >= 0) f.scales.push_back(static_cast<float>(number(cscale)));
     if (cori >= 0) f.orientations.push_back(static_cast<float>(number(cori)));
-    std::vector<float> d;
-    for (int c : cd) d.push_back(static_cast<float>(number(c)));
-    desc.push_back(std::move(d));
+    for (std::size_t j = 0; j < cd.size(); ++j)
+      f.descriptors(static_cast<Eigen::Index>(r - 1), static_cast<Eigen::Index>(j)) = static_cast<float>(number(cd[j]));
   }
   if (cd.empty() && !f.px.empty())
-    throw InputError("no descriptor columns (d0, d1, ...): extract without --no-descriptors", {path, 1, "header"});
-  f.descriptors.resize(static_cast<Eigen::Index>(desc.size()), static_cast<Eigen::Index>(cd.size()));
-  for (std::size_t i = 0; i < desc.size(); ++i)
-    for (std::size_t j = 0; j < cd.size(); ++j)
-      f.descriptors(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = desc[i][j];
+    throw InputError("no descriptor columns (d0, d1, ...): extract without --no-descriptors", table.at(head, "header"));
   return f;
 }
 
@@ -174,12 +152,6 @@ frontend::MatchFeatures randomFeatures(int n, int dim, bool sift, std::mt19937& 
   }
   f.descriptors.rowwise().normalize();
   return f;
-}
-
-int descriptorDim(const std::string& extractor) {
-  if (extractor == "superpoint") return 256;
-  if (extractor == "xfeat") return 64;
-  return 128;  // aliked, disk, sift, raco (ALIKED descriptors)
 }
 
 double percentile(std::vector<double> v, double q) {
@@ -279,8 +251,13 @@ void runBenchMatch(MatchArgs a) {
     }
   } else {
     std::mt19937 rng(7);
+    const int dim = dnn::extractorDescriptorSize(a.extractor);
+    if (dim == 0)
+      throw InputError(fmt::format("no known descriptor size for extractor '{}' (superpoint, aliked, xfeat, sift, "
+                                   "raco, disk)", a.extractor),
+                       {"", 0, "--extractor"});
     for (int i = 0; i <= a.runs; ++i)
-      frames.push_back(randomFeatures(a.keypoints, descriptorDim(a.extractor), a.extractor == "sift", rng));
+      frames.push_back(randomFeatures(a.keypoints, dim, a.extractor == "sift", rng));
   }
   const int pairs = static_cast<int>(frames.size()) - 1;
   std::vector<double> ms;
