@@ -65,6 +65,10 @@ dlvins_test(init_test
   SOURCES unit/init/visual_inertial_alignment_test.cpp unit/init/mono_sfm_test.cpp
   DEPS dlvins::init dlvins::sim)
 
+dlvins_test(loop_pose_graph_test
+  SOURCES unit/loop/pose_graph_test.cpp
+  DEPS dlvins::loop dlvins_factor_checks)
+
 add_library(dlvins_euroc_stereo STATIC support/euroc_stereo.cpp)
 target_link_libraries(dlvins_euroc_stereo PUBLIC dlvins_test_support dlvins::camera)
 

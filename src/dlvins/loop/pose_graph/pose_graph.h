@@ -1,0 +1,133 @@
+#pragma once
+/// \file
+/// The 4-DoF pose graph of the loop closer. One node per keyframe holds its corrected position and
+/// yaw (x, y, z, yaw); roll and pitch are observable from gravity and stay those of the odometry.
+/// Sequential edges join each keyframe to its predecessors in its segment with the odometry's
+/// relative pose; loop edges carry verified relative poses (PnP). The residual is FourDofFactor
+/// (four_dof_factor.h); the solver is Ceres (sparse normal Cholesky), kept out of this header.
+///
+/// Robustness against false loops, in two layers:
+///  1. An odometry gate when a loop is added: within one segment the odometry's relative pose
+///     between the two keyframes is wrong only by the drift over the path travelled between them,
+///     so a loop that disagrees with it by more than gate_floor_m + gate_drift_m_per_m * path (or in
+///     yaw by gate_floor_rad + gate_drift_rad_per_m * path) is rejected outright; any loop whose
+///     gravity direction disagrees with the odometry's by more than gate_tilt_rad is too (roll and
+///     pitch are observable, even across segments). This catches the typical false loop (a look-alike
+///     place metres away) even when it is the only loop, where no solve can tell it from drift.
+///  2. A consistency check in every optimize(): the graph is solved with the loops on a plain
+///     quadratic cost (so that true loops far from the odometry's guess pull the graph all the way;
+///     a redescending loss from the odometry's guess would ignore a large true correction), then
+///     again with a Cauchy loss on each loop's whitened residual (a loop the others contradict
+///     stops pulling), then while the worst loop's whitened squared residual exceeds loop_chi2_gate
+///     it is switched off and the graph re-solved. Each switch-off costs one more solve; all loops
+///     are re-examined in every optimize() (a loop rejected once may fit once other loops exist).
+/// Why not pairwise consistency (PCM) or switchable constraints: PCM needs the same drift model as
+/// the gate for its cycles plus a maximum clique, and switch variables need priors tuned per data
+/// set; the gate and the post-solve chi-square test use quantities with a plain meaning (metres
+/// of drift per metre travelled, a chi-square quantile) and cost nothing when every loop is true.
+/// A false loop that passes the gate while no true loop contradicts it is accepted: with only
+/// odometry to compare against it cannot be told from drift.
+///
+/// Segments: an estimator reset starts a new segment (no sequential edge across it). The oldest
+/// keyframe of the oldest segment is the fixed gauge; a segment joined to an older one by an active
+/// loop (directly or through other segments) is first moved rigidly (4 DoF) onto it through that
+/// loop and then optimized with it; a segment not joined keeps its first node fixed where it was
+/// added (and returns there when the loop that joined it is rejected later).
+///
+/// Nodes are warm-started: they keep their values between optimize() calls, and a new keyframe
+/// starts at drift() * T_odom_B. Not thread-safe: the loop closer owns it on its own thread.
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+#include "dlvins/core/se3.h"
+
+namespace dlvins::config {
+class OptionScope;
+}
+
+namespace dlvins::loop {
+
+/// Keys `loop.pose_graph.*`.
+struct PoseGraphOptions {
+  int sequential_edges = 4;  ///< edges from each keyframe to its N predecessors in its segment
+  /// Translation sigma of a sequential edge [m]. Looser than a VIO's true per-keyframe error on
+  /// purpose: the N overlapping edges of a keyframe are treated as independent, which stiffens the
+  /// chain about sqrt(N(N+1)(2N+1)/6)-fold, and the graph must bend to follow the loops.
+  double sequential_sigma_m = 0.1;
+  double sequential_sigma_yaw_rad = 0.02;  ///< yaw sigma of a sequential edge [rad]
+  double loop_sigma_m = 0.05;              ///< translation sigma of a loop edge (PnP) [m]
+  double loop_sigma_yaw_rad = 0.01;        ///< yaw sigma of a loop edge [rad]
+  /// Cauchy loss scale on a loop edge's whitened residual norm (rho(s) = a^2 log(1 + s / a^2),
+  /// s = |r|^2): a loop a residuals of a sigmas away pulls half as hard as a quadratic would.
+  double loop_loss_scale = 3.0;
+  /// A loop whose whitened squared residual (4 DoF) exceeds this after the robust solve is switched
+  /// off; 18.47 is the 99.9 % quantile of chi-square with 4 degrees of freedom.
+  double loop_chi2_gate = 18.47;
+  double gate_floor_m = 0.5;  ///< odometry gate: translation disagreement always tolerated [m]
+  /// Odometry gate: translation disagreement tolerated per metre travelled between the two
+  /// keyframes [m/m] (VIO drifts 0.5-2 %; 10 % is generous).
+  double gate_drift_m_per_m = 0.1;
+  double gate_floor_rad = 0.2;         ///< odometry gate: yaw disagreement always tolerated [rad]
+  double gate_drift_rad_per_m = 0.01;  ///< odometry gate: yaw disagreement per metre travelled [rad/m]
+  double gate_tilt_rad = 0.1;          ///< largest disagreement of the gravity direction [rad]
+  int max_iterations = 50;             ///< Levenberg-Marquardt iterations per Ceres solve
+};
+void describeOptions(config::OptionScope& scope, PoseGraphOptions& options);
+
+struct PoseGraphSummary {
+  int loops_active = 0;    ///< loop edges in the final solve
+  int loops_rejected = 0;  ///< loop edges switched off (odometry gate or chi-square test)
+  int iterations = 0;      ///< Levenberg-Marquardt iterations over all solves
+  double solve_ms = 0;     ///< wall time of optimize() [ms]
+  bool converged = false;  ///< the final solve converged (false also when nothing was solved)
+  int solves = 0;          ///< Ceres solves (2 + one per loop switched off)
+};
+
+/// Why a loop is (not) in the graph.
+enum class LoopState {
+  Active,        ///< in the last solve (or not yet examined: added after the last optimize)
+  OdometryGate,  ///< disagrees with the odometry by more than drift can explain (set when added)
+  Inconsistent,  ///< its residual failed the chi-square test in the last optimize
+};
+/// "active", "odometry_gate", "inconsistent".
+const char* toString(LoopState state);
+
+class PoseGraph {
+ public:
+  /// Validates `options` (InputError naming the key `loop.pose_graph.*`).
+  explicit PoseGraph(PoseGraphOptions options = {});
+  ~PoseGraph();
+  PoseGraph(PoseGraph&&) noexcept;
+  PoseGraph& operator=(PoseGraph&&) noexcept;
+
+  /// Adds keyframe `id` (strictly increasing ids) with its odometry pose T_odom_B (the node starts at
+  /// drift() * T_odom_B). `new_segment`: the odometry restarted (estimator reset): no sequential edge
+  /// to the previous keyframe; the new segment keeps its own gauge until a loop edge joins it to an
+  /// older one. InputError for a non-increasing id or a non-finite pose.
+  void addKeyframe(std::uint64_t id, const SE3& T_odom_B, bool new_segment = false);
+  /// A loop edge: T_match_query, the measured pose of keyframe `query` in keyframe `match`'s body frame
+  /// (from PnP); both ids must exist and differ (InputError otherwise). Returns the loop's index
+  /// (0, 1, ... in order of addition). The odometry gate runs here; the loop enters the graph at the
+  /// next optimize().
+  std::size_t addLoop(std::uint64_t match, std::uint64_t query, const SE3& T_match_query);
+  /// Optimizes all nodes (the oldest keyframe of the oldest segment is the fixed gauge; a segment not yet
+  /// joined by any loop keeps its first node fixed).
+  PoseGraphSummary optimize();
+  SE3 pose(std::uint64_t id) const;         ///< corrected T_W_B of a keyframe (InputError if unknown)
+  bool loopActive(std::size_t loop) const;  ///< false when the consistency check rejected it
+  LoopState loopState(std::size_t loop) const;
+  /// T_W_odom: the 4-DoF (yaw + translation) correction that maps the newest keyframe's odometry pose onto its
+  /// corrected pose (identity before any loop); apply to odometry poses published after it.
+  SE3 drift() const;
+  std::size_t size() const;   ///< keyframes
+  std::size_t loops() const;  ///< loop edges added (active or not)
+  const PoseGraphOptions& options() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dlvins::loop

@@ -1,0 +1,390 @@
+// The 4-DoF pose graph: the residual and its Jacobians (numeric differentiation), drift recovery on a
+// simulated two-lap circle with known truth, false loops (rejected, result unchanged), segments joined
+// by loops, and bad use.
+#include "dlvins/loop/pose_graph/pose_graph.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include <ceres/manifold.h>
+#include <gtest/gtest.h>
+
+#include "dlvins/config/aggregate_fields.h"
+#include "dlvins/core/error.h"
+#include "dlvins/core/so3.h"
+#include "dlvins/loop/pose_graph/four_dof_factor.h"
+#include "support/factor_checks.h"
+
+namespace dlvins::loop {
+namespace {
+
+Eigen::Matrix3d ypr(double yaw, double pitch, double roll) {
+  return rotationZ(yaw) * Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()).toRotationMatrix() *
+         Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()).toRotationMatrix();
+}
+
+std::array<double, 4> node(const SE3& T) {
+  return {T.translation().x(), T.translation().y(), T.translation().z(), yawOf(T.rotation())};
+}
+
+Eigen::Matrix3d tilt(const SE3& T) { return rotationZ(-yawOf(T.rotation())) * T.rotation(); }
+
+Eigen::Vector4d residual(const FourDofFactor& f, const std::array<double, 4>& a, const std::array<double, 4>& b) {
+  const double* params[] = {a.data(), b.data()};
+  Eigen::Vector4d r;
+  EXPECT_TRUE(f.Evaluate(params, r.data(), nullptr));
+  return r;
+}
+
+TEST(FourDofFactor, JacobiansMatchNumericDifferentiation) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const ceres::EuclideanManifold<4> euclidean;
+  for (int trial = 0; trial < 20; ++trial) {
+    const SE3 Ti(ypr(3.0 * u(rng), 0.3 * u(rng), 0.3 * u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 5.0);
+    const SE3 Tij(ypr(2.0 * u(rng), 0.1 * u(rng), 0.1 * u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 3.0);
+    const FourDofFactor f(fourDofMeasurement(Ti.rotation(), Tij), tilt(Ti), 0.05, 0.01);
+    // Evaluate away from the measurement (and away from the yaw wrap at +-pi).
+    auto a = node(Ti), b = node(Ti * Tij);
+    for (double& v : a) v += 0.2 * u(rng);
+    for (double& v : b) v += 0.2 * u(rng);
+    const double* params[] = {a.data(), b.data()};
+    dlvins::testing::expectJacobiansMatch(f, {&euclidean, &euclidean}, params, 1e-6, 1e-8,
+                                          "four_dof trial " + std::to_string(trial));
+  }
+}
+
+TEST(FourDofFactor, ZeroAtTheMeasurementInvariantUnder4DofAndWhitened) {
+  const SE3 Ti(ypr(0.7, 0.2, -0.15), Eigen::Vector3d(1.0, -2.0, 0.5));
+  const SE3 Tj(ypr(-2.9, -0.1, 0.25), Eigen::Vector3d(4.0, 1.0, -0.3));
+  const double st = 0.05, sy = 0.01;
+  const FourDofFactor f(fourDofMeasurement(Ti.rotation(), Ti.inverse() * Tj), tilt(Ti), st, sy);
+  EXPECT_LT(residual(f, node(Ti), node(Tj)).norm(), 1e-10);
+  // A common yaw + translation of both poses (the gauge) leaves it zero.
+  const SE3 G(rotationZ(2.5), Eigen::Vector3d(-7.0, 3.0, 1.0));
+  EXPECT_LT(residual(f, node(G * Ti), node(G * Tj)).norm(), 1e-10);
+  // A yaw of j by e: r_yaw = e / sigma_yaw, translation untouched; across the +-pi wrap too.
+  auto b = node(Tj);
+  b[3] += 0.003;
+  Eigen::Vector4d r = residual(f, node(Ti), b);
+  EXPECT_NEAR(r(3), 0.003 / sy, 1e-9);
+  EXPECT_LT(r.head<3>().norm(), 1e-10);
+  b[3] = b[3] - 0.003 + 2.0 * std::numbers::pi - 0.004;
+  EXPECT_NEAR(residual(f, node(Ti), b)(3), -0.004 / sy, 1e-9);
+  // Moving j by d in the world: r_t = R_i^T d / sigma_t (i's odometry tilt is used).
+  const Eigen::Vector3d d(0.01, -0.02, 0.03);
+  b = node(Tj);
+  for (int k = 0; k < 3; ++k) b[static_cast<std::size_t>(k)] += d(k);
+  r = residual(f, node(Ti), b);
+  EXPECT_TRUE(r.head<3>().isApprox(Ti.rotation().transpose() * d / st, 1e-9)) << r.transpose();
+  EXPECT_NEAR(r(3), 0.0, 1e-12);
+}
+
+TEST(FourDofFactor, Helpers) {
+  EXPECT_NEAR(wrapAngle(3.0 * std::numbers::pi + 0.1), -std::numbers::pi + 0.1, 1e-12);
+  EXPECT_NEAR(wrapAngle(-0.2), -0.2, 1e-15);
+  EXPECT_NEAR(yawOf(ypr(1.2, 0.3, -0.4)), 1.2, 1e-12);
+  EXPECT_NEAR(yawOf(rotationZ(0.5) * ypr(2.9, 0.1, 0.2)), wrapAngle(3.4), 1e-12);
+}
+
+/// Truth on a circle (radius 10 m, 100 keyframes per lap, the second lap 0.3 m wider and 0.2 m higher,
+/// z and roll/pitch oscillating) and odometry with yaw drift and scale drift accumulated step by step.
+struct Chain {
+  std::vector<SE3> truth, odom;
+};
+
+SE3 truePose(int k) {
+  const double theta = 2.0 * std::numbers::pi * k / 100.0;
+  const double lap = k / 100;
+  const double radius = 10.0 + 0.3 * lap;
+  const Eigen::Vector3d p(radius * std::cos(theta), radius * std::sin(theta), 0.2 * lap + 0.5 * std::sin(3.0 * theta));
+  return {ypr(theta + std::numbers::pi / 2, 0.04 * std::cos(5.0 * theta), 0.05 * std::sin(2.0 * theta)), p};
+}
+
+/// Odometry of truth[first..last]: starts at `start`, each step's yaw off by `yaw_drift` [rad], its
+/// translation scaled by 1 + scale_drift and climbing by z_drift [m], plus small noise.
+std::vector<SE3> odometry(const std::vector<SE3>& truth, std::size_t first, std::size_t last, const SE3& start,
+                          double yaw_drift, double scale_drift, double z_drift, std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 0.002);
+  std::vector<SE3> odom{start};
+  double drift_yaw = yawOf(start.rotation()) - yawOf(truth[first].rotation());
+  for (std::size_t k = first + 1; k <= last; ++k) {
+    const Eigen::Vector3d step =
+        truth[k - 1].rotation().transpose() * (truth[k].translation() - truth[k - 1].translation());
+    const Eigen::Vector3d t =
+        odom.back().translation() +
+        odom.back().rotation() * ((1.0 + scale_drift) * step + Eigen::Vector3d(n(rng), n(rng), n(rng))) +
+        Eigen::Vector3d(0.0, 0.0, z_drift);
+    drift_yaw += yaw_drift;
+    odom.emplace_back(Eigen::Matrix3d(rotationZ(drift_yaw) * truth[k].rotation()), t);
+  }
+  return odom;
+}
+
+Chain twoLaps(std::mt19937& rng) {
+  Chain c;
+  for (int k = 0; k < 200; ++k) c.truth.push_back(truePose(k));
+  c.odom = odometry(c.truth, 0, 199, c.truth[0], 0.001, 0.003, 0.003, rng);
+  return c;
+}
+
+/// The true pose of `q` in `m`'s body frame with PnP-like noise (1 cm, 2 mrad).
+SE3 trueLoop(const Chain& c, int m, int q, std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  const SE3 T = c.truth[static_cast<std::size_t>(m)].inverse() * c.truth[static_cast<std::size_t>(q)];
+  return T * SE3(so3::expQuat(0.002 * Eigen::Vector3d(n(rng), n(rng), n(rng))),
+                 0.01 * Eigen::Vector3d(n(rng), n(rng), n(rng)));
+}
+
+const std::vector<int> kRevisits = {100, 110, 120, 130, 140, 150, 160, 170, 180, 190, 199};
+
+PoseGraph graphOf(const Chain& c) {
+  PoseGraph g;
+  for (std::size_t k = 0; k < c.odom.size(); ++k) g.addKeyframe(1000 + 10 * k, c.odom[k]);
+  return g;
+}
+
+std::uint64_t id(int k) { return 1000 + 10 * static_cast<std::uint64_t>(k); }
+
+void addTrueLoops(PoseGraph& g, const Chain& c, std::mt19937& rng) {
+  for (const int q : kRevisits) g.addLoop(id(q - 100), id(q), trueLoop(c, q - 100, q, rng));
+}
+
+double rmsPositionError(const std::vector<SE3>& poses, const std::vector<SE3>& truth) {
+  double sum = 0.0;
+  for (std::size_t k = 0; k < poses.size(); ++k) sum += (poses[k].translation() - truth[k].translation()).squaredNorm();
+  return std::sqrt(sum / static_cast<double>(poses.size()));
+}
+
+std::vector<SE3> poses(const PoseGraph& g) {
+  std::vector<SE3> out;
+  for (std::size_t k = 0; k < g.size(); ++k) out.push_back(g.pose(id(static_cast<int>(k))));
+  return out;
+}
+
+double maxPositionDifference(const std::vector<SE3>& a, const std::vector<SE3>& b) {
+  double worst = 0.0;
+  for (std::size_t k = 0; k < a.size(); ++k) worst = std::max(worst, (a[k].translation() - b[k].translation()).norm());
+  return worst;
+}
+
+TEST(PoseGraph, WithoutLoopsTheGraphIsTheOdometry) {
+  std::mt19937 rng(1);
+  const Chain c = twoLaps(rng);
+  PoseGraph g = graphOf(c);
+  EXPECT_TRUE(g.drift().matrix().isApprox(Eigen::Matrix4d::Identity(), 1e-12));
+  const PoseGraphSummary s = g.optimize();
+  EXPECT_EQ(s.loops_active, 0);
+  EXPECT_LT(maxPositionDifference(poses(g), c.odom), 1e-6);
+  EXPECT_TRUE(g.drift().matrix().isApprox(Eigen::Matrix4d::Identity(), 1e-9));
+}
+
+TEST(PoseGraph, RecoversKnownDriftOnTwoLaps) {
+  std::mt19937 rng(2);
+  const Chain c = twoLaps(rng);
+  PoseGraph g = graphOf(c);
+  addTrueLoops(g, c, rng);
+  const PoseGraphSummary s = g.optimize();
+  EXPECT_TRUE(s.converged);
+  EXPECT_EQ(s.loops_active, static_cast<int>(kRevisits.size()));
+  EXPECT_EQ(s.loops_rejected, 0);
+  const std::vector<SE3> corrected = poses(g);
+  const double odom_error = rmsPositionError(c.odom, c.truth);
+  const double error = rmsPositionError(corrected, c.truth);
+  EXPECT_GT(odom_error, 1.0);  // the drift is real: metres
+  EXPECT_LT(error, 0.1 * odom_error) << "odometry " << odom_error << " m, corrected " << error << " m";
+  // Yaw and tilt: the tilt is the odometry's (the truth's here), the yaw recovered.
+  for (std::size_t k = 0; k < corrected.size(); ++k) {
+    const Eigen::Matrix3d dR = corrected[k].rotation().transpose() * c.truth[k].rotation();
+    EXPECT_LT(so3::log(dR).norm(), 0.02) << "keyframe " << k;
+  }
+  // drift() maps the newest odometry pose onto the corrected one, with a yaw-only rotation.
+  const SE3 D = g.drift();
+  EXPECT_NEAR(D.rotation()(2, 2), 1.0, 1e-12);
+  const SE3 newest = D * c.odom.back();
+  EXPECT_LT((newest.translation() - corrected.back().translation()).norm(), 1e-9);
+  EXPECT_LT(so3::log(Eigen::Matrix3d(newest.rotation().transpose() * corrected.back().rotation())).norm(), 1e-9);
+  const double odom_last = (c.odom.back().translation() - c.truth.back().translation()).norm();
+  EXPECT_LT((newest.translation() - c.truth.back().translation()).norm(), 0.1 * odom_last);
+}
+
+/// Recovery with and without the false loops `false_loops` (m, q, T_match_query): both graphs see the
+/// same true loops.
+struct Comparison {
+  std::vector<SE3> clean, dirty;
+  std::vector<LoopState> states;
+  PoseGraphSummary summary;
+};
+
+Comparison withFalseLoops(const std::vector<std::tuple<int, int, SE3>>& false_loops, bool true_loops) {
+  std::mt19937 rng(3);
+  const Chain c = twoLaps(rng);
+  PoseGraph clean = graphOf(c), dirty = graphOf(c);
+  if (true_loops) {
+    std::mt19937 a(4), b(4);
+    addTrueLoops(clean, c, a);
+    addTrueLoops(dirty, c, b);
+  }
+  Comparison out;
+  std::vector<std::size_t> ids;
+  for (const auto& [m, q, T] : false_loops) ids.push_back(dirty.addLoop(id(m), id(q), T));
+  clean.optimize();
+  out.summary = dirty.optimize();
+  out.clean = poses(clean);
+  out.dirty = poses(dirty);
+  for (const std::size_t i : ids) out.states.push_back(dirty.loopState(i));
+  if (true_loops) {
+    EXPECT_LT(rmsPositionError(out.clean, c.truth), 0.1 * rmsPositionError(c.odom, c.truth));
+  }
+  return out;
+}
+
+TEST(PoseGraph, GrossFalseLoopAmongTrueOnesIsRejected) {
+  // Keyframes 30 and 160 lie 16 m apart; the false loop says 0.5 m (a look-alike place).
+  const SE3 wrong(rotationZ(0.1), Eigen::Vector3d(0.5, 0.2, 0.0));
+  const Comparison r = withFalseLoops({{30, 160, wrong}}, true);
+  ASSERT_EQ(r.states.size(), 1u);
+  EXPECT_EQ(r.states[0], LoopState::OdometryGate);
+  EXPECT_EQ(r.summary.loops_rejected, 1);
+  EXPECT_LT(maxPositionDifference(r.dirty, r.clean), 1e-6);
+}
+
+TEST(PoseGraph, FalseLoopWithinDriftIsCaughtByTheConsistencyCheck) {
+  // Keyframes 50 and 150 are a true revisit (0.3 m apart), but this loop puts 150 2.5 m to the side and
+  // turned by 0.25 rad: within what drift could explain (the gate passes it), contradicted by the true loops.
+  std::mt19937 rng(3);
+  const Chain c = twoLaps(rng);
+  const SE3 wrong = c.truth[50].inverse() * c.truth[150] * SE3(rotationZ(0.25), Eigen::Vector3d(0.0, 2.5, 0.0));
+  const Comparison r = withFalseLoops({{50, 150, wrong}}, true);
+  ASSERT_EQ(r.states.size(), 1u);
+  EXPECT_EQ(r.states[0], LoopState::Inconsistent);
+  EXPECT_EQ(r.summary.loops_rejected, 1);
+  EXPECT_EQ(r.summary.loops_active, static_cast<int>(kRevisits.size()));
+  EXPECT_GE(r.summary.solves, 3);
+  const double rms_clean = rmsPositionError(r.clean, c.truth), rms_dirty = rmsPositionError(r.dirty, c.truth);
+  EXPECT_LT(std::abs(rms_dirty - rms_clean), 0.03 * rms_clean + 1e-3) << rms_clean << " vs " << rms_dirty;
+  EXPECT_LT(maxPositionDifference(r.dirty, r.clean), 0.01);
+}
+
+TEST(PoseGraph, FalseLoopAloneDoesNotMoveTheGraph) {
+  const SE3 wrong(rotationZ(-0.2), Eigen::Vector3d(1.0, -0.5, 0.1));
+  const Comparison r = withFalseLoops({{30, 160, wrong}}, false);
+  ASSERT_EQ(r.states.size(), 1u);
+  EXPECT_EQ(r.states[0], LoopState::OdometryGate);
+  EXPECT_LT(maxPositionDifference(r.dirty, r.clean), 1e-3);
+}
+
+TEST(PoseGraph, ALoopWhoseGravityDisagreesIsRejected) {
+  std::mt19937 rng(5);
+  const Chain c = twoLaps(rng);
+  PoseGraph g = graphOf(c);
+  // The true revisit, tilted by 0.2 rad about the match's x axis (roll is observable: impossible).
+  const SE3 tilted =
+      SE3(so3::expQuat(Eigen::Vector3d(0.2, 0.0, 0.0)), Eigen::Vector3d::Zero()) * trueLoop(c, 50, 150, rng);
+  const std::size_t bad = g.addLoop(id(50), id(150), tilted);
+  const std::size_t good = g.addLoop(id(50), id(150), trueLoop(c, 50, 150, rng));
+  EXPECT_EQ(g.loopState(bad), LoopState::OdometryGate);
+  EXPECT_TRUE(g.loopActive(good));
+}
+
+/// Segment 1: keyframes 0-99 (first lap), segment 2: 100-199 after a reset, its odometry continuing
+/// from a wrong pose (2 m and 0.5 rad off) with its own drift.
+struct TwoSegments {
+  Chain c;
+  PoseGraph g;
+};
+
+TwoSegments twoSegments(std::mt19937& rng) {
+  TwoSegments s;
+  for (int k = 0; k < 200; ++k) s.c.truth.push_back(truePose(k));
+  s.c.odom = odometry(s.c.truth, 0, 99, s.c.truth[0], 0.001, 0.003, 0.003, rng);
+  const SE3 jump(rotationZ(0.5), Eigen::Vector3d(1.5, -1.2, 0.3));
+  const std::vector<SE3> second = odometry(s.c.truth, 100, 199, jump * s.c.truth[100], -0.0008, -0.003, -0.002, rng);
+  s.c.odom.insert(s.c.odom.end(), second.begin(), second.end());
+  for (std::size_t k = 0; k < 200; ++k) s.g.addKeyframe(id(static_cast<int>(k)), s.c.odom[k], k == 100);
+  return s;
+}
+
+double loopError(const PoseGraph& g, const Chain& c, int m, int q) {
+  const SE3 est = g.pose(id(m)).inverse() * g.pose(id(q));
+  const SE3 truth = c.truth[static_cast<std::size_t>(m)].inverse() * c.truth[static_cast<std::size_t>(q)];
+  return (est.translation() - truth.translation()).norm();
+}
+
+TEST(PoseGraph, ASegmentJoinedByLoopsIsMovedOntoTheOlderOne) {
+  std::mt19937 rng(6);
+  TwoSegments s = twoSegments(rng);
+  // Not joined: each segment keeps its own gauge (here both where the odometry put them).
+  s.g.optimize();
+  EXPECT_LT(maxPositionDifference(poses(s.g), s.c.odom), 1e-6);
+  const double before = loopError(s.g, s.c, 50, 150);
+  EXPECT_GT(before, 2.0);
+  for (const int q : kRevisits) s.g.addLoop(id(q - 100), id(q), trueLoop(s.c, q - 100, q, rng));
+  const PoseGraphSummary sum = s.g.optimize();
+  EXPECT_TRUE(sum.converged);
+  EXPECT_EQ(sum.loops_active, static_cast<int>(kRevisits.size()));
+  for (const int q : {105, 135, 155, 185})  // revisits that carry no loop of their own
+    EXPECT_LT(loopError(s.g, s.c, q - 100, q), 0.15) << q;
+  // The first segment's gauge stays put; drift() is the second segment's correction.
+  EXPECT_LT((s.g.pose(id(0)).translation() - s.c.odom[0].translation()).norm(), 1e-9);
+  const SE3 newest = s.g.drift() * s.c.odom.back();
+  EXPECT_LT((newest.translation() - s.g.pose(id(199)).translation()).norm(), 1e-9);
+}
+
+TEST(PoseGraph, AFalseJoinIsUndoneWhenTrueLoopsArrive) {
+  std::mt19937 rng(7);
+  TwoSegments s = twoSegments(rng);
+  // Alone, a wrong join cannot be told from a true one (no odometry between segments): accepted.
+  const SE3 wrong = s.c.truth[40].inverse() * s.c.truth[140] * SE3(rotationZ(0.4), Eigen::Vector3d(3.0, 0.0, 0.0));
+  const std::size_t bad = s.g.addLoop(id(40), id(140), wrong);
+  s.g.optimize();
+  EXPECT_TRUE(s.g.loopActive(bad));
+  EXPECT_GT(loopError(s.g, s.c, 50, 150), 1.0);
+  for (const int q : kRevisits) s.g.addLoop(id(q - 100), id(q), trueLoop(s.c, q - 100, q, rng));
+  const PoseGraphSummary sum = s.g.optimize();
+  EXPECT_EQ(s.g.loopState(bad), LoopState::Inconsistent);
+  EXPECT_EQ(sum.loops_rejected, 1);
+  for (const int q : {105, 135, 155, 185}) EXPECT_LT(loopError(s.g, s.c, q - 100, q), 0.15) << q;
+}
+
+TEST(PoseGraph, BadUseIsAClearError) {
+  PoseGraph g;
+  g.addKeyframe(5, SE3());
+  g.addKeyframe(7, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1, 0, 0)));
+  const auto message = [](auto&& f) {
+    try {
+      f();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message([&] { g.addKeyframe(7, SE3()); }).find("not greater than the previous id 7"), std::string::npos);
+  EXPECT_NE(message([&] { g.addKeyframe(3, SE3()); }).find("keyframe id 3"), std::string::npos);
+  EXPECT_NE(message([&] { g.addLoop(5, 9, SE3()); }).find("no keyframe with id 9"), std::string::npos);
+  EXPECT_NE(message([&] { g.addLoop(4, 7, SE3()); }).find("field 'match'"), std::string::npos);
+  EXPECT_NE(message([&] { g.addLoop(7, 7, SE3()); }).find("two keyframes"), std::string::npos);
+  EXPECT_NE(message([&] { g.pose(6); }).find("no keyframe with id 6"), std::string::npos);
+  EXPECT_NE(message([&] { g.loopActive(0); }).find("no loop 0"), std::string::npos);
+  const SE3 nan(Eigen::Quaterniond::Identity(), Eigen::Vector3d(std::nan(""), 0, 0));
+  EXPECT_NE(message([&] { g.addKeyframe(8, nan); }).find("non-finite"), std::string::npos);
+  EXPECT_NE(message([&] { g.addLoop(5, 7, nan); }).find("non-finite"), std::string::npos);
+  EXPECT_EQ(g.size(), 2u);
+  EXPECT_EQ(g.loops(), 0u);
+  PoseGraphOptions o;
+  o.sequential_edges = 0;
+  EXPECT_NE(message([&] { PoseGraph bad(o); }).find("loop.pose_graph.sequential_edges"), std::string::npos);
+}
+
+TEST(PoseGraph, EveryOptionIsDescribed) {
+  EXPECT_EQ(config::describedFieldCount<PoseGraphOptions>(), config::aggregateFieldCount<PoseGraphOptions>());
+}
+
+}  // namespace
+}  // namespace dlvins::loop
