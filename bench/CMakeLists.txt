@@ -13,8 +13,11 @@ add_executable(xfeat_bench xfeat_bench.cpp)
 target_link_libraries(xfeat_bench PRIVATE dlvins::dnn dlvins::io dlvins_warnings)
 target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+add_executable(pose_graph_bench pose_graph_bench.cpp)
+target_link_libraries(pose_graph_bench PRIVATE dlvins::loop benchmark::benchmark dlvins_warnings)
+
 # The allocator the CLI runs with (page faults are expensive here: figures without it mislead).
-foreach(b render_bench frontend_bench aliked_bench xfeat_bench)
+foreach(b render_bench frontend_bench aliked_bench xfeat_bench pose_graph_bench)
   dlvins_use_jemalloc(${b})
 endforeach()
 

@@ -70,7 +70,8 @@ target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURC
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 
 dlvins_module(loop
-  SOURCES loop/loop_closer.cpp loop/pose_graph/four_dof_factor.cpp loop/pose_graph/pose_graph.cpp
+  SOURCES loop/loop_closer.cpp loop/pose_graph/four_dof_factor.cpp loop/pose_graph/four_dof_init.cpp
+          loop/pose_graph/pose_graph.cpp
   DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator)
 
 dlvins_module(pipeline

@@ -19,6 +19,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/core/so3.h"
 #include "dlvins/loop/pose_graph/four_dof_factor.h"
+#include "dlvins/loop/pose_graph/four_dof_init.h"
 #include "support/factor_checks.h"
 
 namespace dlvins::loop {
@@ -91,6 +92,41 @@ TEST(FourDofFactor, Helpers) {
   EXPECT_NEAR(wrapAngle(-0.2), -0.2, 1e-15);
   EXPECT_NEAR(yawOf(ypr(1.2, 0.3, -0.4)), 1.2, 1e-12);
   EXPECT_NEAR(yawOf(rotationZ(0.5) * ypr(2.9, 0.1, 0.2)), wrapAngle(3.4), 1e-12);
+}
+
+TEST(FourDofInitializer, ConsistentMeasurementsAreRecoveredExactly) {
+  // Ten poses (random tilt, yaws across +-pi), a chain plus two loops, all measured exactly; node 0
+  // fixed at its truth and the others started far off: the yaw and position solves land on the truth.
+  std::mt19937 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<SE3> truth;
+  for (int k = 0; k < 10; ++k)
+    truth.emplace_back(ypr(3.1 * u(rng), 0.2 * u(rng), 0.2 * u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 4.0);
+  std::vector<std::array<double, 4>> x;
+  std::vector<Eigen::Matrix3d> tilts;
+  for (const SE3& T : truth) {
+    tilts.push_back(tilt(T));
+    x.push_back(node(T));
+  }
+  for (std::size_t k = 1; k < x.size(); ++k)
+    for (double& v : x[k]) v += 0.5 * u(rng);
+  std::vector<std::pair<std::size_t, std::size_t>> pairs;
+  for (std::size_t k = 1; k < 10; ++k) pairs.emplace_back(k - 1, k);
+  pairs.emplace_back(2, 9);
+  pairs.emplace_back(0, 6);
+  std::vector<FourDofMeasurement> z;
+  for (const auto& [i, j] : pairs) z.push_back(fourDofMeasurement(truth[i].rotation(), truth[i].inverse() * truth[j]));
+  std::vector<InitNode> nodes;
+  for (std::size_t k = 0; k < x.size(); ++k) nodes.push_back({&x[k], &tilts[k], k == 0});
+  std::vector<InitEdge> edges;
+  for (std::size_t e = 0; e < pairs.size(); ++e) edges.push_back({pairs[e].first, pairs[e].second, &z[e], 10.0, 50.0});
+  FourDofInitializer init;
+  ASSERT_TRUE(init.run(nodes, edges));
+  for (std::size_t k = 0; k < x.size(); ++k) {
+    const std::array<double, 4> want = node(truth[k]);
+    for (std::size_t c = 0; c < 3; ++c) EXPECT_NEAR(x[k][c], want[c], 1e-9) << k;
+    EXPECT_NEAR(wrapAngle(x[k][3] - want[3]), 0.0, 1e-9) << k;
+  }
 }
 
 /// Truth on a circle (radius 10 m, 100 keyframes per lap, the second lap 0.3 m wider and 0.2 m higher,
@@ -266,7 +302,7 @@ TEST(PoseGraph, FalseLoopWithinDriftIsCaughtByTheConsistencyCheck) {
   EXPECT_EQ(r.states[0], LoopState::Inconsistent);
   EXPECT_EQ(r.summary.loops_rejected, 1);
   EXPECT_EQ(r.summary.loops_active, static_cast<int>(kRevisits.size()));
-  EXPECT_GE(r.summary.solves, 3);
+  EXPECT_GE(r.summary.solves, 2);
   const double rms_clean = rmsPositionError(r.clean, c.truth), rms_dirty = rmsPositionError(r.dirty, c.truth);
   EXPECT_LT(std::abs(rms_dirty - rms_clean), 0.03 * rms_clean + 1e-3) << rms_clean << " vs " << rms_dirty;
   EXPECT_LT(maxPositionDifference(r.dirty, r.clean), 0.01);

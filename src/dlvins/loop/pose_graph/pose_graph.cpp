@@ -15,6 +15,7 @@
 #include "dlvins/config/option_registry.h"
 #include "dlvins/core/error.h"
 #include "dlvins/loop/pose_graph/four_dof_factor.h"
+#include "dlvins/loop/pose_graph/four_dof_init.h"
 
 namespace dlvins::loop {
 
@@ -42,6 +43,10 @@ void describeOptions(config::OptionScope& s, PoseGraphOptions& o) {
   s.add("gate_tilt_rad", o.gate_tilt_rad, "largest disagreement of a loop's gravity direction with the odometry [rad]")
       .greaterThan(0.0);
   s.add("max_iterations", o.max_iterations, "Levenberg-Marquardt iterations per Ceres solve").atLeast(1);
+  s.add("function_tolerance", o.function_tolerance,
+        "a solve stops when a step lowers the cost by less than this fraction of it")
+      .greaterThan(0.0)
+      .atMost(1.0);
 }
 
 const char* toString(LoopState state) {
@@ -80,12 +85,16 @@ struct PoseGraph::Impl {
     /// The root segment it was moved onto in the last optimize (-1: its own gauge).
     long placed_root = -1;
   };
+  struct Edge {
+    std::size_t i = 0, j = 0;  ///< node indices
+    FourDofMeasurement z;
+  };
   struct Loop {
     std::size_t match = 0, query = 0;  ///< node indices
     SE3 T_match_query;
+    FourDofMeasurement z;
     std::unique_ptr<FourDofFactor> cost;
-    std::unique_ptr<ceres::LossFunctionWrapper> loss;
-    ceres::ResidualBlockId block = nullptr;
+    ceres::ResidualBlockId block = nullptr;  ///< in the problem (null: not in the graph)
     LoopState state = LoopState::Active;
   };
 
@@ -183,6 +192,7 @@ struct PoseGraph::Impl {
     ceres::Solver::Options o;
     o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     o.max_num_iterations = options.max_iterations;
+    o.function_tolerance = options.function_tolerance;
     o.num_threads = 1;  // the loop thread shares the machine with the odometry
     o.logging_type = ceres::SILENT;
     ceres::Solver::Summary s;
@@ -190,6 +200,19 @@ struct PoseGraph::Impl {
     summary.iterations += s.num_successful_steps + s.num_unsuccessful_steps;
     summary.converged = s.termination_type == ceres::CONVERGENCE;
     ++summary.solves;
+  }
+
+  /// The decoupled closed-form solution over the sequential edges and the loops in the problem.
+  void initialize() {
+    init_nodes.resize(nodes.size());
+    for (std::size_t k = 0; k < nodes.size(); ++k) init_nodes[k] = {&nodes[k].x, &nodes[k].R_tilt, nodes[k].constant};
+    init_edges.clear();
+    const double wt = 1.0 / options.sequential_sigma_m, wy = 1.0 / options.sequential_sigma_yaw_rad;
+    for (const Edge& e : edges) init_edges.push_back({e.i, e.j, &e.z, wt, wy});
+    for (const Loop& l : loops)
+      if (l.block)
+        init_edges.push_back({l.match, l.query, &l.z, 1.0 / options.loop_sigma_m, 1.0 / options.loop_sigma_yaw_rad});
+    initializer.run(init_nodes, init_edges);  // on failure the solve starts from where the nodes are
   }
 
   double chi2(const Loop& l) const {
@@ -203,8 +226,12 @@ struct PoseGraph::Impl {
   std::deque<Node> nodes;  // a deque: Ceres holds pointers to the parameter blocks
   std::vector<Segment> segments;
   std::deque<Loop> loops;
+  std::vector<Edge> edges;  ///< sequential edges, in the order of `sequential`
   std::vector<std::unique_ptr<FourDofFactor>> sequential;
   ceres::CauchyLoss cauchy;
+  FourDofInitializer initializer;
+  std::vector<InitNode> init_nodes;
+  std::vector<InitEdge> init_edges;
   ceres::Problem problem;  // last: destroyed before the costs it points to
 };
 
@@ -262,6 +289,7 @@ void PoseGraph::addKeyframe(std::uint64_t id, const SE3& T_odom_B, bool new_segm
     Impl::Node& before = g.nodes[idx - static_cast<std::size_t>(k)];
     const FourDofMeasurement z =
         fourDofMeasurement(before.T_odom_B.rotation(), before.T_odom_B.inverse() * added.T_odom_B);
+    g.edges.push_back({idx - static_cast<std::size_t>(k), idx, z});
     g.sequential.push_back(std::make_unique<FourDofFactor>(z, before.R_tilt, g.options.sequential_sigma_m,
                                                            g.options.sequential_sigma_yaw_rad));
     g.problem.AddResidualBlock(g.sequential.back().get(), nullptr, before.x.data(), added.x.data());
@@ -302,9 +330,8 @@ std::size_t PoseGraph::addLoop(std::uint64_t match, std::uint64_t query, const S
   l.match = m;
   l.query = q;
   l.T_match_query = T_match_query;
-  l.cost = std::make_unique<FourDofFactor>(fourDofMeasurement(nm.T_odom_B.rotation(), T_match_query), nm.R_tilt,
-                                           o.loop_sigma_m, o.loop_sigma_yaw_rad);
-  l.loss = std::make_unique<ceres::LossFunctionWrapper>(nullptr, ceres::DO_NOT_TAKE_OWNERSHIP);
+  l.z = fourDofMeasurement(nm.T_odom_B.rotation(), T_match_query);
+  l.cost = std::make_unique<FourDofFactor>(l.z, nm.R_tilt, o.loop_sigma_m, o.loop_sigma_yaw_rad);
   l.state = plausible ? LoopState::Active : LoopState::OdometryGate;
   return g.loops.size() - 1;
 }
@@ -313,27 +340,27 @@ PoseGraphSummary PoseGraph::optimize() {
   const auto t0 = std::chrono::steady_clock::now();
   Impl& g = *impl_;
   PoseGraphSummary summary;
-  if (g.nodes.empty()) return summary;
-
-  // Every loop that passed the gate is re-examined, on a quadratic cost first.
+  // Every loop that passed the gate is (re-)examined.
   int active = 0;
   for (Impl::Loop& l : g.loops) {
     if (l.state == LoopState::OdometryGate) continue;
     l.state = LoopState::Active;
-    l.loss->Reset(nullptr, ceres::DO_NOT_TAKE_OWNERSHIP);
     if (!l.block)
       l.block =
-          g.problem.AddResidualBlock(l.cost.get(), l.loss.get(), g.nodes[l.match].x.data(), g.nodes[l.query].x.data());
+          g.problem.AddResidualBlock(l.cost.get(), &g.cauchy, g.nodes[l.match].x.data(), g.nodes[l.query].x.data());
     ++active;
   }
-  g.placeSegments();
-  g.solve(summary);
-
-  if (active > 0) {
-    for (Impl::Loop& l : g.loops)
-      if (l.block) l.loss->Reset(&g.cauchy, ceres::DO_NOT_TAKE_OWNERSHIP);
+  if (active == 0) {
+    // No loop ever entered the graph: every node still is drift() * T_odom_B of its segment, which
+    // satisfies every sequential edge exactly.
+    summary.converged = true;
+  } else {
+    // The least-squares start (a loop far from the odometry's guess is a large true correction
+    // as often as a false loop: the Cauchy solve from the odometry would ignore both), the robust
+    // solve, then the worst loop switched off and the rest re-solved while one fails the test.
+    g.placeSegments();
+    g.initialize();
     g.solve(summary);
-    // Switch off the worst loop while it fails the chi-square test, re-solving each time.
     while (true) {
       Impl::Loop* worst = nullptr;
       double worst_chi2 = g.options.loop_chi2_gate;
@@ -350,12 +377,12 @@ PoseGraphSummary PoseGraph::optimize() {
       worst->block = nullptr;
       worst->state = LoopState::Inconsistent;
       --active;
-      if (g.nodes[worst->match].segment != g.nodes[worst->query].segment) g.placeSegments();
+      g.placeSegments();
+      g.initialize();
       g.solve(summary);
     }
+    for (Impl::Node& n : g.nodes) n.x[3] = wrapAngle(n.x[3]);
   }
-  for (Impl::Node& n : g.nodes) n.x[3] = wrapAngle(n.x[3]);
-
   summary.loops_active = active;
   summary.loops_rejected = static_cast<int>(g.loops.size()) - active;
   summary.solve_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

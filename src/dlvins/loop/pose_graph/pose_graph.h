@@ -14,13 +14,14 @@
 ///     gravity direction disagrees with the odometry's by more than gate_tilt_rad is too (roll and
 ///     pitch are observable, even across segments). This catches the typical false loop (a look-alike
 ///     place metres away) even when it is the only loop, where no solve can tell it from drift.
-///  2. A consistency check in every optimize(): the graph is solved with the loops on a plain
-///     quadratic cost (so that true loops far from the odometry's guess pull the graph all the way;
-///     a redescending loss from the odometry's guess would ignore a large true correction), then
-///     again with a Cauchy loss on each loop's whitened residual (a loop the others contradict
-///     stops pulling), then while the worst loop's whitened squared residual exceeds loop_chi2_gate
-///     it is switched off and the graph re-solved. Each switch-off costs one more solve; all loops
-///     are re-examined in every optimize() (a loop rejected once may fit once other loops exist).
+///  2. A consistency check in every optimize(): the nodes start from the least-squares solution
+///     with every loop on a plain quadratic cost (closed form, four_dof_init.h: a large true
+///     correction pulls the graph all the way, where a redescending loss from the odometry's guess
+///     would ignore it), the graph is solved with a Cauchy loss on each loop's whitened residual (a
+///     loop the others contradict stops pulling), and while the worst loop's whitened squared
+///     residual exceeds loop_chi2_gate it is switched off and the rest re-solved from a new start.
+///     Each switch-off costs one more solve; all loops are re-examined in every optimize() (a loop
+///     rejected once may fit once other loops exist).
 /// Why not pairwise consistency (PCM) or switchable constraints: PCM needs the same drift model as
 /// the gate for its cycles plus a maximum clique, and switch variables need priors tuned per data
 /// set; the gate and the post-solve chi-square test use quantities with a plain meaning (metres
@@ -73,6 +74,10 @@ struct PoseGraphOptions {
   double gate_drift_rad_per_m = 0.01;  ///< odometry gate: yaw disagreement per metre travelled [rad/m]
   double gate_tilt_rad = 0.1;          ///< largest disagreement of the gravity direction [rad]
   int max_iterations = 50;             ///< Levenberg-Marquardt iterations per Ceres solve
+  /// A solve stops when a step lowers the cost by less than this fraction of it. From the closed-form
+  /// start the first step does nearly all the work: 1e-4 stops after two steps where Ceres's 1e-6
+  /// takes five or six, for positions within 3 mm of it on the tests' drifting two-lap circle.
+  double function_tolerance = 1e-4;
 };
 void describeOptions(config::OptionScope& scope, PoseGraphOptions& options);
 
@@ -81,8 +86,8 @@ struct PoseGraphSummary {
   int loops_rejected = 0;  ///< loop edges switched off (odometry gate or chi-square test)
   int iterations = 0;      ///< Levenberg-Marquardt iterations over all solves
   double solve_ms = 0;     ///< wall time of optimize() [ms]
-  bool converged = false;  ///< the final solve converged (false also when nothing was solved)
-  int solves = 0;          ///< Ceres solves (2 + one per loop switched off)
+  bool converged = false;  ///< the final solve converged (true when no loop needed a solve)
+  int solves = 0;          ///< Ceres solves: 0 without loops, else 1 + one per loop switched off
 };
 
 /// Why a loop is (not) in the graph.
