@@ -57,6 +57,10 @@ dlvins_test(frontend_test
           unit/frontend/matching_tracker_test.cpp
   DEPS dlvins::frontend dlvins::io dlvins::sim dlvins_euroc_stereo)
 
+dlvins_test(loop_bow_test
+  SOURCES unit/loop/bow_test.cpp
+  DEPS dlvins::loop dlvins::sim)
+
 dlvins_test(sim_render_test
   SOURCES unit/sim/renderer_test.cpp unit/sim/world_test.cpp
   DEPS dlvins::sim)

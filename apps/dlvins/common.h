@@ -53,6 +53,7 @@ void registerModels(CLI::App& app);
 void registerExtract(CLI::App& app);
 void registerBench(CLI::App& app);
 void registerMatch(CLI::App& app);
+void registerVocab(CLI::App& app);
 /// `dlvins bench match`, under the bench command.
 void registerBenchMatch(CLI::App& bench);
 

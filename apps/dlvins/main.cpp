@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   dlvins::app::registerExtract(app);
   dlvins::app::registerMatch(app);
   dlvins::app::registerBench(app);
+  dlvins::app::registerVocab(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -71,8 +71,9 @@ target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 
 dlvins_module(loop
   SOURCES loop/loop_closer.cpp loop/pose_graph/four_dof_factor.cpp loop/pose_graph/four_dof_init.cpp
-          loop/pose_graph/pose_graph.cpp
-  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator)
+          loop/pose_graph/pose_graph.cpp loop/bow/brief_extractor.cpp loop/bow/vocabulary.cpp
+          loop/bow/vocabulary_train.cpp loop/bow/vocabulary_io.cpp loop/bow/bow_database.cpp
+  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator opencv_core opencv_imgproc)
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp

@@ -1,0 +1,105 @@
+// dlvins vocab train: a BRIEF bag-of-words vocabulary from folders of images.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "common.h"
+#include "dlvins/core/error.h"
+#include "dlvins/io/image_io.h"
+#include "dlvins/loop/bow/brief_extractor.h"
+#include "dlvins/loop/bow/vocabulary.h"
+
+namespace dlvins::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct VocabTrainArgs {
+  std::vector<std::string> images;
+  int k = 10;
+  int levels = 5;
+  std::string out;
+  int max_corners = 500;
+  int every = 1;
+  std::uint64_t seed = 1;
+};
+
+bool isImage(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".bmp" || ext == ".tif" ||
+         ext == ".tiff";
+}
+
+/// The images of one folder (not recursive), sorted by name; InputError naming the folder when it
+/// is missing, not a folder, or holds no image.
+std::vector<fs::path> imagesIn(const std::string& dir) {
+  std::error_code ec;
+  if (!fs::exists(dir, ec)) throw InputError("image folder not found", {dir, 0, "--images"});
+  if (!fs::is_directory(dir, ec)) throw InputError("not a folder (give folders of images)", {dir, 0, "--images"});
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (e.is_regular_file() && isImage(e.path())) files.push_back(e.path());
+  if (ec) throw InputError("cannot list the folder: " + ec.message(), {dir, 0, "--images"});
+  if (files.empty())
+    throw InputError("no images (*.png, *.jpg, *.jpeg, *.pgm, *.bmp, *.tif) in the folder", {dir, 0, "--images"});
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+void runVocabTrain(const VocabTrainArgs& a) {
+  if (a.max_corners < 1) throw InputError("must be at least 1", {"", 0, "--max-corners"});
+  if (a.every < 1) throw InputError("must be at least 1", {"", 0, "--every"});
+  std::vector<fs::path> files;
+  for (const auto& dir : a.images) {
+    const auto in_dir = imagesIn(dir);
+    for (std::size_t i = 0; i < in_dir.size(); i += static_cast<std::size_t>(a.every)) files.push_back(in_dir[i]);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const loop::BriefExtractor brief;
+  std::vector<std::vector<loop::BriefDescriptor>> descriptors(files.size());
+  std::vector<Eigen::Vector2d> px;
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    brief.detectAndCompute(io::readGrayImage(files[i]), a.max_corners, px, descriptors[i]);
+    total += descriptors[i].size();
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  fmt::print("{} images from {} folder(s): {} BRIEF descriptors on GFTT corners (at most {} per image), {:.1f} s\n",
+             files.size(), a.images.size(), total, a.max_corners, std::chrono::duration<double>(t1 - t0).count());
+  const loop::Vocabulary v = loop::Vocabulary::train(descriptors, a.k, a.levels, a.seed);
+  const auto t2 = std::chrono::steady_clock::now();
+  v.save(a.out);
+  fmt::print(
+      "vocabulary k {} levels {}: {} nodes, {} words, descriptor {}; trained in {:.1f} s; written to {} ({} "
+      "bytes)\n",
+      v.k(), v.levels(), v.nodes(), v.words(), v.descriptorType(), std::chrono::duration<double>(t2 - t1).count(),
+      a.out, fs::file_size(a.out));
+}
+
+}  // namespace
+
+void registerVocab(CLI::App& app) {
+  CLI::App* vocab = app.add_subcommand("vocab", "Bag-of-words vocabularies for loop closure (--loop bow).");
+  vocab->require_subcommand(1);
+  auto a = std::make_shared<VocabTrainArgs>();
+  CLI::App* train = vocab->add_subcommand(
+      "train",
+      "Train a BRIEF vocabulary (hierarchical k-majority tree, TF-IDF weights) on the GFTT corners of the images in "
+      "the given folders (not recursive, sorted by name), in dlvins's own vocabulary format. Deterministic: the same "
+      "images and options give the same file.");
+  train->add_option("--images", a->images, "folders of images (PNG, JPG, PGM, BMP, TIFF)")->required()->expected(1, -1);
+  train->add_option("--k", a->k, "branches per node")->capture_default_str();
+  train->add_option("--levels", a->levels, "depth of the tree (words are its leaves, at most k^levels)")
+      ->capture_default_str();
+  train->add_option("--out", a->out, "vocabulary file to write")->required();
+  train->add_option("--max-corners", a->max_corners, "GFTT corners described per image")->capture_default_str();
+  train->add_option("--every", a->every, "use every n-th image of each folder")->capture_default_str();
+  train->add_option("--seed", a->seed, "seed of the k-means++ seeding")->capture_default_str();
+  train->callback([a] { runVocabTrain(*a); });
+}
+
+}  // namespace dlvins::app
