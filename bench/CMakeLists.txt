@@ -25,3 +25,8 @@ add_executable(lightglue_bench lightglue_bench.cpp)
 target_link_libraries(lightglue_bench PRIVATE dlvins::dnn dlvins_warnings)
 target_compile_definitions(lightglue_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dlvins_use_jemalloc(lightglue_bench)
+
+add_executable(bow_bench bow_bench.cpp)
+target_link_libraries(bow_bench PRIVATE dlvins::loop dlvins::sim benchmark::benchmark dlvins_warnings)
+target_compile_definitions(bow_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+dlvins_use_jemalloc(bow_bench)

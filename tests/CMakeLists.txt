@@ -30,6 +30,12 @@ dlvins_test(cli_test
 add_dependencies(cli_test dlvins)
 target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
 
+dlvins_test(vocab_cli_test
+  SOURCES integration/vocab_cli_test.cpp
+  DEPS dlvins::loop dlvins::sim dlvins::io)
+add_dependencies(vocab_cli_test dlvins)
+target_compile_definitions(vocab_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+
 dlvins_test(sim_motion_test
   SOURCES unit/sim/motion_test.cpp
   DEPS dlvins::sim)

@@ -53,6 +53,11 @@ std::vector<fs::path> imagesIn(const std::string& dir) {
 void runVocabTrain(const VocabTrainArgs& a) {
   if (a.max_corners < 1) throw InputError("must be at least 1", {"", 0, "--max-corners"});
   if (a.every < 1) throw InputError("must be at least 1", {"", 0, "--every"});
+  try {
+    loop::Vocabulary::checkShape(a.k, a.levels);
+  } catch (const InputError& e) {
+    throw InputError(e.detail(), {"", 0, "--" + e.where().field});
+  }
   std::vector<fs::path> files;
   for (const auto& dir : a.images) {
     const auto in_dir = imagesIn(dir);

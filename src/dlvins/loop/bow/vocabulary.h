@@ -54,6 +54,9 @@ class Vocabulary {
   static Vocabulary train(const std::vector<std::vector<BriefDescriptor>>& images, int k, int levels,
                           std::uint64_t seed = 1);
 
+  /// The check of train's k and levels alone: InputError (field "k" or "levels") when out of range.
+  static void checkShape(int k, int levels);
+
   /// Our own binary format (see the file comment), with magic, version, descriptor type and a
   /// checksum; written atomically. InputError naming the file when it cannot be written.
   void save(const std::filesystem::path& file) const;  ///< our own binary format, with magic, version, descriptor type

@@ -146,11 +146,7 @@ class VocabularyTrainer {
  public:
   static Vocabulary run(const std::vector<std::vector<BriefDescriptor>>& images, int k, int levels,
                         std::uint64_t seed) {
-    if (k < 2 || k > 255) throw InputError(fmt::format("k must be in [2, 255] (got {})", k), {"", 0, "k"});
-    if (levels < 1 || levels > kMaxLevels || std::pow(static_cast<double>(k), levels) > 2147483648.0)
-      throw InputError(fmt::format("levels must be in [1, {}] with k^levels at most 2^31 (got k {}, levels {})",
-                                   kMaxLevels, k, levels),
-                       {"", 0, "levels"});
+    Vocabulary::checkShape(k, levels);
     std::vector<BriefDescriptor> all;
     std::size_t documents = 0;
     for (const auto& image : images) {
@@ -221,6 +217,14 @@ class VocabularyTrainer {
     return v;
   }
 };
+
+void Vocabulary::checkShape(int k, int levels) {
+  if (k < 2 || k > 255) throw InputError(fmt::format("k must be in [2, 255] (got {})", k), {"", 0, "k"});
+  if (levels < 1 || levels > kMaxLevels || std::pow(static_cast<double>(k), levels) > 2147483648.0)
+    throw InputError(fmt::format("levels must be in [1, {}] with k^levels at most 2^31 (got k {}, levels {})",
+                                 kMaxLevels, k, levels),
+                     {"", 0, "levels"});
+}
 
 Vocabulary Vocabulary::train(const std::vector<std::vector<BriefDescriptor>>& images, int k, int levels,
                              std::uint64_t seed) {

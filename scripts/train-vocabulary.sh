@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Reproduces the default BoW vocabulary models/bow/brief256_k10_l5.dlvbow (dlvins's own format)
+# byte for byte, from simulator images that no test or benchmark evaluates on:
+#   dlvins simulate --world hall --seed 1234 --preset aerial_fast --mono --duration 60   (1201 frames)
+#   dlvins vocab train --k 10 --levels 5 --max-corners 500 --seed 1                     (every frame)
+# Takes about 40 s on one core (15 s rendering, 10 s BRIEF, 10 s clustering) and 310 MB of
+# temporary disk.
+#
+# usage: scripts/train-vocabulary.sh [--check] [OUT]
+#   OUT      file to write (default models/bow/brief256_k10_l5.dlvbow)
+#   --check  train into a temporary file and compare it with models/SHA256SUMS; exit 1 if it differs
+# DLVINS=path/to/dlvins overrides the binary (default build/release/dlvins).
+set -euo pipefail
+
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+dlvins=${DLVINS:-$root/build/release/dlvins}
+relative=bow/brief256_k10_l5.dlvbow
+check=0
+if [[ ${1:-} == --check ]]; then
+  check=1
+  shift
+fi
+out=${1:-$root/models/$relative}
+[[ -x $dlvins ]] || { echo "error: $dlvins not found (build it, or set DLVINS)" >&2; exit 1; }
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+[[ $check == 1 ]] && out=$work/vocabulary.dlvbow
+
+"$dlvins" simulate --out "$work/sim" --world hall --seed 1234 --preset aerial_fast --mono --duration 60
+"$dlvins" vocab train --images "$work/sim/mav0/cam0/data" --k 10 --levels 5 --max-corners 500 --seed 1 --out "$out"
+
+hash=$(sha256sum "$out" | cut -d' ' -f1)
+listed=$(awk -v f="$relative" '$2 == f || $2 == "*" f {print $1}' "$root/models/SHA256SUMS" 2>/dev/null || true)
+echo "sha256 $hash ($out)"
+if [[ $check == 1 ]]; then
+  if [[ $hash == "$listed" ]]; then
+    echo "reproduced: matches models/SHA256SUMS"
+  else
+    echo "error: differs from models/SHA256SUMS ($listed)" >&2
+    exit 1
+  fi
+elif [[ -n $listed && $hash != "$listed" ]]; then
+  echo "note: differs from models/SHA256SUMS ($listed); update it if this file is to become the default"
+fi
