@@ -114,6 +114,15 @@ dlvins_test(dnn_test
   DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo opencv_core opencv_calib3d)
 dlvins_use_jemalloc(dnn_test)
 
+dlvins_test(dnn_dinov2_test
+  SOURCES unit/dnn/dinov2_test.cpp
+  DEPS dlvins::dnn)
+dlvins_use_jemalloc(dnn_dinov2_test)
+
+dlvins_test(loop_vlad_test
+  SOURCES unit/loop/vlad_test.cpp
+  DEPS dlvins::loop dlvins::dnn dlvins::io)
+
 dlvins_test(dnn_lightglue_test
   SOURCES unit/dnn/lightglue_test.cpp unit/dnn/onnx_reader_test.cpp
   DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo)

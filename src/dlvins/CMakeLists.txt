@@ -58,6 +58,7 @@ dlvins_module(dnn
           dnn/model_catalog.cpp dnn/learned_extractors.cpp dnn/superpoint.cpp dnn/aliked_ops.cpp dnn/aliked.cpp
           dnn/raco.cpp dnn/network_adapters.cpp dnn/onednn_convnet.cpp dnn/xfeat_stem.cpp dnn/vector_clones.cpp
           dnn/gemm.cpp dnn/onnx_reader.cpp dnn/lightglue.cpp dnn/lightglue_onnx.cpp dnn/lightglue_matcher.cpp
+          dnn/dinov2.cpp
   DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
 if(dnnl_FOUND)
   target_link_libraries(dlvins_dnn PRIVATE DNNL::dnnl)
@@ -70,8 +71,8 @@ target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURC
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 
 dlvins_module(loop
-  SOURCES loop/loop_closer.cpp
-  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator)
+  SOURCES loop/loop_closer.cpp loop/vlad/vlad.cpp loop/vlad/vlad_training.cpp
+  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator dlvins::dnn)
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp

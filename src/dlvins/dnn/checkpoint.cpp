@@ -13,6 +13,7 @@
 #include <torch/serialize.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/dnn/tensor_file.h"
 
 namespace dlvins::dnn {
 namespace {
@@ -410,6 +411,15 @@ class Unpickler {
       v->tensor = storage.as_strided(size, stride, offset);
       return v;
     }
+    if (f == "torch._tensor._rebuild_from_type_v2") {
+      // Newer torch.save of a bare tensor: (func, type, func_args, state) -> func(*func_args) as `type`.
+      if (a.size() < 3 || a[0]->kind != Value::Kind::Global || a[2]->kind != Value::Kind::Tuple)
+        throw BadPickle("malformed _rebuild_from_type_v2 arguments");
+      if (a[1]->kind != Value::Kind::Global ||
+          (a[1]->global.full() != "torch.Tensor" && a[1]->global.full() != "torch.nn.parameter.Parameter"))
+        throw BadPickle("_rebuild_from_type_v2 of a tensor subclass");
+      return reduce(a[0], a[2]);
+    }
     if (f == "torch._utils._rebuild_parameter") {
       if (a.empty() || a[0]->kind != Value::Kind::Tensor) throw BadPickle("malformed _rebuild_parameter arguments");
       return a[0];
@@ -487,7 +497,11 @@ StateDict collectTensors(const ValuePtr& root, const std::filesystem::path& file
 
 }  // namespace
 
-StateDict loadCheckpoint(const std::filesystem::path& file) {
+namespace {
+
+/// The unpickled `data.pkl` of a zip file written by torch.save (its tensors are copies: they
+/// outlive the archive). InputError naming the file for anything unreadable.
+ValuePtr readRoot(const std::filesystem::path& file) {
   std::error_code ec;
   if (!std::filesystem::is_regular_file(file, ec)) throw checkpointError(file, "checkpoint file not found");
   std::ifstream in(file, std::ios::binary);
@@ -502,7 +516,7 @@ StateDict loadCheckpoint(const std::filesystem::path& file) {
     auto [data, size] = zip.getRecord("data.pkl");
     checkCrc(crcs, "data.pkl", data.get(), size);
     Unpickler unpickler(static_cast<const uint8_t*>(data.get()), size, zip, crcs);
-    return collectTensors(unpickler.run(), file);
+    return unpickler.run();
   } catch (const InputError&) {
     throw;
   } catch (const BadPickle& e) {
@@ -513,6 +527,34 @@ StateDict loadCheckpoint(const std::filesystem::path& file) {
     if (const auto nl = msg.find('\n'); nl != std::string::npos) msg.resize(nl);
     throw checkpointError(file, fmt::format("not a readable PyTorch zip checkpoint ({})", msg));
   }
+}
+
+}  // namespace
+
+StateDict loadCheckpoint(const std::filesystem::path& file) { return collectTensors(readRoot(file), file); }
+
+TensorFile loadTensorFile(const std::filesystem::path& file, const std::string& key) {
+  const ValuePtr root = readRoot(file);
+  torch::Tensor t;
+  if (root->kind == Value::Kind::Tensor && key.empty()) {
+    t = root->tensor;
+  } else if (root->kind == Value::Kind::Dict) {
+    const StateDict dict = collectTensors(root, file);
+    if (!key.empty())
+      t = requireTensor(dict, key, {}, file);
+    else if (dict.size() == 1)
+      t = dict.begin()->second;
+    else
+      throw checkpointError(file, fmt::format("file holds {} tensors, expected one", dict.size()));
+  } else {
+    throw checkpointError(file, key.empty() ? "file holds no tensor" : "file is not a dict of tensors");
+  }
+  if (!t.is_floating_point()) throw checkpointError(file, "tensor is not floating point");
+  const auto f = t.to(torch::kFloat32).contiguous();
+  TensorFile out;
+  out.shape = f.sizes().vec();
+  out.values.assign(f.data_ptr<float>(), f.data_ptr<float>() + f.numel());
+  return out;
 }
 
 void saveCheckpoint(const StateDict& dict, const std::filesystem::path& file) {

@@ -9,6 +9,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/aliked.h"
 #include "dlvins/dnn/checkpoint.h"
+#include "dlvins/dnn/dinov2.h"
 #include "dlvins/dnn/raco.h"
 #include "dlvins/dnn/sha256.h"
 #include "dlvins/dnn/xfeat.h"
@@ -111,6 +112,17 @@ std::vector<ModelInfo> buildCatalog() {
     // (modules/lighterglue.py strips "matcher."); the loader accepts both and checks shapes.
     m.sha256 = {
         {"xfeat/lighterglue_first3of6layers.onnx", "a721f366f54b20328fa98c799cc31478edb1c31f0c941528df3d363c3753760d"}};
+    c.push_back(m);
+  }
+  {
+    ModelInfo m;
+    m.name = "dinov2_vits14";
+    m.description = "DINOv2 ViT-S/14 (Oquab et al. 2023), official backbone (AnyLoc's dense features, --loop anyloc)";
+    m.files = {"dinov2/dinov2_vits14_pretrain.pth", "dinov2_vits14_pretrain.pth"};
+    m.url = "https://dl.fbaipublicfiles.com/dinov2/dinov2_vits14/dinov2_vits14_pretrain.pth";
+    for (const auto& [k, s] : dinov2ParameterShapes(Dinov2Config{})) m.checks.push_back({k, s});
+    m.tensor_count = 175;          // 5 + 12 blocks x 14 + norm.{weight,bias}
+    m.element_count = 22'056'576;  // upstream vit_small(patch 14, img 518, layer scale), mask_token included
     c.push_back(m);
   }
   {
