@@ -22,3 +22,8 @@ add_executable(lightglue_bench lightglue_bench.cpp)
 target_link_libraries(lightglue_bench PRIVATE dlvins::dnn dlvins_warnings)
 target_compile_definitions(lightglue_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dlvins_use_jemalloc(lightglue_bench)
+
+add_executable(anyloc_bench anyloc_bench.cpp)
+target_link_libraries(anyloc_bench PRIVATE dlvins::loop dlvins::dnn dlvins::io dlvins_warnings)
+target_compile_definitions(anyloc_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+dlvins_use_jemalloc(anyloc_bench)

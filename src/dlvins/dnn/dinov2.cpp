@@ -76,7 +76,10 @@ void describeOptions(config::OptionScope& s, Dinov2Options& o) {
   s.add("facet", o.facet, "facet of that block: query, key, value (of attn.qkv) or token (the block's output)")
       .oneOf({"query", "key", "value", "token"});
   s.add("heads", o.heads, "attention heads, 0 = width / 64 (the released ViTs: ViT-S/14 has 6)").atLeast(0);
-  s.add("threads", o.threads, "LibTorch intra-op threads of a forward pass, 0 = LibTorch's default").atLeast(0);
+  s.add("threads", o.threads,
+        "LibTorch intra-op threads of a forward pass, 0 = LibTorch's default (1: the loop closer shares the "
+        "cores with the odometry)")
+      .atLeast(0);
   s.add("normalize", o.normalize, "L2-normalize each patch feature (AnyLoc's extractor does)");
   s.check("input_width", [&o] {
     return o.input_width % 14 == 0 ? std::string() : std::string("must be a multiple of the patch size 14");

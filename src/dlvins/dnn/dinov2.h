@@ -35,7 +35,8 @@ namespace dlvins::dnn {
 struct Dinov2Options {
   /// Network input width [px], a multiple of 14; the height follows the image's aspect ratio
   /// (floor), centre-cropped to a multiple of 14. 0 = the image's own size, both sides cropped.
-  /// 224 on a 752 x 480 EuRoC image: 16 x 10 patches, ~45 ms for ViT-S/14 on 2 cores (README).
+  /// 224 on a 752 x 480 EuRoC image: 16 x 10 patches, 35 ms for ViT-S/14 on one core here
+  /// (anyloc_bench); 336: 24 x 15 patches, 85 ms; 448: 32 x 20, 175 ms.
   int input_width = 224;
   /// Block (0-based) whose facet is read; AnyLoc's ViT-S/14 choice is 10 (of 0..11).
   int layer = 10;
@@ -44,8 +45,11 @@ struct Dinov2Options {
   std::string facet = "value";
   /// Attention heads; 0 = width / 64 (every released DINOv2 ViT has 64-d heads: ViT-S 6).
   int heads = 0;
-  /// LibTorch intra-op threads for a forward pass, 0 = LibTorch's default.
-  int threads = 0;
+  /// LibTorch intra-op threads for a forward pass, 0 = LibTorch's default. 1 by default: the
+  /// loop closer shares the cores with the odometry, and at 224 px a second thread gains little
+  /// (anyloc_bench: 35 ms on 1 thread, ~40 ms on 2 of this 2-core machine, up to 10x worse when the
+  /// other core is busy: OpenMP threads wait for each other).
+  int threads = 1;
   /// L2-normalize each patch feature (AnyLoc's extractor does, norm_descs).
   bool normalize = true;
 };
