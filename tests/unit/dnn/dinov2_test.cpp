@@ -11,6 +11,8 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "dlvins/config/aggregate_fields.h"
+#include "dlvins/config/option_registry.h"
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/checkpoint.h"
 #include "dlvins/dnn/dinov2.h"
@@ -113,6 +115,32 @@ TEST(Dinov2, FinalNormAndInterpolatedPositionsMatchUpstream) {
     EXPECT_LT(maxDiff(norm, io().at(fmt::format("norm{}", i))), 1e-4f);
     EXPECT_LT(maxDiff(facet, io().at(fmt::format("value{}", i))), 1e-4f);
   }
+}
+
+TEST(Dinov2, RegisterTokensAsUpstream) {
+  // The fixture's weights plus 2 register tokens (the *_reg checkpoints' layout): registers follow
+  // the class token, without a position.
+  StateDict d = dlvins::dnn::loadCheckpoint(smallModel());
+  d["register_tokens"] = io().at("reg.register_tokens");
+  const auto file = t::makeTempDir("dinov2_reg") / "small_reg.pth";
+  dlvins::dnn::saveCheckpoint(d, file);
+  auto net = Dinov2::load(file, smallOptions("value", false));
+  EXPECT_EQ(net->config().registers, 2);
+  const auto grey = io().at("image0");
+  std::vector<float> out;
+  int rows = 0, cols = 0;
+  net->patchFeatures(toImage(grey), out, rows, cols);
+  EXPECT_LT(maxDiff(out, io().at("reg.value0")), 1e-4f);
+  const int h = static_cast<int>(grey.size(0)), w = static_cast<int>(grey.size(1));
+  const auto x = grey.to(torch::kFloat32).div(255.0f).expand({3, h, w});
+  const auto input = ((x - torch::tensor({0.485f, 0.456f, 0.406f}).view({3, 1, 1})) /
+                      torch::tensor({0.229f, 0.224f, 0.225f}).view({3, 1, 1}))
+                         .contiguous();
+  std::vector<float> norm;
+  Dinov2::Outputs o;
+  o.final_norm = &norm;
+  net->forward(input.data_ptr<float>(), h, w, o);
+  EXPECT_LT(maxDiff(norm, io().at("reg.norm0")), 1e-4f);
 }
 
 TEST(Dinov2, InputSizeKeepsAspectAndCropsToPatches) {
@@ -279,6 +307,19 @@ TEST(Dinov2, OptionsThatDoNotFitTheFileNameTheOption) {
   o.input_width = 100;
   expectError(smallModel(), o, "input_width", "not a multiple of the patch size 14");
   EXPECT_THROW(Dinov2::load(fixtureDir() / "absent.pth", Dinov2Options{}), InputError);
+}
+
+TEST(Dinov2, OptionsAreDescribedAndValidated) {
+  using dlvins::config::aggregateFieldCount;
+  using dlvins::config::describedFieldCount;
+  EXPECT_EQ(describedFieldCount<Dinov2Options>(), aggregateFieldCount<Dinov2Options>());
+  EXPECT_NO_THROW(dlvins::config::validateOptions("loop.dinov2", Dinov2Options{}));
+  Dinov2Options o;
+  o.input_width = 230;
+  EXPECT_THROW(dlvins::config::validateOptions("loop.dinov2", o), InputError);
+  o = Dinov2Options{};
+  o.facet = "attn";
+  EXPECT_THROW(dlvins::config::validateOptions("loop.dinov2", o), InputError);
 }
 
 }  // namespace
