@@ -30,3 +30,8 @@ add_executable(bow_bench bow_bench.cpp)
 target_link_libraries(bow_bench PRIVATE dlvins::loop dlvins::sim benchmark::benchmark dlvins_warnings)
 target_compile_definitions(bow_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dlvins_use_jemalloc(bow_bench)
+
+add_executable(anyloc_bench anyloc_bench.cpp)
+target_link_libraries(anyloc_bench PRIVATE dlvins::loop dlvins::dnn dlvins::io dlvins_warnings)
+target_compile_definitions(anyloc_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+dlvins_use_jemalloc(anyloc_bench)

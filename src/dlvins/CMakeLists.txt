@@ -58,6 +58,7 @@ dlvins_module(dnn
           dnn/model_catalog.cpp dnn/learned_extractors.cpp dnn/superpoint.cpp dnn/aliked_ops.cpp dnn/aliked.cpp
           dnn/raco.cpp dnn/network_adapters.cpp dnn/onednn_convnet.cpp dnn/xfeat_stem.cpp dnn/vector_clones.cpp
           dnn/gemm.cpp dnn/onnx_reader.cpp dnn/lightglue.cpp dnn/lightglue_onnx.cpp dnn/lightglue_matcher.cpp
+          dnn/dinov2.cpp
   DEPS dlvins::core dlvins::frontend ${TORCH_LIBRARIES})
 if(dnnl_FOUND)
   target_link_libraries(dlvins_dnn PRIVATE DNNL::dnnl)
@@ -73,7 +74,8 @@ dlvins_module(loop
   SOURCES loop/loop_closer.cpp loop/pose_graph/four_dof_factor.cpp loop/pose_graph/four_dof_init.cpp
           loop/pose_graph/pose_graph.cpp loop/bow/brief_extractor.cpp loop/bow/vocabulary.cpp
           loop/bow/vocabulary_train.cpp loop/bow/vocabulary_io.cpp loop/bow/bow_database.cpp
-  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator opencv_core opencv_imgproc)
+          loop/vlad/vlad.cpp loop/vlad/vlad_training.cpp
+  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator dlvins::dnn opencv_core opencv_imgproc)
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp
