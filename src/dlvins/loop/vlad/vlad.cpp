@@ -177,7 +177,9 @@ VladVocabulary VladVocabulary::fit(const std::vector<float>& features, int dim, 
 }
 
 void VladVocabulary::save(const fs::path& file) const {
-  std::string out = fmt::format("{}\nk {}\ndim {}\nfeatures {}\ndata\n", kMagic, k_, dim_, features_);
+  std::string features = features_;  // one header line
+  std::replace(features.begin(), features.end(), '\n', ' ');
+  std::string out = fmt::format("{}\nk {}\ndim {}\nfeatures {}\ndata\n", kMagic, k_, dim_, features);
   const std::size_t header = out.size();
   out.resize(header + centres_.size() * sizeof(float));
   std::memcpy(out.data() + header, centres_.data(), centres_.size() * sizeof(float));
@@ -195,7 +197,11 @@ VladVocabulary VladVocabulary::load(const fs::path& file, int expected_dim) {
     const dnn::TensorFile t = dnn::loadTensorFile(file);
     if (t.shape.size() != 2 || t.shape[0] < 1 || t.shape[1] < 1)
       throw fileError(file, "centres", fmt::format("tensor of {} dimensions, expected [k, dim]", t.shape.size()));
-    v = VladVocabulary(t.values, static_cast<int>(t.shape[0]), static_cast<int>(t.shape[1]));
+    try {
+      v = VladVocabulary(t.values, static_cast<int>(t.shape[0]), static_cast<int>(t.shape[1]));
+    } catch (const InputError& e) {
+      throw fileError(file, "centres", e.detail());
+    }
   } else if (bytes.rfind(std::string(kMagic) + "\n", 0) == 0) {
     const auto end = bytes.find("\ndata\n");
     if (end == std::string::npos) throw fileError(file, "data", "VLAD vocabulary header has no data line");
