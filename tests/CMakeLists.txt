@@ -95,6 +95,16 @@ dlvins_test(pipeline_parts_test
   DEPS dlvins::pipeline dlvins::sim dlvins::eval)
 dlvins_use_jemalloc(pipeline_parts_test)
 
+dlvins_test(loop_verification_test
+  SOURCES unit/loop/verification_test.cpp
+  DEPS dlvins::loop)
+
+# Loop closure end to end on simulated sequences that revisit (and do not revisit) places.
+dlvins_test(loop_closure_test
+  SOURCES integration/loop_closure_test.cpp
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+dlvins_use_jemalloc(loop_closure_test)
+
 dlvins_test(time_offset_test
   SOURCES integration/time_offset_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval)

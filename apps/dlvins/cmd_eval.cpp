@@ -1,4 +1,6 @@
-// dlvins eval ate | rpe
+// dlvins eval ate | rpe | loops
+#include <algorithm>
+#include <cmath>
 #include <iostream>
 #include <memory>
 
@@ -7,6 +9,7 @@
 #include "common.h"
 #include "dlvins/core/error.h"
 #include "dlvins/eval/rpe.h"
+#include "dlvins/io/text_table.h"
 
 namespace dlvins::app {
 namespace {
@@ -89,6 +92,98 @@ void runRpe(const RpeArgs& a) {
              r.rotation.mean, r.rotation.median, r.rotation.max);
 }
 
+struct LoopsArgs {
+  CompareArgs compare;
+  std::string loops;
+  std::string json;
+  double max_distance_m = 2.0;
+  double max_angle_deg = 30.0;
+  double max_error_m = 0.3;
+  double max_error_deg = 5.0;
+};
+
+/// Checks the loops of a loops.csv against ground truth. A verified loop (its edge T_candidate_query
+/// in the columns after `reason`) is true when the edge agrees with the ground truth's relative
+/// pose within max_error_m / max_error_deg; a candidate is a revisit when the two keyframes were
+/// within max_distance_m and max_angle_deg (to count the revisits that were missed).
+void runLoops(const LoopsArgs& a) {
+  const io::Trajectory gt = readGroundTruth(a.compare);
+  const io::TextTable table = io::readTextTable(a.loops, io::Delimiter::Comma);
+  const Timestamp tolerance = fromSeconds(a.compare.max_diff_s);
+  const auto poseAt = [&](Timestamp t, const io::TextRow& row, std::string_view field) {
+    const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), t);
+    std::size_t k = static_cast<std::size_t>(it - gt.stamps.begin());
+    if (k == gt.stamps.size() || (k > 0 && t - gt.stamps[k - 1] < gt.stamps[k] - t)) --k;
+    if (gt.stamps.empty() || std::abs(gt.stamps[k] - t) > tolerance)
+      throw InputError(fmt::format("no ground-truth pose within {} s (--max-diff)", a.compare.max_diff_s),
+                       table.at(row, field));
+    return gt.poses[k];
+  };
+  constexpr double kDeg = 180.0 / 3.14159265358979323846;
+  int candidates = 0, accepted = 0, accepted_true = 0, verified = 0, verified_true = 0, rejected_revisits = 0;
+  double worst_accepted_m = 0.0;
+  nlohmann::json rows = nlohmann::json::array();
+  for (const auto& row : table.rows) {
+    if (row.line == 1 && !row.fields.empty() && row.fields[0] == "t_query_ns") continue;  // the header
+    table.requireColumns(row, 8, "t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason");
+    const Timestamp tq = table.nanoseconds(row, 0, "t_query_ns"), tc = table.nanoseconds(row, 1, "t_candidate_ns");
+    const double flag = table.number(row, 6, "accepted");
+    if (flag != 0.0 && flag != 1.0) throw InputError("must be 0 or 1", table.at(row, "accepted"));
+    const SE3 q = poseAt(tq, row, "t_query_ns"), c = poseAt(tc, row, "t_candidate_ns");
+    const SE3 T_c_q = c.inverse() * q;
+    const bool revisit = T_c_q.translation().norm() <= a.max_distance_m &&
+                         c.quaternion().angularDistance(q.quaternion()) * kDeg <= a.max_angle_deg;
+    nlohmann::json j{{"t_query_ns", tq},   {"t_candidate_ns", tc},
+                     {"accepted", flag == 1.0}, {"revisit", revisit},
+                     {"distance_m", T_c_q.translation().norm()}, {"reason", row.fields[7]}};
+    ++candidates;
+    const bool has_edge = row.fields.size() >= 15 && !row.fields[8].empty();
+    if (has_edge) {
+      static constexpr const char* kFields[] = {"tx_m", "ty_m", "tz_m", "qw", "qx", "qy", "qz"};
+      double v[7];
+      for (std::size_t k = 0; k < 7; ++k) v[k] = table.number(row, 8 + k, kFields[k]);
+      const SE3 edge(Eigen::Quaterniond(v[3], v[4], v[5], v[6]), Eigen::Vector3d(v[0], v[1], v[2]));
+      const double error_m = (edge.translation() - T_c_q.translation()).norm();
+      const double error_deg = edge.quaternion().angularDistance(T_c_q.quaternion()) * kDeg;
+      const bool correct = error_m <= a.max_error_m && error_deg <= a.max_error_deg;
+      ++verified;
+      verified_true += correct ? 1 : 0;
+      if (flag == 1.0) {
+        ++accepted;
+        accepted_true += correct ? 1 : 0;
+        worst_accepted_m = std::max(worst_accepted_m, error_m);
+      }
+      j["edge_error_m"] = error_m;
+      j["edge_error_deg"] = error_deg;
+      j["true_loop"] = correct;
+    } else if (flag == 1.0) {
+      throw InputError("an accepted loop without its edge (tx_m..qz columns)", table.at(row, "tx_m"));
+    } else if (revisit) {
+      ++rejected_revisits;
+    }
+    rows.push_back(j);
+  }
+  fmt::print("loops: {} candidates | verified {} (true {}) | accepted {} (true {}, false {}; worst edge error {:.3f} m) "
+             "| unverified revisits {} | true loop: edge within {} m and {} deg of the ground truth\n",
+             candidates, verified, verified_true, accepted, accepted_true, accepted - accepted_true, worst_accepted_m,
+             rejected_revisits, a.max_error_m, a.max_error_deg);
+  if (!a.json.empty()) {
+    nlohmann::json j;
+    j["candidates"] = candidates;
+    j["verified"] = verified;
+    j["verified_true"] = verified_true;
+    j["accepted"] = accepted;
+    j["accepted_true"] = accepted_true;
+    j["accepted_false"] = accepted - accepted_true;
+    j["unverified_revisits"] = rejected_revisits;
+    j["worst_accepted_edge_error_m"] = worst_accepted_m;
+    j["loops"] = rows;
+    j["gt"] = a.compare.gt;
+    j["loops_file"] = a.loops;
+    writeJson(j, a.json);
+  }
+}
+
 }  // namespace
 
 void registerEval(CLI::App& app) {
@@ -124,6 +219,29 @@ void registerEval(CLI::App& app) {
                 "pick the pairs on the ground truth instead of the estimate");
   rpe->add_option("--json", rpe_args->json, "write the result as JSON");
   rpe->callback([rpe_args] { runRpe(*rpe_args); });
+
+  auto loops_args = std::make_shared<LoopsArgs>();
+  loops_args->compare.max_diff_s = 0.05;
+  CLI::App* loops = eval->add_subcommand(
+      "loops", "Classify the loops of a run's loops.csv by ground truth: true revisits vs false loops, accepted or not");
+  loops->add_option("--gt", loops_args->compare.gt, "ground-truth trajectory (any format eval reads)")->required();
+  loops->add_option("--gt-format", loops_args->compare.gt_format, "format of --gt (default: detected)");
+  loops->add_option("--loops", loops_args->loops, "loops.csv of a run with --loop")->required();
+  loops->add_option("--max-diff", loops_args->compare.max_diff_s, "largest stamp difference to a ground-truth pose [s]")
+      ->capture_default_str();
+  loops->add_option("--max-error", loops_args->max_error_m,
+                    "a true loop: its edge's translation within this of the ground truth's [m]")
+      ->capture_default_str();
+  loops->add_option("--max-error-deg", loops_args->max_error_deg,
+                    "a true loop: its edge's rotation within this of the ground truth's [deg]")
+      ->capture_default_str();
+  loops->add_option("--max-distance", loops_args->max_distance_m,
+                    "a revisit (to count the missed ones): keyframes this close [m]")
+      ->capture_default_str();
+  loops->add_option("--max-angle", loops_args->max_angle_deg, "a revisit: orientations this close [deg]")
+      ->capture_default_str();
+  loops->add_option("--json", loops_args->json, "write the counts and every loop as JSON");
+  loops->callback([loops_args] { runLoops(*loops_args); });
 }
 
 }  // namespace dlvins::app

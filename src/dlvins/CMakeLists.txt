@@ -75,7 +75,9 @@ dlvins_module(loop
           loop/pose_graph/pose_graph.cpp loop/bow/brief_extractor.cpp loop/bow/vocabulary.cpp
           loop/bow/vocabulary_train.cpp loop/bow/vocabulary_io.cpp loop/bow/bow_database.cpp
           loop/vlad/vlad.cpp loop/vlad/vlad_training.cpp
-  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator dlvins::dnn opencv_core opencv_imgproc)
+          loop/verification.cpp loop/visual_loop_closer.cpp loop/bow_recognizer.cpp loop/vlad_recognizer.cpp
+  DEPS dlvins::core dlvins::config dlvins::io dlvins::estimator dlvins::camera dlvins::dnn opencv_core opencv_imgproc
+       opencv_calib3d)
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp

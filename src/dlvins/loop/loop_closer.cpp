@@ -1,17 +1,48 @@
 #include "dlvins/loop/loop_closer.h"
 
 #include "dlvins/config/option_registry.h"
+#include "dlvins/loop/place_recognizer.h"
+#include "dlvins/loop/visual_loop_closer.h"
 
 namespace dlvins::loop {
 
 void describeOptions(config::OptionScope& s, LoopOptions& o) {
   s.add("name", o.name, "loop closer (registry name, --loop; see --list-parts), none = odometry only");
+  s.add("min_distance_m", o.min_distance_m,
+        "a marginalized keyframe enters the loop database this far from the last one that did [m]")
+      .atLeast(0.0);
+  s.add("exclude_recent", o.exclude_recent, "the newest database keyframes left out of retrieval").atLeast(1);
+  s.add("corners", o.corners, "GFTT corners with BRIEF per loop keyframe (retrieval words and matching)").atLeast(10);
+  s.add("max_candidates", o.max_candidates, "retrieved candidates verified per query keyframe, best first").atLeast(1);
+  s.add("vocabulary", o.vocabulary, "bow: vocabulary file (dlvins vocab train); empty = the default in the model roots");
+  s.add("min_score", o.min_score, "bow: smallest BoW L1 score of a candidate").atLeast(0.0).atMost(1.0);
+  s.add("dinov2", o.dinov2, "anyloc: DINOv2 ViT-S/14 checkpoint (official layout); empty = the catalog's file");
+  s.add("vlad", o.vlad, "anyloc: VLAD centres (dlvins vocab train --vlad); empty = the default in the model roots");
+  s.add("tau_sim", o.tau_sim, "anyloc: smallest VLAD cosine similarity of a candidate").atLeast(-1.0).atMost(1.0);
+  s.add("image_width", o.image_width, "anyloc: DINOv2 input width [px, multiple of 14]; 0 = its default").atLeast(0);
+  s.add("threads", o.threads, "anyloc: DINOv2 threads").atLeast(1);
+  s.add("models_dir", o.models_dir, "searched first for the vocabulary, DINOv2 and the VLAD centres");
+  s.nested("verify", o.verify);
+  s.nested("pose_graph", o.pose_graph);
+  s.internal("synchronous", "set from --sequential");
 }
 
 Registry<LoopCloserFactory>& loopCloserRegistry() {
   static Registry<LoopCloserFactory> r("loop closer", "loop.name", [](Registry<LoopCloserFactory>& reg) {
     reg.add(
         "none", [](const io::Rig&, const LoopOptions&) { return std::unique_ptr<LoopCloser>(); }, "odometry only");
+    reg.add(
+        "bow",
+        [](const io::Rig& rig, const LoopOptions& o) -> std::unique_ptr<LoopCloser> {
+          return std::make_unique<VisualLoopCloser>("bow", rig, o, makeBowRecognizer(o));
+        },
+        "BoW over BRIEF (VINS-Fusion's), verification, 4-DoF pose graph");
+    reg.add(
+        "anyloc",
+        [](const io::Rig& rig, const LoopOptions& o) -> std::unique_ptr<LoopCloser> {
+          return std::make_unique<VisualLoopCloser>("anyloc", rig, o, makeVladRecognizer(o));
+        },
+        "DINOv2 ViT-S/14 + VLAD retrieval (AnyLoc), verification, 4-DoF pose graph");
   });
   return r;
 }

@@ -7,6 +7,7 @@
 /// Place recognition, verification and the pose graph (BoW, AnyLoc) plug in here.
 
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -14,8 +15,11 @@
 
 #include "dlvins/core/image.h"
 #include "dlvins/core/registry.h"
+#include "dlvins/core/timing.h"
 #include "dlvins/estimator/estimator_events.h"
 #include "dlvins/io/source.h"
+#include "dlvins/loop/pose_graph/pose_graph.h"
+#include "dlvins/loop/verification.h"
 
 namespace dlvins::config {
 class OptionScope;
@@ -25,6 +29,25 @@ namespace dlvins::loop {
 
 struct LoopOptions {
   std::string name = "none";  ///< registry name of the loop closer (--loop); none = odometry only
+  // Keyframe database.
+  double min_distance_m = 0.05;  ///< a keyframe enters the database this far from the last one that did [m]
+  int exclude_recent = 50;       ///< the newest database keyframes not retrieved (they are odometry's business)
+  int corners = 500;             ///< GFTT corners per keyframe with BRIEF descriptors (query and matching)
+  int max_candidates = 3;        ///< retrieved candidates verified per query, best first
+  // Retrieval.
+  std::string vocabulary;        ///< bow: vocabulary file ("" = brief_k10l5.voc found in the model roots)
+  double min_score = 0.015;      ///< bow: smallest L1 score of a candidate
+  std::string dinov2;            ///< anyloc: DINOv2 ViT-S/14 checkpoint ("" = the catalog's, in the model roots)
+  std::string vlad;              ///< anyloc: VLAD centres file ("" = the default, in the model roots)
+  double tau_sim = 0.60;         ///< anyloc: smallest cosine similarity of a candidate
+  int image_width = 0;           ///< anyloc: DINOv2 input width [px, multiple of 14]; 0 = the network's default
+  int threads = 1;               ///< anyloc: DINOv2 threads
+  std::string models_dir;        ///< searched first for the vocabulary and the networks
+  VerificationOptions verify;    ///< loop.verify.*
+  PoseGraphOptions pose_graph;   ///< loop.pose_graph.*
+  /// Run the pose graph on the loop thread after each loop (deterministic; from --sequential),
+  /// else on a thread of its own.
+  bool synchronous = false;
 };
 void describeOptions(config::OptionScope& scope, LoopOptions& options);
 
@@ -34,6 +57,33 @@ struct Keyframe {
   /// The keyframe's images, one per camera of the run (decoded on access; empty when the
   /// pipeline no longer had them).
   std::vector<LazyImage> images;
+};
+
+/// One row of loops.csv: a query keyframe and one candidate it was verified against.
+struct LoopRecord {
+  Timestamp t_query_ns = 0;
+  Timestamp t_candidate_ns = 0;
+  double similarity = 0.0;  ///< the retrieval score (BoW L1 score, or VLAD cosine)
+  int matches = 0;
+  int inliers_f = 0;
+  int inliers_pnp = 0;
+  bool accepted = false;  ///< verified and kept by the pose graph
+  std::string reason;     ///< accepted, or why not
+  bool verified = false;  ///< passed geometric verification: T_candidate_query holds its measurement
+  SE3 T_candidate_query;  ///< the query body in the candidate body frame, from PnP
+};
+
+/// What a loop closer did, for loops.csv and summary.json.
+struct LoopReport {
+  std::vector<LoopRecord> records;
+  std::size_t keyframes = 0;         ///< keyframes in the database
+  std::size_t queries = 0;           ///< keyframes that were queried (the database had old enough ones)
+  std::size_t verified = 0;          ///< candidates that passed geometric verification
+  std::size_t accepted = 0;          ///< loop edges the pose graph kept
+  std::size_t rejected_by_graph = 0; ///< verified loop edges the pose graph's consistency check switched off
+  std::size_t optimizations = 0;     ///< pose-graph solves
+  std::string stopped;               ///< why loop closure stopped mid-run ("" = it did not)
+  std::map<std::string, TimingStats> timing;  ///< loop stages [ms]
 };
 
 class LoopCloser {
@@ -46,10 +96,12 @@ class LoopCloser {
   virtual std::optional<SE3> drift() const = 0;
   /// The input has ended (every keyframe was added): a final optimization may run here.
   virtual void finish() {}
+  /// What it did (after finish()).
+  virtual LoopReport report() const { return {}; }
 };
 
 using LoopCloserFactory = std::function<std::unique_ptr<LoopCloser>(const io::Rig&, const LoopOptions&)>;
-/// Loop closers by name; built-in: none (no loop closer).
+/// Loop closers by name; built-in: none (no loop closer), bow, anyloc.
 Registry<LoopCloserFactory>& loopCloserRegistry();
 /// The loop closer `options.name`, or nullptr for "none".
 std::unique_ptr<LoopCloser> makeLoopCloser(const io::Rig& rig, const LoopOptions& options);

@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
@@ -81,7 +82,10 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
   // A time cap makes the result depend on the machine's load: a sequential run is the
   // reproducible one, capped by iterations only.
   if (o.sequential) estimator_options.max_solver_time_s = 0.0;
-  const std::unique_ptr<loop::LoopCloser> closer = loop::makeLoopCloser(rig, o.loop);
+  loop::LoopOptions loop_options = o.loop;
+  loop_options.synchronous = o.sequential;
+  // Built before any work starts: a missing vocabulary or network is an error at start-up.
+  const std::unique_ptr<loop::LoopCloser> closer = loop::makeLoopCloser(rig, loop_options);
   RunResult r;
   r.odometry.source = "dlvins";
   TimingRecorder timing;
@@ -124,19 +128,40 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
       static_cast<std::size_t>(o.queue_capacity));
   // Loop closer: a sink stage fed with the estimator's keyframe events; its drift correction goes
   // back into the estimator from the loop thread.
+  // A loop closer that fails mid-run stops, with the reason logged; the odometry carries on.
+  std::string loop_stopped;
   if (closer)
     estimation.setKeyframeSink(group.sink<loop::Keyframe>(
         "loop",
         [&](loop::Keyframe& k) {
-          closer->add(k);
-          if (const auto drift = closer->drift()) estimation.estimator().setDriftCorrection(*drift);
+          if (!loop_stopped.empty()) return;
+          try {
+            closer->add(k);
+            if (const auto drift = closer->drift()) estimation.estimator().setDriftCorrection(*drift);
+          } catch (const std::exception& e) {
+            loop_stopped = fmt::format("{}: {}", formatSeconds(k.event.t_ns), e.what());
+            spdlog::error("loop closure stopped at {}; the odometry goes on", loop_stopped);
+          }
         },
         64));
   // Estimator, on the caller's thread.
   drain<FrontendEvent>(
       group, events, [&](FrontendEvent& e) { estimation.consume(e); }, [&] { estimation.finish(); });
-  if (closer) closer->finish();
+  if (closer) {
+    if (loop_stopped.empty()) {
+      try {
+        closer->finish();
+      } catch (const std::exception& e) {
+        loop_stopped = fmt::format("finish: {}", e.what());
+        spdlog::error("loop closure stopped at {}", loop_stopped);
+      }
+    }
+    r.loop_closer = closer->name();
+    r.loop = closer->report();
+    r.loop.stopped = loop_stopped;
+  }
   r.timing = timing.allStats();
+  for (const auto& [stage, stats] : r.loop.timing) r.timing[stage] = stats;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }
@@ -203,6 +228,27 @@ std::string describeParts() {
 void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
+  if (!r.loop_closer.empty()) {
+    fmt::memory_buffer loops;
+    fmt::format_to(std::back_inserter(loops),
+                   "t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason,"
+                   "tx_m,ty_m,tz_m,qw,qx,qy,qz\n");
+    // After the eight columns: the verified loop edge T_candidate_query (empty when the
+    // candidate failed verification), for checking loops against ground truth (dlvins eval loops).
+    for (const auto& l : r.loop.records) {
+      fmt::format_to(std::back_inserter(loops), "{},{},{:.4f},{},{},{},{},{}", l.t_query_ns, l.t_candidate_ns,
+                     l.similarity, l.matches, l.inliers_f, l.inliers_pnp, l.accepted ? 1 : 0, l.reason);
+      if (l.verified) {
+        const auto& t = l.T_candidate_query.translation();
+        const auto& q = l.T_candidate_query.quaternion();
+        fmt::format_to(std::back_inserter(loops), ",{:.5f},{:.5f},{:.5f},{:.7f},{:.7f},{:.7f},{:.7f}\n", t.x(), t.y(),
+                       t.z(), q.w(), q.x(), q.y(), q.z());
+      } else {
+        fmt::format_to(std::back_inserter(loops), ",,,,,,,\n");
+      }
+    }
+    writeFileAtomically(out / "loops.csv", std::string_view(loops.data(), loops.size()));
+  }
   fmt::memory_buffer csv;
   fmt::format_to(std::back_inserter(csv),
                  "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,detected,temporal_matches,"
@@ -243,6 +289,14 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["failure_reasons"] = r.reset_reasons;
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
+  if (!r.loop_closer.empty()) {
+    const auto& l = r.loop;
+    j["loop"] = {{"closer", r.loop_closer},          {"database_keyframes", l.keyframes},
+                 {"queries", l.queries},             {"candidates", l.records.size()},
+                 {"verified", l.verified},           {"accepted", l.accepted},
+                 {"rejected_by_graph", l.rejected_by_graph}, {"optimizations", l.optimizations},
+                 {"stopped", l.stopped}};
+  }
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");

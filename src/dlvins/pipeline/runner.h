@@ -64,6 +64,8 @@ struct RunResult {
   /// With a loop closer: the same poses with its drift correction of that moment (T_W_B).
   io::Trajectory loop_closed;
   std::size_t loop_keyframes = 0;  ///< keyframe events handed to the loop closer
+  std::string loop_closer;         ///< its name ("" = none)
+  loop::LoopReport loop;           ///< what the loop closer did (loops.csv, summary.json)
   std::vector<FrameLog> frames;
   std::size_t frames_in = 0;
   double wall_s = 0.0;
@@ -96,7 +98,7 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& options);
 /// The registered parts, one line each (`dlvins run --list-parts`).
 std::string describeParts();
 
-/// Writes odometry.tum (and loop.tum with a loop closer), feature_tracker.csv,
+/// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv,
 /// estimator_metrics.csv and summary.json into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
 

@@ -84,11 +84,17 @@ SE3 groundRobot(double t) {
 }
 
 SE3 loop(double t) {
-  // Radius 3 m, one lap per 20 s, camera looking ahead along the circle with a gentle bob.
+  // Radius 3 m, one lap per 20 s, camera looking ahead along the circle with a gentle bob. It
+  // starts at rest (as real sequences do: stereo VIO initializes from a static IMU) and speeds up
+  // over a few seconds: the circle phase is w * (t - tau * (1 - exp(-t / tau))) after the rest, so
+  // laps repeat every 20 s once at speed (the same place, heading and bob at the same phase).
+  constexpr double kRest = 2.0, kTau = 1.5;
   const double w = 2 * kPi / 20.0;
-  const Eigen::Vector3d p(3.0 * std::cos(w * t), 3.0 * std::sin(w * t), 1.2 + 0.2 * std::sin(2 * w * t));
-  const double psi = w * t + kPi / 2;
-  return {bodyAttitude(psi, 0.05 * std::sin(3 * w * t), 0.1), p};
+  const double s = std::max(0.0, t - kRest);
+  const double phase = w * (s - kTau * (1.0 - std::exp(-s / kTau)));
+  const Eigen::Vector3d p(3.0 * std::cos(phase), 3.0 * std::sin(phase), 1.2 + 0.2 * std::sin(2 * phase));
+  const double psi = phase + kPi / 2;
+  return {bodyAttitude(psi, 0.05 * std::sin(3 * phase), 0.1), p};
 }
 
 PresetFn presetByName(const std::string& name) {

@@ -23,7 +23,8 @@ struct MotionOptions {
 ///  - handheld:     EuRoC-like: static, hand-held IMU wake-up shake, then a flight through the room
 ///  - aerial_fast:  fast aerial motion (2-4 m/s) with banked turns
 ///  - ground_robot: slow (0.5 m/s) near-straight planar motion at a fixed height
-///  - loop:         circles that revisit the start every 20 s (for loop closure)
+///  - loop:         2 s at rest, then circles (radius 3 m) that revisit the same places every 20 s
+///                  once at speed (for loop closure)
 std::vector<std::string> motionPresetNames();
 
 /// The simulated motion: the spline and the span of the sequence inside it.

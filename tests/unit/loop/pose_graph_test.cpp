@@ -90,8 +90,19 @@ TEST(FourDofFactor, ZeroAtTheMeasurementInvariantUnder4DofAndWhitened) {
 TEST(FourDofFactor, Helpers) {
   EXPECT_NEAR(wrapAngle(3.0 * std::numbers::pi + 0.1), -std::numbers::pi + 0.1, 1e-12);
   EXPECT_NEAR(wrapAngle(-0.2), -0.2, 1e-15);
-  EXPECT_NEAR(yawOf(ypr(1.2, 0.3, -0.4)), 1.2, 1e-12);
-  EXPECT_NEAR(yawOf(rotationZ(0.5) * ypr(2.9, 0.1, 0.2)), wrapAngle(3.4), 1e-12);
+  EXPECT_NEAR(yawOf(rotationZ(1.2)), 1.2, 1e-12);
+  EXPECT_NEAR(yawOf(rotationZ(0.5) * ypr(2.9, 0.1, 0.2)), wrapAngle(0.5 + yawOf(ypr(2.9, 0.1, 0.2))), 1e-12);
+  // A body whose x axis points up (EuRoC's IMU): a small tilt of the body changes the yaw by no
+  // more than the tilt (ZYX Euler yaw would swing by tens of degrees here).
+  const Eigen::Matrix3d x_up = Eigen::AngleAxisd(-std::numbers::pi / 2, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  for (const double heading : {-2.5, 0.0, 1.0, 3.0}) {
+    const Eigen::Matrix3d R = rotationZ(heading) * x_up;
+    EXPECT_NEAR(yawOf(R), heading, 1e-12);
+    for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
+      const Eigen::Matrix3d tilted = R * Eigen::AngleAxisd(0.1, axis).toRotationMatrix();
+      EXPECT_LT(std::abs(wrapAngle(yawOf(tilted) - heading)), 0.1 + 1e-9) << heading << " " << axis.transpose();
+    }
+  }
 }
 
 TEST(FourDofInitializer, ConsistentMeasurementsAreRecoveredExactly) {

@@ -300,9 +300,15 @@ TEST(ImuSynthesis, SameSeedSameSignal) {
 }
 
 TEST(MotionPresets, LoopRevisitsTheStartAndGroundRobotIsSlow) {
-  const Motion loop = preset("loop", 41.0);
-  const SE3 a = loop.spline.pose(loop.begin_ns), b = loop.spline.pose(loop.begin_ns + 20 * kNsPerSecond);
+  // At rest for 2 s, then (once at speed) the same place and heading every 20 s.
+  const Motion loop = preset("loop", 46.0);
+  const SE3 rest0 = loop.spline.pose(loop.begin_ns), rest1 = loop.spline.pose(loop.begin_ns + 1 * kNsPerSecond);
+  EXPECT_LT((rest0.translation() - rest1.translation()).norm(), 1e-3);
+  const SE3 a = loop.spline.pose(loop.begin_ns + 25 * kNsPerSecond), b = loop.spline.pose(loop.begin_ns + 45 * kNsPerSecond);
   EXPECT_LT((a.translation() - b.translation()).norm(), 0.02);
+  EXPECT_LT(a.quaternion().angularDistance(b.quaternion()), 0.01);
+  const SE3 half = loop.spline.pose(loop.begin_ns + 35 * kNsPerSecond);
+  EXPECT_GT((a.translation() - half.translation()).norm(), 5.0);
   const Motion robot = preset("ground_robot", 30.0);
   double max_speed = 0.0, max_z = 0.0;
   for (Timestamp t = robot.begin_ns; t < robot.end_ns; t += 100'000'000) {

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
+
 namespace dlvins::loop {
 
 double wrapAngle(double angle) {
@@ -10,7 +12,13 @@ double wrapAngle(double angle) {
   return angle - kTwoPi * std::floor((angle + std::numbers::pi) / kTwoPi);
 }
 
-double yawOf(const Eigen::Matrix3d& R) { return std::atan2(R(1, 0), R(0, 0)); }
+double yawOf(const Eigen::Matrix3d& R) {
+  // The twist about world z of R = Rz(yaw) R_swing (R_swing about a horizontal axis): the
+  // quaternion's z and w parts. Unlike ZYX Euler yaw it stays well conditioned whatever the body
+  // axes: EuRoC's IMU x axis points up, where atan2(R(1,0), R(0,0)) follows the tilt, not the heading.
+  const Eigen::Quaterniond q(R);
+  return wrapAngle(2.0 * std::atan2(q.z(), q.w()));
+}
 
 Eigen::Matrix3d rotationZ(double yaw) {
   const double c = std::cos(yaw), s = std::sin(yaw);

@@ -7,7 +7,9 @@
 ///   r = [ (R_i^T (t_j - t_i) - t_ij) / sigma_t ;  wrap(yaw_j - yaw_i - dyaw_ij) / sigma_yaw ],
 /// R_i = Rz(yaw_i) R_tilt_i, with i's yaw from its parameters and its tilt from the odometry (the
 /// idea of VINS-Fusion's four-DoF error; our own derivation, analytic Jacobians).
-/// Yaw is ZYX Euler yaw, atan2(R(1,0), R(0,0)): left-multiplying by Rz(a) adds a to it exactly.
+/// Yaw is the twist about world z (R = Rz(yaw) R_swing, R_swing about a horizontal axis):
+/// left-multiplying by Rz(a) adds a to it exactly, and it is well conditioned for any body axes
+/// (ZYX Euler yaw is not when the body x axis is near vertical, as EuRoC's IMU x axis is).
 
 #include <ceres/sized_cost_function.h>
 
@@ -19,7 +21,7 @@ namespace dlvins::loop {
 
 /// Angle wrapped into [-pi, pi).
 double wrapAngle(double angle);
-/// ZYX Euler yaw of a rotation [rad].
+/// Yaw of a rotation: its twist about world z [rad].
 double yawOf(const Eigen::Matrix3d& R);
 /// Rotation about z by `yaw` [rad].
 Eigen::Matrix3d rotationZ(double yaw);

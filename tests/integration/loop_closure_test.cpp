@@ -1,0 +1,220 @@
+// Loop closure end to end on simulated sequences with exact ground truth: circles that revisit
+// the same places (loops found must be true revisits, the loop-closed ATE below the odometry's),
+// less than a lap (no loop may be accepted), a false loop forced through verification (the pose
+// graph must not let it bend the trajectory), and a loop closer that fails mid-run.
+#include <algorithm>
+#include <atomic>
+#include <fstream>
+#include <iostream>
+
+#include <gtest/gtest.h>
+
+#include "dlvins/eval/ate.h"
+#include "dlvins/io/trajectory_io.h"
+#include "dlvins/loop/place_recognizer.h"
+#include "dlvins/loop/visual_loop_closer.h"
+#include "dlvins/pipeline/runner.h"
+#include "dlvins/sim/sequence_writer.h"
+#include "support/test_paths.h"
+
+namespace dlvins::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+namespace t = dlvins::testing;
+
+fs::path simulatedLoop(const std::string& name, double seconds, std::uint64_t seed) {
+  const fs::path dir = t::makeTempDir(name);
+  sim::SimulationOptions so;
+  so.motion.preset = "loop";
+  so.motion.duration_s = seconds;
+  so.seed = seed;
+  sim::simulateSequence(dir / "seq", so);
+  return dir / "seq";
+}
+
+io::Trajectory groundTruth(const fs::path& seq) {
+  return io::readTrajectory(seq / "mav0/state_groundtruth_estimate0/data.csv");
+}
+
+double ateOf(const io::Trajectory& est, const io::Trajectory& gt) {
+  const eval::AteResult ate = eval::computeAte(gt, est);
+  EXPECT_FALSE(ate.failed) << ate.failure_reason;
+  return ate.stats.rmse;
+}
+
+SE3 poseAt(const io::Trajectory& gt, Timestamp t_ns) {
+  const auto it = std::lower_bound(gt.stamps.begin(), gt.stamps.end(), t_ns);
+  const std::size_t k = it == gt.stamps.end() ? gt.stamps.size() - 1 : static_cast<std::size_t>(it - gt.stamps.begin());
+  return gt.poses[k];
+}
+
+/// A true loop: its verified edge T_candidate_query agrees with the ground truth's relative pose
+/// within 0.3 m and 5 degrees.
+bool trueLoop(const io::Trajectory& gt, const loop::LoopRecord& l) {
+  const SE3 truth = poseAt(gt, l.t_candidate_ns).inverse() * poseAt(gt, l.t_query_ns);
+  return l.verified && (truth.translation() - l.T_candidate_query.translation()).norm() < 0.3 &&
+         truth.quaternion().angularDistance(l.T_candidate_query.quaternion()) < 5.0 * M_PI / 180.0;
+}
+
+/// Test loop closers: bow with one false loop forced through verification, and one that throws.
+std::atomic<int> g_forced{0};
+std::atomic<bool> g_injected{false};  ///< the false candidate is next to be verified
+const io::Trajectory* g_truth = nullptr;
+
+/// bow's retrieval, plus once (at the 30th query) the oldest keyframe retrievable as a candidate.
+class WithFalseCandidate final : public loop::PlaceRecognizer {
+ public:
+  explicit WithFalseCandidate(std::unique_ptr<loop::PlaceRecognizer> inner) : inner_(std::move(inner)) {}
+  std::vector<Candidate> queryAndAdd(std::uint64_t entry, const Image8U& image, const loop::DescriptorSet& corners,
+                                     std::uint64_t before, std::size_t max_results) override {
+    auto out = inner_->queryAndAdd(entry, image, corners, before, max_results);
+    if (before > 0 && ++queries_ == 30) {
+      out.insert(out.begin(), Candidate{before - 1, 0.5});
+      g_injected = true;
+    }
+    return out;
+  }
+
+ private:
+  std::unique_ptr<loop::PlaceRecognizer> inner_;
+  int queries_ = 0;
+};
+
+void registerTestClosers() {
+  loop::loopCloserRegistry().add(
+      "test_false_loop",
+      [](const io::Rig& rig, const loop::LoopOptions& o) -> std::unique_ptr<loop::LoopCloser> {
+        // A candidate that ground truth says is far away is accepted with the identity as its
+        // relative pose (as if the two keyframes were at the same place).
+        auto verifier = [](const loop::CandidateView& c, const loop::QueryView& q, const SE3& T_B_C0,
+                           const loop::VerificationOptions& v, Timestamp t_candidate, Timestamp t_query) {
+          const double apart =
+              (poseAt(*g_truth, t_candidate).translation() - poseAt(*g_truth, t_query).translation()).norm();
+          if (g_injected.exchange(false) && apart > 2.0) {
+            ++g_forced;
+            loop::Verdict forced;
+            forced.accepted = true;
+            forced.reason = "accepted";
+            forced.matches = forced.inliers_f = forced.inliers_pnp = 99;
+            return forced;
+          }
+          return loop::verifyLoop(c, q, T_B_C0, v);
+        };
+        return std::make_unique<loop::VisualLoopCloser>(
+            "test_false_loop", rig, o, std::make_unique<WithFalseCandidate>(loop::makeBowRecognizer(o)), verifier);
+      },
+      "test only: bow with one false loop forced through verification");
+  loop::loopCloserRegistry().add(
+      "test_throwing",
+      [](const io::Rig& rig, const loop::LoopOptions& o) -> std::unique_ptr<loop::LoopCloser> {
+        auto verifier = [](const loop::CandidateView&, const loop::QueryView&, const SE3&,
+                           const loop::VerificationOptions&, Timestamp, Timestamp) -> loop::Verdict {
+          throw std::runtime_error("verification exploded");
+        };
+        return std::make_unique<loop::VisualLoopCloser>("test_throwing", rig, o, loop::makeBowRecognizer(o), verifier);
+      },
+      "test only: bow whose verification throws");
+}
+
+TEST(LoopClosure, BowFindsOnlyTrueRevisitsOnTwoLapsAndLowersTheAte) {
+  registerTestClosers();
+  const fs::path seq = simulatedLoop("loop_two_laps", 46.0, 21);
+  const io::Trajectory gt = groundTruth(seq);
+  RunOptions o;
+  o.sequential = true;
+  o.loop.name = "bow";
+  // 80 tracks instead of 256: an odometry that drifts (23 mm over 40 m here, 11 mm with 256), so
+  // that correcting the drift shows.
+  o.tracker.max_features = 80;
+  const RunResult r = runPipeline(seq, o);
+  ASSERT_EQ(r.loop_closed.size(), r.odometry.size());
+  ASSERT_TRUE(r.loop.stopped.empty()) << r.loop.stopped;
+  const double ate_odom = ateOf(r.odometry, gt), ate_loop = ateOf(r.loop_closed, gt);
+  int accepted = 0;
+  for (const auto& l : r.loop.records) {
+    if (!l.accepted) continue;
+    ++accepted;
+    EXPECT_TRUE(trueLoop(gt, l)) << "false loop " << l.t_query_ns << " -> " << l.t_candidate_ns;
+  }
+  EXPECT_GE(accepted, 3) << "the second lap revisits the first";
+  EXPECT_EQ(static_cast<std::size_t>(accepted), r.loop.accepted);
+  EXPECT_LT(ate_loop, 0.85 * ate_odom) << "loop-closed " << ate_loop << " m, odometry " << ate_odom << " m";
+  std::cout << "two laps, stereo bow, 80 tracks: ATE odometry " << ate_odom << " m, loop-closed " << ate_loop << " m, "
+            << accepted << " loops of " << r.loop.records.size() << " candidates, " << r.loop.keyframes
+            << " database keyframes\n";
+  // Outputs: loops.csv with its header, loop counters in summary.json.
+  const fs::path out = t::makeTempDir("loop_two_laps_out");
+  writeRunOutputs(r, out);
+  std::ifstream csv(out / "loops.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason,", 0), 0u)
+      << header;
+  EXPECT_TRUE(fs::exists(out / "loop.tum"));
+
+  // One false loop forced through verification: the pose graph switches it off.
+  g_truth = &gt;
+  g_forced = 0;
+  o.loop.name = "test_false_loop";
+  const RunResult f = runPipeline(seq, o);
+  EXPECT_EQ(g_forced.load(), 1);
+  EXPECT_GE(f.loop.rejected_by_graph, 1u);
+  const double ate_false = ateOf(f.loop_closed, gt);
+  EXPECT_LT(ate_false, 1.05 * ate_loop + 0.002) << "with the false loop " << ate_false << " m";
+}
+
+TEST(LoopClosure, NoLoopIsAcceptedBeforeTheFirstRevisitAndAFailingCloserLeavesTheOdometry) {
+  registerTestClosers();
+  // 18 s: at rest, then three quarters of a lap; nothing is seen twice.
+  const fs::path seq = simulatedLoop("loop_no_revisit", 18.0, 22);
+  const io::Trajectory gt = groundTruth(seq);
+  RunOptions o;
+  o.sequential = true;
+  o.loop.name = "bow";
+  o.loop.exclude_recent = 20;
+  const RunResult r = runPipeline(seq, o);
+  EXPECT_GT(r.loop.queries, 10u);
+  EXPECT_EQ(r.loop.accepted, 0u);
+  for (const auto& l : r.loop.records) EXPECT_FALSE(l.accepted) << l.t_query_ns << " -> " << l.t_candidate_ns;
+  // The odometry is untouched, and loop.tum equals it (no correction).
+  RunOptions none = o;
+  none.loop.name = "none";
+  const RunResult odometry_only = runPipeline(seq, none);
+  ASSERT_EQ(r.odometry.size(), odometry_only.odometry.size());
+  for (std::size_t k = 0; k < r.odometry.size(); ++k)
+    EXPECT_EQ(r.odometry.poses[k].translation(), odometry_only.odometry.poses[k].translation()) << k;
+  // A loop closer whose verification throws stops with the reason; the odometry carries on, whole.
+  o.loop.name = "test_throwing";
+  o.loop.exclude_recent = 1;
+  const RunResult thrown = runPipeline(seq, o);
+  EXPECT_NE(thrown.loop.stopped.find("verification exploded"), std::string::npos) << thrown.loop.stopped;
+  EXPECT_EQ(thrown.odometry.size(), odometry_only.odometry.size());
+  EXPECT_NEAR(ateOf(thrown.odometry, gt), ateOf(odometry_only.odometry, gt), 1e-12);
+}
+
+TEST(LoopClosure, AMissingOrCorruptVocabularyIsAnErrorAtStartUpNamingTheFile) {
+  const fs::path seq = simulatedLoop("loop_bad_vocabulary", 3.0, 23);
+  const fs::path dir = t::makeTempDir("bad_vocabulary");
+  RunOptions o;
+  o.sequential = true;
+  o.loop.name = "bow";
+  o.loop.vocabulary = (dir / "missing.dlvbow").string();
+  try {
+    runPipeline(seq, o);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.dlvbow"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "corrupt.dlvbow") << "not a vocabulary";
+  o.loop.vocabulary = (dir / "corrupt.dlvbow").string();
+  try {
+    runPipeline(seq, o);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("corrupt.dlvbow"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace dlvins::pipeline
