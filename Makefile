@@ -54,6 +54,12 @@ bench: build
 	$(BUILD_DIR)/dlvins eval ate --gt build/bench/sim_handheld_60s/mav0/state_groundtruth_estimate0/data.csv --est build/bench/run_sim_mono/odometry.tum
 	@echo "== VIO on simulated 60 s sequences from real motion profiles (EuRoC, TUM-VI, KAIST VIO, UDel), stereo and mono"
 	tools/sim_bench.sh $(BUILD_DIR) build/bench/sim
+	@echo "== loop closure: pose graph (1,000 keyframes, target 50 ms), BoW query (1,000 keyframes, target 5 ms), VLAD query (1,000, target 1 ms), DINOv2 ViT-S/14 per keyframe"
+	$(BUILD_DIR)/bench/pose_graph_bench
+	$(BUILD_DIR)/bench/bow_bench
+	$(BUILD_DIR)/bench/anyloc_bench
+	@echo "== loop closure on the simulated loop preset (3 laps): odometry vs loop-closed ATE, true/false loops, bow and anyloc, stereo and mono"
+	tools/loop_bench.sh $(BUILD_DIR) build/bench/loop
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

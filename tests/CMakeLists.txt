@@ -102,7 +102,7 @@ dlvins_test(loop_verification_test
 # Loop closure end to end on simulated sequences that revisit (and do not revisit) places.
 dlvins_test(loop_closure_test
   SOURCES integration/loop_closure_test.cpp
-  DEPS dlvins::pipeline dlvins::sim dlvins::eval)
+  DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins::dnn)
 dlvins_use_jemalloc(loop_closure_test)
 
 dlvins_test(time_offset_test

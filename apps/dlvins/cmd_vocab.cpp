@@ -1,4 +1,5 @@
-// dlvins vocab train: a BRIEF bag-of-words vocabulary from folders of images.
+// dlvins vocab train: a BRIEF bag-of-words vocabulary (--loop bow) or VLAD centres on DINOv2
+// features (--vlad, for --loop anyloc) from folders of images.
 #include <algorithm>
 #include <cctype>
 #include <chrono>
@@ -11,6 +12,8 @@
 #include "dlvins/io/image_io.h"
 #include "dlvins/loop/bow/brief_extractor.h"
 #include "dlvins/loop/bow/vocabulary.h"
+#include "dlvins/dnn/dinov2.h"
+#include "dlvins/loop/vlad/vlad_training.h"
 
 namespace dlvins::app {
 namespace {
@@ -25,6 +28,16 @@ struct VocabTrainArgs {
   int max_corners = 500;
   int every = 1;
   std::uint64_t seed = 1;
+  // --vlad
+  bool vlad = false;
+  int clusters = 32;
+  std::string dinov2;
+  std::string models_dir;
+  int input_width = 0;
+  int layer = -1;
+  std::string facet;
+  int threads = 1;
+  std::size_t max_features = 100000;
 };
 
 bool isImage(const fs::path& p) {
@@ -50,7 +63,37 @@ std::vector<fs::path> imagesIn(const std::string& dir) {
   return files;
 }
 
+void runVladTrain(const VocabTrainArgs& a, const std::vector<fs::path>& files) {
+  if (a.clusters < 1) throw InputError("must be at least 1", {"", 0, "--clusters"});
+  dnn::Dinov2Options net_options;
+  if (a.input_width > 0) net_options.input_width = a.input_width;
+  net_options.threads = a.threads;
+  if (a.layer >= 0) net_options.layer = a.layer;
+  if (!a.facet.empty()) net_options.facet = a.facet;
+  const auto net = dnn::Dinov2::load(dnn::Dinov2::resolveCheckpoint(a.dinov2, a.models_dir, "--dinov2"), net_options);
+  loop::VladTrainOptions o;
+  o.k = a.clusters;
+  o.seed = a.seed;
+  o.max_features = a.max_features;
+  const auto t0 = std::chrono::steady_clock::now();
+  const loop::VladVocabulary v = loop::trainVladVocabulary(*net, files, o);
+  v.save(a.out);
+  fmt::print("VLAD centres: k {} dim {} ({}-d descriptors) from {} images ({}), {:.1f} s; written to {}\n", v.k(), v.dim(),
+             v.descriptorSize(), files.size(), v.features(),
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), a.out);
+}
+
 void runVocabTrain(const VocabTrainArgs& a) {
+  if (a.vlad) {
+    std::vector<fs::path> files;
+    for (const auto& dir : a.images) {
+      const auto in_dir = imagesIn(dir);
+      for (std::size_t i = 0; i < in_dir.size(); i += static_cast<std::size_t>(std::max(1, a.every)))
+        files.push_back(in_dir[i]);
+    }
+    runVladTrain(a, files);
+    return;
+  }
   if (a.max_corners < 1) throw InputError("must be at least 1", {"", 0, "--max-corners"});
   if (a.every < 1) throw InputError("must be at least 1", {"", 0, "--every"});
   try {
@@ -88,7 +131,8 @@ void runVocabTrain(const VocabTrainArgs& a) {
 }  // namespace
 
 void registerVocab(CLI::App& app) {
-  CLI::App* vocab = app.add_subcommand("vocab", "Bag-of-words vocabularies for loop closure (--loop bow).");
+  CLI::App* vocab =
+      app.add_subcommand("vocab", "Place-recognition vocabularies for loop closure: BoW (--loop bow), VLAD (--loop anyloc).");
   vocab->require_subcommand(1);
   auto a = std::make_shared<VocabTrainArgs>();
   CLI::App* train = vocab->add_subcommand(
@@ -104,6 +148,17 @@ void registerVocab(CLI::App& app) {
   train->add_option("--max-corners", a->max_corners, "GFTT corners described per image")->capture_default_str();
   train->add_option("--every", a->every, "use every n-th image of each folder")->capture_default_str();
   train->add_option("--seed", a->seed, "seed of the k-means++ seeding")->capture_default_str();
+  train->add_flag("--vlad", a->vlad,
+                  "fit VLAD centres (spherical k-means, as AnyLoc) on DINOv2 dense features instead, for --loop anyloc");
+  train->add_option("--clusters", a->clusters, "--vlad: centres (AnyLoc: 32)")->capture_default_str();
+  train->add_option("--dinov2", a->dinov2, "--vlad: DINOv2 checkpoint (official layout); empty = dinov2_vits14 of the catalog");
+  train->add_option("--models-dir", a->models_dir, "--vlad: searched first for the checkpoint");
+  train->add_option("--input-width", a->input_width, "--vlad: network input width [px]; 0 = its default (224)");
+  train->add_option("--layer", a->layer, "--vlad: block whose facet is the feature (default 10, as loop.anyloc.layer)");
+  train->add_option("--facet", a->facet, "--vlad: query | key | value | token (default value, as loop.anyloc.facet)");
+  train->add_option("--threads", a->threads, "--vlad: network threads")->capture_default_str();
+  train->add_option("--max-features", a->max_features, "--vlad: patch features kept for k-means (random sample)")
+      ->capture_default_str();
   train->callback([a] { runVocabTrain(*a); });
 }
 

@@ -9,10 +9,13 @@
 
 #include <gtest/gtest.h>
 
+#include "dlvins/dnn/checkpoint.h"
+#include "dlvins/dnn/dinov2.h"
 #include "dlvins/eval/ate.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/loop/place_recognizer.h"
 #include "dlvins/loop/visual_loop_closer.h"
+#include "dlvins/loop/vlad/vlad_training.h"
 #include "dlvins/pipeline/runner.h"
 #include "dlvins/sim/sequence_writer.h"
 #include "support/test_paths.h"
@@ -214,6 +217,79 @@ TEST(LoopClosure, AMissingOrCorruptVocabularyIsAnErrorAtStartUpNamingTheFile) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("corrupt.dlvbow"), std::string::npos) << e.what();
   }
+}
+
+/// A small DINOv2 in the official layout (width 64, 3 blocks, 1 head), seeded random weights: the
+/// official ViT-S/14 weights cannot be had offline.
+fs::path smallDinov2(const fs::path& dir) {
+  dnn::Dinov2Config c;
+  c.width = 64;
+  c.depth = 3;
+  c.heads = 1;
+  c.mlp_hidden = 256;
+  torch::manual_seed(3);
+  dnn::StateDict d;
+  for (const auto& [key, shape] : dnn::dinov2ParameterShapes(c)) {
+    auto v = shape.size() == 1 ? 0.1f * torch::randn(shape) : torch::randn(shape) / std::sqrt(static_cast<float>(shape.back()));
+    if (key.find("norm") != std::string::npos && key.find("weight") != std::string::npos) v += 1.0f;
+    if (key.find("gamma") != std::string::npos) v = 0.5f + torch::rand(shape);
+    d[key] = v;
+  }
+  const fs::path file = dir / "small_dinov2.pth";
+  dnn::saveCheckpoint(d, file);
+  return file;
+}
+
+TEST(LoopClosure, AnylocRunsEndToEndWithFittedCentresAndChecksItsFilesAtStartUp) {
+  const fs::path seq = simulatedLoop("loop_anyloc", 12.0, 24);
+  const io::Trajectory gt = groundTruth(seq);
+  const fs::path dir = t::makeTempDir("anyloc_files");
+  RunOptions o;
+  o.sequential = true;
+  o.loop.name = "anyloc";
+  o.loop.dinov2 = smallDinov2(dir).string();
+  o.loop.anyloc.layer = 2;
+  // VLAD centres fitted on the sequence's own images (every 10th), as `dlvins vocab train --vlad` does.
+  std::vector<fs::path> images;
+  for (const auto& e : fs::directory_iterator(seq / "mav0/cam0/data")) images.push_back(e.path());
+  std::sort(images.begin(), images.end());
+  std::vector<fs::path> every10;
+  for (std::size_t i = 0; i < images.size(); i += 10) every10.push_back(images[i]);
+  auto net = dnn::Dinov2::load(o.loop.dinov2, o.loop.anyloc);
+  loop::VladTrainOptions vt;
+  const loop::VladVocabulary centres = loop::trainVladVocabulary(*net, every10, vt);
+  EXPECT_EQ(centres.k(), 32);
+  EXPECT_EQ(centres.dim(), 64);
+  o.loop.vlad = (dir / "centres.vlad").string();
+  centres.save(o.loop.vlad);
+  o.loop.exclude_recent = 10;
+  o.loop.tau_sim = 0.0;
+  const RunResult r = runPipeline(seq, o);
+  EXPECT_TRUE(r.loop.stopped.empty()) << r.loop.stopped;
+  EXPECT_GT(r.loop.queries, 5u);
+  EXPECT_GT(r.loop.records.size(), 5u) << "tau_sim 0: every query has candidates";
+  for (const auto& l : r.loop.records) {
+    if (l.accepted) {
+      EXPECT_TRUE(trueLoop(gt, l)) << "false loop " << l.t_query_ns << " -> " << l.t_candidate_ns;
+    }
+  }
+  EXPECT_EQ(r.loop.timing.at("loop_retrieval").count, r.loop.keyframes);
+  // Files checked before the run: centres of another dimension (AnyLoc's ViT-G/14, 1536-d), a
+  // missing checkpoint.
+  const fs::path vitg = t::sharedDir() / "models/anyloc_vlad/libtorch_plain/dinov2_vitg14_l31_value_c32_urban_c_centers.plain.pt";
+  if (!t::sharedDir().empty() && fs::exists(vitg)) {
+    RunOptions wrong = o;
+    wrong.loop.vlad = vitg.string();
+    try {
+      runPipeline(seq, wrong);
+      ADD_FAILURE() << "no error";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("c_centers"), std::string::npos) << e.what();
+    }
+  }
+  RunOptions missing = o;
+  missing.loop.dinov2 = (dir / "nothing.pth").string();
+  EXPECT_THROW(runPipeline(seq, missing), InputError);
 }
 
 }  // namespace

@@ -19,8 +19,7 @@ void describeOptions(config::OptionScope& s, LoopOptions& o) {
   s.add("dinov2", o.dinov2, "anyloc: DINOv2 ViT-S/14 checkpoint (official layout); empty = the catalog's file");
   s.add("vlad", o.vlad, "anyloc: VLAD centres (dlvins vocab train --vlad); empty = the default in the model roots");
   s.add("tau_sim", o.tau_sim, "anyloc: smallest VLAD cosine similarity of a candidate").atLeast(-1.0).atMost(1.0);
-  s.add("image_width", o.image_width, "anyloc: DINOv2 input width [px, multiple of 14]; 0 = its default").atLeast(0);
-  s.add("threads", o.threads, "anyloc: DINOv2 threads").atLeast(1);
+  s.nested("anyloc", o.anyloc);
   s.add("models_dir", o.models_dir, "searched first for the vocabulary, DINOv2 and the VLAD centres");
   s.nested("verify", o.verify);
   s.nested("pose_graph", o.pose_graph);

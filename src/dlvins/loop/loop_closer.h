@@ -16,6 +16,7 @@
 #include "dlvins/core/image.h"
 #include "dlvins/core/registry.h"
 #include "dlvins/core/timing.h"
+#include "dlvins/dnn/dinov2.h"
 #include "dlvins/estimator/estimator_events.h"
 #include "dlvins/io/source.h"
 #include "dlvins/loop/pose_graph/pose_graph.h"
@@ -40,8 +41,7 @@ struct LoopOptions {
   std::string dinov2;            ///< anyloc: DINOv2 ViT-S/14 checkpoint ("" = the catalog's, in the model roots)
   std::string vlad;              ///< anyloc: VLAD centres file ("" = the default, in the model roots)
   double tau_sim = 0.60;         ///< anyloc: smallest cosine similarity of a candidate
-  int image_width = 0;           ///< anyloc: DINOv2 input width [px, multiple of 14]; 0 = the network's default
-  int threads = 1;               ///< anyloc: DINOv2 threads
+  dnn::Dinov2Options anyloc;     ///< loop.anyloc.*: DINOv2 input width, layer, facet, threads
   std::string models_dir;        ///< searched first for the vocabulary and the networks
   VerificationOptions verify;    ///< loop.verify.*
   PoseGraphOptions pose_graph;   ///< loop.pose_graph.*

@@ -44,10 +44,7 @@ class VladRecognizer final : public PlaceRecognizer {
 }  // namespace
 
 std::unique_ptr<PlaceRecognizer> makeVladRecognizer(const LoopOptions& o) {
-  dnn::Dinov2Options net_options;
-  if (o.image_width > 0) net_options.input_width = o.image_width;
-  net_options.threads = o.threads;
-  auto net = dnn::Dinov2::load(dnn::Dinov2::resolveCheckpoint(o.dinov2, o.models_dir, "loop.dinov2"), net_options);
+  auto net = dnn::Dinov2::load(dnn::Dinov2::resolveCheckpoint(o.dinov2, o.models_dir, "loop.dinov2"), o.anyloc);
   std::filesystem::path file = o.vlad;
   if (file.empty()) {
     for (const auto& root : dnn::modelRoots(o.models_dir))

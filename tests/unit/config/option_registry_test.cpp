@@ -197,7 +197,8 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
     // A value of the wrong type names the key (strings take any text).
     const bool names_a_part = key.size() > 5 && key.compare(key.size() - 5, 5, ".name") == 0;
     if (key == "source" || key == "frontend" || names_a_part || key.find("model") != std::string::npos ||
-        key.find("models_dir") != std::string::npos || key == "matcher.checkpoint")
+        key.find("models_dir") != std::string::npos || key == "matcher.checkpoint" || key == "loop.vocabulary" ||
+        key == "loop.dinov2" || key == "loop.vlad")  // file paths: any text
       continue;
     try {
       r.setAssignment(key + "=not-a-value");
