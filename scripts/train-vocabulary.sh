@@ -16,10 +16,11 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 dlvins=${DLVINS:-$root/build/release/dlvins}
 relative=bow/brief256_k10_l5.dlvbow
 check=0
-if [[ ${1:-} == --check ]]; then
-  check=1
-  shift
-fi
+case ${1:-} in
+  --check) check=1; shift ;;
+  -h|--help) sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+  -*) echo "error: unknown option '$1' (usage: scripts/train-vocabulary.sh [--check] [OUT])" >&2; exit 2 ;;
+esac
 out=${1:-$root/models/$relative}
 [[ -x $dlvins ]] || { echo "error: $dlvins not found (build it, or set DLVINS)" >&2; exit 1; }
 

@@ -1,16 +1,19 @@
 // Runs the dlvins binary like a user: help texts, JSON output, plots, and bad input.
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <utility>
 #include <vector>
 
+#include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/cli_run.h"
 #include "support/test_paths.h"
 
 namespace {
@@ -19,24 +22,8 @@ using ::testing::HasSubstr;
 namespace t = dlvins::testing;
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int rc = -1;
-  std::string out;  // stdout and stderr together
-};
-
-CliRun dlvins(const std::string& args) {
-  // DLVINS_BINARY overrides the binary built beside this test (e.g. to test an installed one).
-  const char* env = std::getenv("DLVINS_BINARY");
-  CliRun r;
-  const std::string cmd = std::string(env ? env : DLVINS_BINARY_PATH) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe)) r.out += buf;
-  const int status = ::pclose(pipe);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using t::CliRun;
+CliRun dlvins(const std::string& args) { return t::runDlvins(args); }
 
 std::string peers() { return (t::sharedDir() / "data/peer_trajectories").string(); }
 
@@ -344,6 +331,50 @@ TEST(CliBench, MatchWritesJson) {
   const auto j = nlohmann::json::parse(in);
   for (const char* key : {"median_ms", "p90_ms", "mean_layers", "mean_matches"}) EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_LE(j["median_ms"].get<double>(), j["p90_ms"].get<double>());
+}
+
+TEST(CliEvalLoops, VerifiedEdgesAreCheckedAgainstTheGroundTruth) {
+  const fs::path dir = t::makeTempDir("cli_eval_loops");
+  // Ground truth: a body moving along x at 1 m/s, turning about z by 0.1 rad/s (TUM: t x y z qx qy qz qw).
+  {
+    std::ofstream gt(dir / "gt.tum");
+    for (int k = 0; k <= 100; ++k) {
+      const double t = 0.1 * k, half = 0.05 * t;
+      gt << fmt::format("{:.1f} {} 0 0 0 0 {} {}\n", t, t, std::sin(half), std::cos(half));
+    }
+  }
+  // Candidate at 1 s, query at 3 s: truth T_c_q = yaw 0.2, position (2, 0, 0) rotated by -0.1 rad.
+  const double yaw_c = 0.1, dyaw = 0.2;
+  const double tx = 2.0 * std::cos(yaw_c), ty = -2.0 * std::sin(yaw_c);
+  const std::string header = "t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason,"
+                             "tx_m,ty_m,tz_m,qw,qx,qy,qz\n";
+  {
+    std::ofstream csv(dir / "loops.csv");
+    csv << header;
+    csv << fmt::format("3000000000,1000000000,0.2,80,70,60,1,accepted,{},{},0,{},0,0,{}\n", tx, ty, std::cos(dyaw / 2),
+                       std::sin(dyaw / 2));
+    csv << "5000000000,1000000000,0.1,50,40,30,1,accepted,0.5,0,0,1,0,0,0\n";  // wrong edge: 4 m off
+    csv << "6000000000,2000000000,0.1,10,0,0,0,few_matches,,,,,,,\n";
+  }
+  const CliRun r = dlvins("eval loops --gt " + (dir / "gt.tum").string() + " --loops " + (dir / "loops.csv").string() +
+                          " --json " + (dir / "e.json").string());
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::ifstream in(dir / "e.json");
+  const auto j = nlohmann::json::parse(in);
+  EXPECT_EQ(j["candidates"], 3);
+  EXPECT_EQ(j["accepted"], 2);
+  EXPECT_EQ(j["accepted_true"], 1);
+  EXPECT_EQ(j["accepted_false"], 1);
+  EXPECT_LT(j["loops"][0]["edge_error_m"].get<double>(), 1e-6);
+  EXPECT_NEAR(j["loops"][1]["edge_error_m"].get<double>(), 3.5, 0.2);
+  // A bad value names the file, line and field.
+  {
+    std::ofstream csv(dir / "bad.csv");
+    csv << header << "3000000000,1000000000,0.2,80,70,60,2,accepted,0,0,0,1,0,0,0\n";
+  }
+  const CliRun bad = dlvins("eval loops --gt " + (dir / "gt.tum").string() + " --loops " + (dir / "bad.csv").string());
+  EXPECT_NE(bad.rc, 0);
+  EXPECT_THAT(bad.out, HasSubstr("bad.csv:2: field 'accepted'")) << bad.out;
 }
 
 }  // namespace

@@ -16,6 +16,7 @@
 #include "dlvins/loop/bow/vocabulary.h"
 #include "dlvins/sim/renderer.h"
 #include "dlvins/sim/world.h"
+#include "support/cli_run.h"
 #include "support/test_paths.h"
 #include "unit/sim/render_test_scene.h"
 
@@ -25,23 +26,8 @@ using ::testing::HasSubstr;
 namespace t = dlvins::testing;
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int rc = -1;
-  std::string out;  // stdout and stderr together
-};
-
-CliRun dlvins(const std::string& args) {
-  const char* env = std::getenv("DLVINS_BINARY");  // overrides the binary built beside this test
-  CliRun r;
-  const std::string cmd = std::string(env ? env : DLVINS_BINARY_PATH) + " " + args + " 2>&1";
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (std::fgets(buf, sizeof buf, pipe)) r.out += buf;
-  const int status = ::pclose(pipe);
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using t::CliRun;
+CliRun dlvins(const std::string& args) { return t::runDlvins(args); }
 
 std::string bytes(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);

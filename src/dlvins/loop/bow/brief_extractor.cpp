@@ -9,23 +9,10 @@
 
 #include "dlvins/config/option_registry.h"
 #include "dlvins/core/error.h"
+#include "dlvins/core/split_mix64.h"
 
 namespace dlvins::loop {
 namespace {
-
-/// SplitMix64 (Steele, Lea, Flood 2014): a tiny generator whose output is fixed by its definition,
-/// unlike the distributions of <random>, whose algorithms the standard leaves to each library.
-struct SplitMix64 {
-  std::uint64_t state;
-  std::uint64_t next() {
-    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-  /// Uniform in (0, 1).
-  double uniform() { return (static_cast<double>(next() >> 11) + 0.5) * 0x1.0p-53; }
-};
 
 std::vector<std::pair<Eigen::Vector2i, Eigen::Vector2i>> makePattern(int patch_size) {
   const int r = patch_size / 2;
@@ -34,7 +21,7 @@ std::vector<std::pair<Eigen::Vector2i, Eigen::Vector2i>> makePattern(int patch_s
   auto coordinate = [&] {
     for (;;) {
       // Box-Muller, one of the pair of normals.
-      const double g = std::sqrt(-2.0 * std::log(rng.uniform())) * std::cos(2.0 * M_PI * rng.uniform());
+      const double g = std::sqrt(-2.0 * std::log(rng.uniformOpen())) * std::cos(2.0 * M_PI * rng.uniformOpen());
       const long v = std::lround(sigma * g);
       if (v >= -r && v <= r) return static_cast<int>(v);
     }

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/core/split_mix64.h"
 #include "dlvins/loop/bow/vocabulary.h"
 
 namespace dlvins::loop {
@@ -14,21 +15,6 @@ namespace {
 
 constexpr int kMaxRounds = 30;  ///< k-majority rounds per node at most
 constexpr int kMaxLevels = 16;
-
-/// SplitMix64: fixed output on every platform (unlike <random>'s distributions).
-struct SplitMix64 {
-  std::uint64_t state;
-  std::uint64_t next() {
-    std::uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
-    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
-    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
-    return z ^ (z >> 31);
-  }
-  /// Uniform in [0, 1).
-  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
-  /// Uniform in [0, n).
-  std::size_t below(std::size_t n) { return static_cast<std::size_t>(uniform() * static_cast<double>(n)) % n; }
-};
 
 /// Up to `limit` + 1 distinct descriptors of `members` (in order of first appearance): enough to
 /// tell whether a node has more than `limit`.
