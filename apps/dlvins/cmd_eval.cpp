@@ -228,17 +228,22 @@ void registerEval(CLI::App& app) {
   loops->add_option("--gt-format", loops_args->compare.gt_format, "format of --gt (default: detected)");
   loops->add_option("--loops", loops_args->loops, "loops.csv of a run with --loop")->required();
   loops->add_option("--max-diff", loops_args->compare.max_diff_s, "largest stamp difference to a ground-truth pose [s]")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   loops->add_option("--max-error", loops_args->max_error_m,
                     "a true loop: its edge's translation within this of the ground truth's [m]")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   loops->add_option("--max-error-deg", loops_args->max_error_deg,
                     "a true loop: its edge's rotation within this of the ground truth's [deg]")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   loops->add_option("--max-distance", loops_args->max_distance_m,
                     "a revisit (to count the missed ones): keyframes this close [m]")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   loops->add_option("--max-angle", loops_args->max_angle_deg, "a revisit: orientations this close [deg]")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   loops->add_option("--json", loops_args->json, "write the counts and every loop as JSON");
   loops->callback([loops_args] { runLoops(*loops_args); });

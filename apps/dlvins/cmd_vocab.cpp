@@ -84,11 +84,14 @@ void runVladTrain(const VocabTrainArgs& a, const std::vector<fs::path>& files) {
 }
 
 void runVocabTrain(const VocabTrainArgs& a) {
+  if (a.every < 1) throw InputError("must be at least 1", {"", 0, "--every"});
   if (a.vlad) {
+    if (a.input_width < 0) throw InputError("must be >= 0", {"", 0, "--input-width"});
+    if (a.threads < 0) throw InputError("must be >= 0", {"", 0, "--threads"});
     std::vector<fs::path> files;
     for (const auto& dir : a.images) {
       const auto in_dir = imagesIn(dir);
-      for (std::size_t i = 0; i < in_dir.size(); i += static_cast<std::size_t>(std::max(1, a.every)))
+      for (std::size_t i = 0; i < in_dir.size(); i += static_cast<std::size_t>(a.every))
         files.push_back(in_dir[i]);
     }
     runVladTrain(a, files);
@@ -154,7 +157,8 @@ void registerVocab(CLI::App& app) {
   train->add_option("--dinov2", a->dinov2, "--vlad: DINOv2 checkpoint (official layout); empty = dinov2_vits14 of the catalog");
   train->add_option("--models-dir", a->models_dir, "--vlad: searched first for the checkpoint");
   train->add_option("--input-width", a->input_width, "--vlad: network input width [px]; 0 = its default (224)");
-  train->add_option("--layer", a->layer, "--vlad: block whose facet is the feature (default 10, as loop.anyloc.layer)");
+  train->add_option("--layer", a->layer, "--vlad: block whose facet is the feature (default 10, as loop.anyloc.layer)")
+      ->check(CLI::NonNegativeNumber);
   train->add_option("--facet", a->facet, "--vlad: query | key | value | token (default value, as loop.anyloc.facet)");
   train->add_option("--threads", a->threads, "--vlad: network threads")->capture_default_str();
   train->add_option("--max-features", a->max_features, "--vlad: patch features kept for k-means (random sample)")

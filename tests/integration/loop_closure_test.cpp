@@ -63,6 +63,7 @@ bool trueLoop(const io::Trajectory& gt, const loop::LoopRecord& l) {
 /// Test loop closers: bow with one false loop forced through verification, and one that throws.
 std::atomic<int> g_forced{0};
 std::atomic<bool> g_injected{false};  ///< the false candidate is next to be verified
+std::atomic<Timestamp> g_forced_query{0}, g_forced_candidate{0};  ///< the false loop that was forced
 const io::Trajectory* g_truth = nullptr;
 
 /// bow's retrieval, plus once (at the 30th query) the oldest keyframe retrievable as a candidate.
@@ -96,6 +97,8 @@ void registerTestClosers() {
               (poseAt(*g_truth, t_candidate).translation() - poseAt(*g_truth, t_query).translation()).norm();
           if (g_injected.exchange(false) && apart > 2.0) {
             ++g_forced;
+            g_forced_query = t_query;
+            g_forced_candidate = t_candidate;
             loop::Verdict forced;
             forced.accepted = true;
             forced.reason = "accepted";
@@ -162,7 +165,14 @@ TEST(LoopClosure, BowFindsOnlyTrueRevisitsOnTwoLapsAndLowersTheAte) {
   o.loop.name = "test_false_loop";
   const RunResult f = runPipeline(seq, o);
   EXPECT_EQ(g_forced.load(), 1);
-  EXPECT_GE(f.loop.rejected_by_graph, 1u);
+  int forced_rows = 0;
+  for (const auto& l : f.loop.records)
+    if (l.t_query_ns == g_forced_query.load() && l.t_candidate_ns == g_forced_candidate.load()) {
+      ++forced_rows;
+      EXPECT_FALSE(l.accepted) << "the forced false loop was kept";
+      EXPECT_TRUE(l.reason == "odometry_gate" || l.reason == "inconsistent") << l.reason;
+    }
+  EXPECT_EQ(forced_rows, 1);
   const double ate_false = ateOf(f.loop_closed, gt);
   EXPECT_LT(ate_false, 1.05 * ate_loop + 0.002) << "with the false loop " << ate_false << " m";
 }
@@ -185,8 +195,11 @@ TEST(LoopClosure, NoLoopIsAcceptedBeforeTheFirstRevisitAndAFailingCloserLeavesTh
   none.loop.name = "none";
   const RunResult odometry_only = runPipeline(seq, none);
   ASSERT_EQ(r.odometry.size(), odometry_only.odometry.size());
-  for (std::size_t k = 0; k < r.odometry.size(); ++k)
+  ASSERT_EQ(r.loop_closed.size(), r.odometry.size());
+  for (std::size_t k = 0; k < r.odometry.size(); ++k) {
     EXPECT_EQ(r.odometry.poses[k].translation(), odometry_only.odometry.poses[k].translation()) << k;
+    EXPECT_EQ(r.loop_closed.poses[k].translation(), r.odometry.poses[k].translation()) << "no correction " << k;
+  }
   // A loop closer whose verification throws stops with the reason; the odometry carries on, whole.
   o.loop.name = "test_throwing";
   o.loop.exclude_recent = 1;
@@ -290,6 +303,29 @@ TEST(LoopClosure, AnylocRunsEndToEndWithFittedCentresAndChecksItsFilesAtStartUp)
   RunOptions missing = o;
   missing.loop.dinov2 = (dir / "nothing.pth").string();
   EXPECT_THROW(runPipeline(seq, missing), InputError);
+}
+
+TEST(LoopClosure, AMatchingFrontEndVerifiesLoopsWithItsOwnDescriptors) {
+  DLVINS_REQUIRE_SHARED();  // XFeat's weights
+  const fs::path seq = simulatedLoop("loop_xfeat_nn", 12.0, 25);
+  const io::Trajectory gt = groundTruth(seq);
+  RunOptions o;
+  // Composed as `dlvins run --frontend xfeat_nn` composes it (configs/trackers/nn.yaml, ...).
+  composeRunOptions(o, t::sourceDir() / "configs", "euroc", {}, {"frontend=xfeat_nn"});
+  o.sequential = true;
+  o.loop.name = "bow";
+  o.loop.exclude_recent = 3;  // loops between keyframes a few tenths of a metre apart: overlapping views
+  const RunResult r = runPipeline(seq, o);
+  ASSERT_TRUE(r.loop.stopped.empty()) << r.loop.stopped;
+  EXPECT_GT(r.loop.keyframes, 20u);
+  EXPECT_EQ(r.loop.learned_descriptors, r.loop.keyframes) << "XFeat's descriptors, not BRIEF";
+  EXPECT_EQ(r.loop.brief_descriptors, 0u);
+  EXPECT_GE(r.loop.accepted, 3u);
+  for (const auto& l : r.loop.records) {
+    if (l.accepted) {
+      EXPECT_TRUE(trueLoop(gt, l)) << "false loop " << l.t_query_ns << " -> " << l.t_candidate_ns;
+    }
+  }
 }
 
 }  // namespace

@@ -25,6 +25,10 @@ struct CameraFeatures {
   std::vector<int> track_lengths;             ///< frames this id has been tracked in this camera
   /// Optional per-keypoint 2x2 pixel covariance (learned detectors with a covariance head).
   std::vector<Eigen::Matrix2f> covariances;
+  /// Optional: each feature's descriptor from its latest detection (matching trackers, cam0), row
+  /// major, descriptor_dim floats per feature (the loop closer verifies with them); empty for LK.
+  std::vector<float> descriptors;
+  int descriptor_dim = 0;
 
   std::size_t size() const { return ids.size(); }
 };

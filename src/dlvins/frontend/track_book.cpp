@@ -104,6 +104,12 @@ bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& 
                                                                        : Eigen::Vector2d::Zero());
   f.scores.push_back(t.score);
   f.track_lengths.push_back(t.length);
+  const auto dim = static_cast<int>(t.descriptor.size());
+  if (c == 0 && dim > 0 && (f.descriptor_dim == 0 || f.descriptor_dim == dim) &&
+      f.descriptors.size() == static_cast<std::size_t>(dim) * (f.size() - 1)) {
+    f.descriptor_dim = dim;
+    f.descriptors.insert(f.descriptors.end(), t.descriptor.data(), t.descriptor.data() + dim);
+  }
   return true;
 }
 

@@ -21,6 +21,7 @@ void describeOptions(config::OptionScope& s, LoopOptions& o) {
   s.add("tau_sim", o.tau_sim, "anyloc: smallest VLAD cosine similarity of a candidate").atLeast(-1.0).atMost(1.0);
   s.nested("anyloc", o.anyloc);
   s.add("models_dir", o.models_dir, "searched first for the vocabulary, DINOv2 and the VLAD centres");
+  s.nested("brief", o.brief);
   s.nested("verify", o.verify);
   s.nested("pose_graph", o.pose_graph);
   s.internal("synchronous", "set from --sequential");

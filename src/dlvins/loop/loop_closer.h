@@ -19,6 +19,7 @@
 #include "dlvins/dnn/dinov2.h"
 #include "dlvins/estimator/estimator_events.h"
 #include "dlvins/io/source.h"
+#include "dlvins/loop/bow/brief_extractor.h"
 #include "dlvins/loop/pose_graph/pose_graph.h"
 #include "dlvins/loop/verification.h"
 
@@ -43,6 +44,7 @@ struct LoopOptions {
   double tau_sim = 0.60;         ///< anyloc: smallest cosine similarity of a candidate
   dnn::Dinov2Options anyloc;     ///< loop.anyloc.*: DINOv2 input width, layer, facet, threads
   std::string models_dir;        ///< searched first for the vocabulary and the networks
+  BriefOptions brief;            ///< loop.brief.*: BRIEF and its GFTT corners (the default vocabulary assumes the defaults)
   VerificationOptions verify;    ///< loop.verify.*
   PoseGraphOptions pose_graph;   ///< loop.pose_graph.*
   /// Run the pose graph on the loop thread after each loop (deterministic; from --sequential),
@@ -82,6 +84,8 @@ struct LoopReport {
   std::size_t accepted = 0;          ///< loop edges the pose graph kept
   std::size_t rejected_by_graph = 0; ///< verified loop edges the pose graph's consistency check switched off
   std::size_t optimizations = 0;     ///< pose-graph solves
+  std::size_t learned_descriptors = 0;  ///< database keyframes verified with the front-end's descriptors
+  std::size_t brief_descriptors = 0;    ///< database keyframes verified with BRIEF (LK front-ends)
   std::string stopped;               ///< why loop closure stopped mid-run ("" = it did not)
   std::map<std::string, TimingStats> timing;  ///< loop stages [ms]
 };

@@ -139,7 +139,16 @@ Verdict verifyLoop(const CandidateView& candidate, const QueryView& query, const
     object_in.push_back(object[static_cast<std::size_t>(inliers.at<int>(r))]);
     image_in.push_back(image[static_cast<std::size_t>(inliers.at<int>(r))]);
   }
-  cv::solvePnP(object_in, image_in, K, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE);
+  const cv::Mat rvec_ransac = rvec.clone(), tvec_ransac = tvec.clone();
+  if (!cv::solvePnP(object_in, image_in, K, cv::noArray(), rvec, tvec, true, cv::SOLVEPNP_ITERATIVE) ||
+      !cv::checkRange(rvec) || !cv::checkRange(tvec)) {
+    rvec = rvec_ransac;  // keep RANSAC's pose when the refinement fails
+    tvec = tvec_ransac;
+  }
+  if (!cv::checkRange(rvec) || !cv::checkRange(tvec)) {
+    v.reason = "non_finite_pose";
+    return v;
+  }
   cv::Mat R;
   cv::Rodrigues(rvec, R);
   Eigen::Matrix3d Re;

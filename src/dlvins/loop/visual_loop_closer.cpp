@@ -1,5 +1,7 @@
 #include "dlvins/loop/visual_loop_closer.h"
 
+#include <algorithm>
+#include <cmath>
 #include <unordered_map>
 
 #include <spdlog/spdlog.h>
@@ -13,6 +15,14 @@ bool normalizedOf(const camera::CameraModel& model, const Eigen::Vector2d& px, E
   if (!model.unproject(px, bearing) || bearing.z() < 1e-3) return false;
   n = bearing.head<2>() / bearing.z();
   return true;
+}
+
+/// Appends the `dim` floats at `d`, scaled to unit length (cosine matching).
+void appendUnit(const float* d, std::size_t dim, std::vector<float>& out) {
+  double norm = 0.0;
+  for (std::size_t k = 0; k < dim; ++k) norm += static_cast<double>(d[k]) * d[k];
+  const float scale = norm > 0.0 ? static_cast<float>(1.0 / std::sqrt(norm)) : 0.0f;
+  for (std::size_t k = 0; k < dim; ++k) out.push_back(d[k] * scale);
 }
 
 const Image8U& greyOf(const Image8U& image, Image8U& buffer) {
@@ -41,6 +51,7 @@ VisualLoopCloser::VisualLoopCloser(std::string name, const io::Rig& rig, const L
                                        const VerificationOptions& o, Timestamp, Timestamp) {
                              return verifyLoop(c, q, T_B_C0, o);
                            })),
+      brief_(options.brief),
       graph_(options.pose_graph) {
   if (!options_.synchronous) thread_ = std::jthread([this](std::stop_token stop) { worker(stop); });
 }
@@ -80,40 +91,70 @@ void VisualLoopCloser::insert(const Keyframe& k) {
   entry.T_odom_B = event.T_odom_B;
   QueryView query;
   DescriptorSet corners;
+  bool learned = false;
   {
     ScopedTimer t(timing_, "loop_describe");
-    // The keyframe's landmarks, seen by cam0: their keypoints with BRIEF, positions in the body frame.
+    // The keyframe's landmarks, seen by cam0: keypoints, descriptors, positions in the body frame.
+    // A matching front-end hands its own descriptors (float, one per feature): they verify the
+    // loop, matched against the query's features. Else (LK) BRIEF on the image, matched against
+    // the query's features and GFTT corners.
     std::unordered_map<std::uint64_t, Eigen::Vector3d> p_odom;
     for (const auto& l : event.landmarks) p_odom.emplace(l.id, l.p_odom);
     const auto& cam = event.features->cameras.at(0);
+    const auto dim = static_cast<std::size_t>(std::max(cam.descriptor_dim, 0));
+    learned = dim > 0 && cam.descriptors.size() == dim * cam.size();
     std::vector<Eigen::Vector2d> px;
     std::vector<Eigen::Vector3d> p_B;
     std::vector<Eigen::Vector2d> normalized;
+    std::vector<std::size_t> feature_of;
     const SE3 T_B_odom = event.T_odom_B.inverse();
     for (std::size_t i = 0; i < cam.size(); ++i) {
       const auto it = p_odom.find(cam.ids[i]);
+      if (learned) {
+        // Every feature is a query point; those with a landmark are also the entry's.
+        query.normalized.push_back(cam.normalized[i]);
+        appendUnit(cam.descriptors.data() + i * dim, dim, query.descriptors.real);
+        if (it == p_odom.end()) continue;
+        entry.landmarks.normalized.push_back(cam.normalized[i]);
+        entry.landmarks.p_B.push_back(T_B_odom * it->second);
+        appendUnit(cam.descriptors.data() + i * dim, dim, entry.landmarks.descriptors.real);
+        continue;
+      }
       if (it == p_odom.end()) continue;
       px.push_back(cam.keypoints_px[i]);
       normalized.push_back(cam.normalized[i]);
       p_B.push_back(T_B_odom * it->second);
     }
-    std::vector<BriefDescriptor> descriptors;
-    std::vector<bool> valid;
-    brief_.compute(image, px, descriptors, valid);
-    for (std::size_t i = 0; i < px.size(); ++i) {
-      if (!valid[i]) continue;
-      entry.landmarks.normalized.push_back(normalized[i]);
-      entry.landmarks.p_B.push_back(p_B[i]);
-      entry.landmarks.descriptors.binary.push_back(descriptors[i]);
-      query.normalized.push_back(normalized[i]);
-      query.descriptors.binary.push_back(descriptors[i]);
+    if (learned) {
+      query.descriptors.dim = entry.landmarks.descriptors.dim = static_cast<int>(dim);
+    } else {
+      std::vector<BriefDescriptor> descriptors;
+      std::vector<bool> valid;
+      brief_.compute(image, px, descriptors, valid);
+      for (std::size_t i = 0; i < px.size(); ++i) {
+        if (!valid[i]) continue;
+        entry.landmarks.normalized.push_back(normalized[i]);
+        entry.landmarks.p_B.push_back(p_B[i]);
+        entry.landmarks.descriptors.binary.push_back(descriptors[i]);
+        query.normalized.push_back(normalized[i]);
+        query.descriptors.binary.push_back(descriptors[i]);
+      }
     }
     // GFTT corners: the words of the query, and more points to match a candidate's landmarks to.
     std::vector<Eigen::Vector2d> corner_px;
     std::vector<BriefDescriptor> corner_descriptors;
     brief_.detectAndCompute(image, options_.corners, corner_px, corner_descriptors);
     corners.binary = corner_descriptors;
-    for (std::size_t i = 0; i < corner_px.size(); ++i) {
+    // A corner on a landmark's keypoint (LK tracks GFTT corners) would be its near-copy and make
+    // Lowe's ratio test reject the true match: corners within 3 px of one are left out.
+    for (std::size_t i = 0; i < corner_px.size() && !learned; ++i) {
+      bool near = false;
+      for (const auto& q : px)
+        if ((q - corner_px[i]).squaredNorm() < 9.0) {
+          near = true;
+          break;
+        }
+      if (near) continue;
       Eigen::Vector2d n;
       if (!normalizedOf(model, corner_px[i], n)) continue;
       query.normalized.push_back(n);
@@ -133,6 +174,7 @@ void VisualLoopCloser::insert(const Keyframe& k) {
   std::unique_lock lock(graph_mutex_);
   graph_.addKeyframe(event.frame_id, event.T_odom_B, reset_since_last_ && !entries_.empty());
   if (before > 0) ++report_.queries;
+  ++(learned ? report_.learned_descriptors : report_.brief_descriptors);
   for (const auto& c : candidates) {
     const Entry& match = entries_.at(c.entry);
     lock.unlock();
@@ -156,8 +198,15 @@ void VisualLoopCloser::insert(const Keyframe& k) {
     report_.records.push_back(r);
     if (!v.accepted) continue;
     ++report_.verified;
-    graph_.addLoop(match.frame_id, event.frame_id, v.T_candidate_query);
+    const std::size_t loop = graph_.addLoop(match.frame_id, event.frame_id, v.T_candidate_query);
     loop_records_.push_back(report_.records.size() - 1);
+    if (graph_.loopState(loop) == LoopState::OdometryGate) {
+      // Verified, but more than drift can explain away from the odometry: a look-alike place. The
+      // next candidate may be the true one.
+      report_.records.back().accepted = false;
+      report_.records.back().reason = toString(LoopState::OdometryGate);
+      continue;
+    }
     requestOptimization();
     break;  // one loop per query keyframe
   }
@@ -190,12 +239,20 @@ void VisualLoopCloser::worker(std::stop_token stop) {
   while (!stop.stop_requested()) {
     if (!wake_.wait(lock, stop, [this] { return pending_; })) break;
     pending_ = false;
-    optimizeNow();
+    try {
+      optimizeNow();
+    } catch (...) {
+      // Handed to the loop thread (the next drift() or finish() rethrows): the runner stops loop
+      // closure with the reason and the odometry carries on.
+      failure_ = std::current_exception();
+      return;
+    }
   }
 }
 
 std::optional<SE3> VisualLoopCloser::drift() const {
   std::lock_guard lock(graph_mutex_);
+  if (failure_) std::rethrow_exception(failure_);
   return drift_;
 }
 
@@ -205,6 +262,7 @@ void VisualLoopCloser::finish() {
     thread_.join();
   }
   std::lock_guard lock(graph_mutex_);
+  if (failure_) std::rethrow_exception(failure_);
   if (pending_) {
     pending_ = false;
     optimizeNow();

@@ -10,6 +10,7 @@
 /// the first loop found between them.
 
 #include <condition_variable>
+#include <exception>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -67,6 +68,7 @@ class VisualLoopCloser final : public LoopCloser {
   std::vector<std::size_t> loop_records_;  ///< per graph loop: its row in report_.records
   LoopReport report_;
   std::optional<SE3> drift_;
+  std::exception_ptr failure_;  ///< an error of the pose-graph thread, rethrown on the loop thread
   bool pending_ = false;
   std::condition_variable_any wake_;
   std::jthread thread_;  ///< the pose graph's, when not synchronous

@@ -295,6 +295,8 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
                  {"queries", l.queries},             {"candidates", l.records.size()},
                  {"verified", l.verified},           {"accepted", l.accepted},
                  {"rejected_by_graph", l.rejected_by_graph}, {"optimizations", l.optimizations},
+                 {"keyframes_with_learned_descriptors", l.learned_descriptors},
+                 {"keyframes_with_brief", l.brief_descriptors},
                  {"stopped", l.stopped}};
   }
   for (const auto& [stage, s] : r.timing)
