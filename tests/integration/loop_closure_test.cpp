@@ -185,7 +185,8 @@ TEST(LoopClosure, NoLoopIsAcceptedBeforeTheFirstRevisitAndAFailingCloserLeavesTh
   RunOptions o;
   o.sequential = true;
   o.loop.name = "bow";
-  o.loop.exclude_recent = 20;
+  // The default exclusion of the 50 newest keyframes (about 5 m here). With 20 (1.5 m) it accepts a
+  // few loops between overlapping views, each edge within 13 mm of the truth: true, but no revisit.
   const RunResult r = runPipeline(seq, o);
   EXPECT_GT(r.loop.queries, 10u);
   EXPECT_EQ(r.loop.accepted, 0u);
