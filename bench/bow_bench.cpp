@@ -7,7 +7,7 @@
 /// is a view 10 cm and 3 degrees off one keyframe: its top hit should be that keyframe or one of
 /// its path neighbours). Single-threaded. Setup renders 1,050 images (~15 s).
 ///
-/// The vocabulary: models/bow/brief256_k10_l5.dlvbow (or ../shared/models/...) when present,
+/// The vocabulary: the default one in the model roots (the build makes it in <build>/models) when present,
 /// otherwise one trained here on renders of another room (k 10, levels 5), which is said.
 
 #include <algorithm>
@@ -21,6 +21,7 @@
 #include <benchmark/benchmark.h>
 
 #include "dlvins/camera/camera_model.h"
+#include "dlvins/dnn/model_catalog.h"
 #include "dlvins/loop/bow/bow.h"
 #include "dlvins/sim/renderer.h"
 #include "dlvins/sim/world.h"
@@ -30,6 +31,7 @@ namespace {
 using dlvins::Image8U;
 using dlvins::SE3;
 namespace loop = dlvins::loop;
+namespace dnn = dlvins::dnn;
 
 constexpr int kKeyframes = 1000;
 constexpr int kQueries = 50;
@@ -107,8 +109,7 @@ Setup& setup() {
     std::vector<Eigen::Vector2d> px;
     std::vector<loop::BriefDescriptor> d;
     if (const auto file =
-            loop::findDefaultVocabulary({std::filesystem::path(DLVINS_SOURCE_DIR) / "models",
-                                         std::filesystem::path(DLVINS_SOURCE_DIR) / "../shared/models"})) {
+            loop::findDefaultVocabulary(dnn::modelRoots(""))) {
       out.vocabulary = loop::Vocabulary::load(*file);
       out.vocabulary_source = file->string();
     } else {
@@ -195,8 +196,7 @@ void BM_BowQuery1000(benchmark::State& state) {
 
 /// Start-up cost of the default vocabulary (read, checksum, tree checks).
 void BM_LoadVocabulary(benchmark::State& state) {
-  const auto file = loop::findDefaultVocabulary({std::filesystem::path(DLVINS_SOURCE_DIR) / "models",
-                                                 std::filesystem::path(DLVINS_SOURCE_DIR) / "../shared/models"});
+  const auto file = loop::findDefaultVocabulary(dnn::modelRoots(""));
   if (!file) {
     state.SkipWithError("no default vocabulary");
     return;

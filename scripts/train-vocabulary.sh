@@ -6,9 +6,11 @@
 # Takes about 40 s on one core (15 s rendering, 10 s BRIEF, 10 s clustering) and 310 MB of
 # temporary disk.
 #
-# usage: scripts/train-vocabulary.sh [--check] [OUT]
-#   OUT      file to write (default models/bow/brief256_k10_l5.dlvbow)
-#   --check  train into a temporary file and compare it with models/SHA256SUMS; exit 1 if it differs
+# usage: scripts/train-vocabulary.sh [--check | --verify] [OUT]
+#   OUT       file to write (default models/bow/brief256_k10_l5.dlvbow; the build writes
+#             <build>/models/bow/brief256_k10_l5.dlvbow, target default_vocabulary)
+#   --check   train into a temporary file and compare it with models/SHA256SUMS; exit 1 if it differs
+#   --verify  write OUT, then exit 1 (removing OUT) if it differs from models/SHA256SUMS
 # DLVINS=path/to/dlvins overrides the binary (default build/release/dlvins).
 set -euo pipefail
 
@@ -16,8 +18,10 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 dlvins=${DLVINS:-$root/build/release/dlvins}
 relative=bow/brief256_k10_l5.dlvbow
 check=0
+verify=0
 case ${1:-} in
   --check) check=1; shift ;;
+  --verify) verify=1; shift ;;
   -h|--help) sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
   -*) echo "error: unknown option '$1' (usage: scripts/train-vocabulary.sh [--check] [OUT])" >&2; exit 2 ;;
 esac
@@ -28,6 +32,7 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 [[ $check == 1 ]] && out=$work/vocabulary.dlvbow
 
+mkdir -p "$(dirname "$out")"
 "$dlvins" simulate --out "$work/sim" --world hall --seed 1234 --preset aerial_fast --mono --duration 60
 "$dlvins" vocab train --images "$work/sim/mav0/cam0/data" --k 10 --levels 5 --max-corners 500 --seed 1 --out "$out"
 
@@ -41,6 +46,10 @@ if [[ $check == 1 ]]; then
     echo "error: differs from models/SHA256SUMS ($listed)" >&2
     exit 1
   fi
+elif [[ $verify == 1 && $hash != "$listed" ]]; then
+  rm -f "$out"
+  echo "error: the vocabulary differs from models/SHA256SUMS ($listed): BRIEF, the simulator or training changed" >&2
+  exit 1
 elif [[ -n $listed && $hash != "$listed" ]]; then
   echo "note: differs from models/SHA256SUMS ($listed); update it if this file is to become the default"
 fi

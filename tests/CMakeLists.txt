@@ -33,8 +33,9 @@ target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dl
 dlvins_test(vocab_cli_test
   SOURCES integration/vocab_cli_test.cpp
   DEPS dlvins::loop dlvins::sim dlvins::io)
-add_dependencies(vocab_cli_test dlvins)
-target_compile_definitions(vocab_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+add_dependencies(vocab_cli_test dlvins default_vocabulary)
+target_compile_definitions(vocab_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>"
+                                                  DLVINS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
 dlvins_test(sim_motion_test
   SOURCES unit/sim/motion_test.cpp
@@ -104,6 +105,7 @@ dlvins_test(loop_closure_test
   SOURCES integration/loop_closure_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins::dnn)
 dlvins_use_jemalloc(loop_closure_test)
+add_dependencies(loop_closure_test default_vocabulary)
 
 dlvins_test(time_offset_test
   SOURCES integration/time_offset_test.cpp

@@ -12,3 +12,19 @@ target_link_libraries(dlvins PRIVATE dlvins::eval dlvins::sim dlvins::pipeline d
 set_target_properties(dlvins PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 dlvins_use_jemalloc(dlvins)  # cmake/dlvins_helpers.cmake
+
+# The default BoW vocabulary (--loop bow) is made, not committed: trained by the binary on simulator
+# images (scripts/train-vocabulary.sh, byte for byte the file whose sha256 models/SHA256SUMS lists)
+# into <build>/models, a model root (dnn::modelRoots). About 40 s, once: it depends on the script
+# only, not on every relink of dlvins.
+set(DLVINS_VOCABULARY ${PROJECT_BINARY_DIR}/models/bow/brief256_k10_l5.dlvbow)
+add_custom_command(
+  OUTPUT ${DLVINS_VOCABULARY}
+  COMMAND ${CMAKE_COMMAND} -E env DLVINS=$<TARGET_FILE:dlvins> ${PROJECT_SOURCE_DIR}/scripts/train-vocabulary.sh
+          --verify ${DLVINS_VOCABULARY}
+  COMMAND ${CMAKE_COMMAND} -E copy ${PROJECT_SOURCE_DIR}/models/SHA256SUMS ${PROJECT_BINARY_DIR}/models/SHA256SUMS
+  DEPENDS ${PROJECT_SOURCE_DIR}/scripts/train-vocabulary.sh ${PROJECT_SOURCE_DIR}/models/SHA256SUMS
+  COMMENT "Training the default BoW vocabulary (scripts/train-vocabulary.sh)"
+  VERBATIM)
+add_custom_target(default_vocabulary ALL DEPENDS ${DLVINS_VOCABULARY})
+add_dependencies(default_vocabulary dlvins)

@@ -67,7 +67,8 @@ endif()
 if(OpenMP_CXX_FOUND)
   target_link_libraries(dlvins_dnn PRIVATE OpenMP::OpenMP_CXX)
 endif()
-target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_compile_definitions(dlvins_dnn PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                              DLVINS_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_include_directories(dlvins_dnn SYSTEM PUBLIC ${TORCH_INCLUDE_DIRS})
 
 dlvins_module(loop

@@ -127,8 +127,9 @@ TEST(VocabCli, EmptyOrMissingFolderIsAClearError) {
 
 TEST(VocabCli, ModelsChecksTheDefaultVocabulary) {
   const auto dir = t::makeTempDir("vocab_cli_models");
-  const fs::path repo_vocabulary = t::sourceDir() / "models" / dlvins::loop::kDefaultVocabularyFile;
-  if (fs::exists(repo_vocabulary)) {
+  const fs::path built_vocabulary = fs::path(DLVINS_BINARY_DIR) / "models" / dlvins::loop::kDefaultVocabularyFile;
+  EXPECT_TRUE(fs::exists(built_vocabulary)) << "the build makes it (target default_vocabulary)";
+  if (fs::exists(built_vocabulary)) {
     const CliRun r = dlvins("models --models-dir " + dir.string());
     EXPECT_THAT(r.out, HasSubstr("bow-vocabulary OK"));
     EXPECT_THAT(r.out, HasSubstr("(match), k 10, levels 5"));

@@ -167,6 +167,9 @@ std::vector<fs::path> modelRoots(const std::string& models_dir) {
   roots.push_back(fs::path(DLVINS_SOURCE_DIR) / "models");
   roots.push_back(fs::path(DLVINS_SOURCE_DIR) / "../shared/models");
 #endif
+#ifdef DLVINS_BINARY_DIR
+  roots.push_back(fs::path(DLVINS_BINARY_DIR) / "models");  // files the build makes (the BoW vocabulary)
+#endif
   std::vector<fs::path> unique;
   std::vector<std::string> seen;
   for (const auto& r : roots) {
