@@ -18,6 +18,7 @@
 #include "dlvins/loop/vlad/vlad_training.h"
 #include "dlvins/pipeline/runner.h"
 #include "dlvins/sim/sequence_writer.h"
+#include "support/seeded_dinov2.h"
 #include "support/test_paths.h"
 
 namespace dlvins::pipeline {
@@ -241,14 +242,7 @@ fs::path smallDinov2(const fs::path& dir) {
   c.depth = 3;
   c.heads = 1;
   c.mlp_hidden = 256;
-  torch::manual_seed(3);
-  dnn::StateDict d;
-  for (const auto& [key, shape] : dnn::dinov2ParameterShapes(c)) {
-    auto v = shape.size() == 1 ? 0.1f * torch::randn(shape) : torch::randn(shape) / std::sqrt(static_cast<float>(shape.back()));
-    if (key.find("norm") != std::string::npos && key.find("weight") != std::string::npos) v += 1.0f;
-    if (key.find("gamma") != std::string::npos) v = 0.5f + torch::rand(shape);
-    d[key] = v;
-  }
+  const dnn::StateDict d = t::seededDinov2(c, 3);
   const fs::path file = dir / "small_dinov2.pth";
   dnn::saveCheckpoint(d, file);
   return file;

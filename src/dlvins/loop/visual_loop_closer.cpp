@@ -25,19 +25,6 @@ void appendUnit(const float* d, std::size_t dim, std::vector<float>& out) {
   for (std::size_t k = 0; k < dim; ++k) out.push_back(d[k] * scale);
 }
 
-const Image8U& greyOf(const Image8U& image, Image8U& buffer) {
-  if (image.channels == 1) return image;
-  buffer.width = image.width;
-  buffer.height = image.height;
-  buffer.channels = 1;
-  buffer.pixels.resize(static_cast<std::size_t>(image.width) * image.height);
-  for (std::size_t k = 0; k < buffer.pixels.size(); ++k) {
-    const std::uint8_t* p = &image.pixels[k * static_cast<std::size_t>(image.channels)];
-    buffer.pixels[k] = static_cast<std::uint8_t>((299 * p[0] + 587 * p[1] + 114 * p[2] + 500) / 1000);
-  }
-  return buffer;
-}
-
 }  // namespace
 
 VisualLoopCloser::VisualLoopCloser(std::string name, const io::Rig& rig, const LoopOptions& options,
@@ -82,8 +69,7 @@ void VisualLoopCloser::add(const Keyframe& k) {
 
 void VisualLoopCloser::insert(const Keyframe& k) {
   const auto& event = k.event;
-  Image8U grey_buffer;
-  const Image8U& image = greyOf(k.images[0].get(), grey_buffer);
+  const Image8U& image = k.images[0].get();  // grey: the front-end checked it (TrackBook::checkImages)
   const camera::CameraModel& model = *cam0_.model;
   Entry entry;
   entry.frame_id = event.frame_id;

@@ -17,6 +17,7 @@
 #include "dlvins/dnn/checkpoint.h"
 #include "dlvins/dnn/dinov2.h"
 #include "dlvins/dnn/model_catalog.h"
+#include "support/seeded_dinov2.h"
 #include "support/test_paths.h"
 
 namespace {
@@ -176,18 +177,7 @@ TEST(Dinov2, InputSizeKeepsAspectAndCropsToPatches) {
 }
 
 /// A ViT-S/14 state dict with the official names and shapes, seeded random values.
-StateDict fullSizeViTS() {
-  torch::manual_seed(11);
-  StateDict d;
-  for (const auto& [key, shape] : dlvins::dnn::dinov2ParameterShapes(Dinov2Config{})) {
-    const bool vector = shape.size() == 1;
-    auto v = vector ? 0.1f * torch::randn(shape) : torch::randn(shape) / std::sqrt(static_cast<float>(shape.back()));
-    if (key.find("norm") != std::string::npos && key.find("weight") != std::string::npos) v += 1.0f;
-    if (key.find("gamma") != std::string::npos) v = 0.5f + torch::rand(shape);
-    d[key] = v;
-  }
-  return d;
-}
+StateDict fullSizeViTS() { return t::seededDinov2(Dinov2Config{}, 11); }
 
 TEST(Dinov2, FullSizeViTS14LayoutLoadsAndRuns) {
   const auto dir = t::makeTempDir("dinov2");
