@@ -21,6 +21,9 @@ PACKAGES=(
   nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libsqlite3-dev
+  # ROS bags without ROS: Debian's ROS 1 bag library and message types (rosbag1), the codecs of
+  # ROS 1 chunks and MCAP chunks (rosbag2)
+  librosbag-storage-dev libsensor-msgs-dev libroslz4-dev liblz4-dev libzstd-dev libbz2-dev
   libjemalloc2 libjemalloc-dev
   python3 python3-matplotlib python3-numpy
   libtorch-dev

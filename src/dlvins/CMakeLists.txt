@@ -17,6 +17,14 @@ dlvins_module(io
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 
+# ROS bags without ROS (io/bag/): the common layer, then one line per container.
+dlvins_module(bag
+  SOURCES io/bag/bag_reader.cpp io/bag/ros_messages.cpp io/bag/bag_source.cpp
+          io/bag/rosbag1.cpp
+          io/bag/rosbag2.cpp
+  DEPS dlvins::core dlvins::config dlvins::camera dlvins::io opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(dlvins_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+
 dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
   DEPS dlvins::core dlvins::io)
@@ -82,4 +90,4 @@ dlvins_module(loop
 
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp
-  DEPS dlvins::loop dlvins::io dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)
+  DEPS dlvins::loop dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)

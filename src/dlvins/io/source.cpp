@@ -28,15 +28,45 @@ Rig Rig::fromBodyFrame(std::vector<camera::CameraCalibration> cameras_in_body, I
 
 SE3 Rig::bodyPose(const SE3& T_W_I) const { return imuIsBody() ? T_W_I : T_W_I * imu.T_B_I.inverse(); }
 
+void describeOptions(config::OptionScope& s, SourceOptions::Masks& o) {
+  s.add("cam0", o.cam0, "validity mask image of cam0 (non-zero = usable pixel), empty = the whole image");
+  s.add("cam1", o.cam1, "validity mask image of cam1 (non-zero = usable pixel), empty = the whole image");
+}
+
+void describeOptions(config::OptionScope& s, SourceOptions::Topics& o) {
+  s.add("cam0", o.cam0, "bag topic of cam0 (sensor_msgs/Image or sensor_msgs/CompressedImage)");
+  s.add("cam1", o.cam1, "bag topic of cam1");
+  s.add("imu", o.imu, "bag topic of the IMU (sensor_msgs/Imu)");
+}
+
 void describeOptions(config::OptionScope& s, SourceOptions& o) {
   s.add("start_s", o.start_s, "skip this much of the sequence after its first image [s]").atLeast(0.0);
   s.add("end_s", o.end_s, "stop this far into the sequence [s], 0 = to the end").atLeast(0.0);
   s.add("stride", o.stride, "use every n-th image frame").atLeast(1);
   s.internal("max_cameras", "set by the mode: 1 in mono, every camera in stereo");
   s.add("sync_tolerance_ns", o.sync_tolerance_ns, "images of cam1.. pair with cam0 within this [ns]").atLeast(0);
+  s.add("calibration", o.calibration,
+        "folder with cam0/sensor.yaml, cam1/sensor.yaml, imu0/sensor.yaml (EuRoC layout) for data without "
+        "its own calibration (bags), or to replace it; empty = the data's own");
+  s.nested("mask", o.mask);
+  s.nested("topics", o.topics);
+  s.add("stamp", o.stamp, "bags: stamp messages by their header ('header') or by bag time ('receive')")
+      .oneOf({"header", "receive"});
+  s.add("time_offset_ns", o.time_offset_ns, "added to every stamp the source emits [ns]");
+  s.internal("config_dir", "folder of the dataset config, for relative calibration and mask paths");
   s.check("end_s", [&o] {
     return o.end_s > 0.0 && o.end_s <= o.start_s ? std::string("must be greater than start_s (or 0)") : std::string();
   });
+}
+
+std::filesystem::path SourceOptions::resolve(const std::string& path, const std::string& field) const {
+  const std::filesystem::path p(path);
+  if (std::filesystem::exists(p)) return p;
+  if (p.is_relative() && !config_dir.empty() && std::filesystem::exists(std::filesystem::path(config_dir) / p))
+    return std::filesystem::path(config_dir) / p;
+  throw InputError(config_dir.empty() ? std::string("not found")
+                                      : fmt::format("not found (also not under {})", config_dir),
+                   {path, 0, "reader." + field});
 }
 
 void SourceOptions::validate() const {

@@ -51,10 +51,39 @@ struct SourceOptions {
   /// Images of cam1.. are paired to cam0 when their stamps differ by at most this [ns].
   Timestamp sync_tolerance_ns = 1'000'000;
 
+  /// Calibration for data that carries none (bags), or to replace a folder's own: a folder laid
+  /// out like EuRoC's mav0 with only the yaml files (cam0/sensor.yaml, cam1/sensor.yaml, ...,
+  /// imu0/sensor.yaml). A relative path is looked up in the working directory, then beside the
+  /// dataset config (configs/datasets/). Empty = the data's own.
+  std::string calibration;
+  /// Validity masks (non-zero = usable pixel), one image file per camera, same lookup as
+  /// `calibration`; empty = the whole image. Every extractor and tracker respects them.
+  struct Masks {
+    std::string cam0, cam1;
+  } mask;
+  /// Bag topics (rosbag1, rosbag2 sources).
+  struct Topics {
+    std::string cam0 = "/cam0/image_raw";
+    std::string cam1 = "/cam1/image_raw";
+    std::string imu = "/imu0";
+  } topics;
+  /// Bags: which time a message has: "header" (its header stamp) or "receive" (bag time).
+  std::string stamp = "header";
+  /// Added to every stamp the source emits, images and IMU alike [ns] (e.g. a known camera delay).
+  Timestamp time_offset_ns = 0;
+  /// Folder of the dataset config the options came from (set by the run; for relative paths).
+  std::string config_dir;
+
+  /// The file a relative `calibration` / `mask` path names: as given when it exists, else under
+  /// `config_dir`; InputError naming `field` when neither exists.
+  std::filesystem::path resolve(const std::string& path, const std::string& field) const;
+
   /// InputError (field named) when an option is out of range.
   void validate() const;
 };
 void describeOptions(config::OptionScope& scope, SourceOptions& options);
+void describeOptions(config::OptionScope& scope, SourceOptions::Masks& options);
+void describeOptions(config::OptionScope& scope, SourceOptions::Topics& options);
 
 class SensorSource {
  public:

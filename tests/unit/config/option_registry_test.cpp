@@ -157,6 +157,8 @@ namespace {
 TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<pipeline::RunOptions>(), aggregateFieldCount<pipeline::RunOptions>());
   EXPECT_EQ(describedFieldCount<io::SourceOptions>(), aggregateFieldCount<io::SourceOptions>());
+  EXPECT_EQ(describedFieldCount<io::SourceOptions::Masks>(), aggregateFieldCount<io::SourceOptions::Masks>());
+  EXPECT_EQ(describedFieldCount<io::SourceOptions::Topics>(), aggregateFieldCount<io::SourceOptions::Topics>());
   EXPECT_EQ(describedFieldCount<frontend::ExtractorOptions>(), aggregateFieldCount<frontend::ExtractorOptions>());
   EXPECT_EQ(describedFieldCount<frontend::TrackerOptions>(), aggregateFieldCount<frontend::TrackerOptions>());
   EXPECT_EQ(describedFieldCount<frontend::LkOptions>(), aggregateFieldCount<frontend::LkOptions>());
@@ -172,7 +174,7 @@ TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<loop::LoopOptions>(), aggregateFieldCount<loop::LoopOptions>());
   EXPECT_EQ(describedFieldCount<frontend::MatcherOptions>(), aggregateFieldCount<frontend::MatcherOptions>());
   // The counter itself, on structs counted by hand.
-  EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 5u);
+  EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 11u);
   EXPECT_EQ(aggregateFieldCount<imu::PreintegrationOptions>(), 3u);
 }
 

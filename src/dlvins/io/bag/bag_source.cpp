@@ -1,0 +1,2 @@
+// Placeholder: the bag source lands in the next commit.
+#include "dlvins/io/bag/bag_source.h"

@@ -1,0 +1,2 @@
+// Placeholder: the codecs land in the next commit.
+#include "dlvins/io/bag/ros_messages.h"
