@@ -19,6 +19,19 @@ dlvins_test(io_test
   SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
   DEPS dlvins::io)
 
+dlvins_test(bag_test
+  SOURCES unit/io/bag_source_test.cpp unit/io/ros_messages_test.cpp
+  DEPS dlvins::bag dlvins::io)
+# roscpp's own serializer, the independent truth for ROS 1 bytes: ROS 1's generated message
+# headers need C++17, so it is a library of its own, compiled as C++17.
+find_library(DLVINS_ROSCPP_SERIALIZATION roscpp_serialization REQUIRED)
+find_library(DLVINS_ROSTIME rostime REQUIRED)
+add_library(dlvins_ros1_reference STATIC support/ros1_reference.cpp)
+target_include_directories(dlvins_ros1_reference PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+set_target_properties(dlvins_ros1_reference PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
+target_link_libraries(dlvins_ros1_reference PUBLIC ${DLVINS_ROSCPP_SERIALIZATION} ${DLVINS_ROSTIME})
+target_link_libraries(bag_test PRIVATE dlvins_ros1_reference)
+
 dlvins_test(eval_test
   SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp
           unit/eval/rpe_test.cpp

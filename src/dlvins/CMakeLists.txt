@@ -13,7 +13,7 @@ dlvins_module(camera
 
 dlvins_module(io
   SOURCES io/text_table.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
-          io/source.cpp io/euroc/euroc_reader.cpp
+          io/source.cpp io/calibration_folder.cpp io/euroc/euroc_reader.cpp
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 

@@ -4,6 +4,7 @@
 /// Kannala-Brandt KB4 (fisheye), MEI unified omnidirectional. Pixel convention: (0, 0) is the
 /// centre of the top-left pixel (OpenCV's convention, the one EuRoC / Kalibr calibrations use).
 
+#include <cmath>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -11,6 +12,7 @@
 
 #include <Eigen/Core>
 
+#include "dlvins/core/image.h"
 #include "dlvins/core/se3.h"
 
 namespace dlvins::camera {
@@ -72,6 +74,16 @@ struct CameraCalibration {
   std::shared_ptr<const CameraModel> model;
   SE3 T_B_C;                            ///< maps points in the camera frame into the body frame
   double rate_hz = 0.0;                 ///< 0 when unknown
+  /// Validity mask (image size; non-zero = usable pixel) that every extractor and tracker
+  /// respects; null = the whole image (reader.mask.camN).
+  std::shared_ptr<const Image8U> mask{};
+  /// Whether pixel `px` (continuous coordinates, (0,0) = centre of the top-left pixel) is usable.
+  bool usable(double x, double y) const {
+    if (!mask) return true;
+    const long xi = std::lround(x), yi = std::lround(y);
+    return xi >= 0 && yi >= 0 && xi < mask->width && yi < mask->height &&
+           mask->pixels[static_cast<std::size_t>(yi) * static_cast<std::size_t>(mask->width) + static_cast<std::size_t>(xi)] != 0;
+  }
 };
 
 }  // namespace dlvins::camera

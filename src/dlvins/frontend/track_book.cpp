@@ -49,7 +49,14 @@ const Mask& TrackBook::spaceTracks(int width, int height) {
   std::stable_sort(tracks_.begin(), tracks_.end(), [](const Track& a, const Track& b) { return a.length > b.length; });
   mask_.width = width;
   mask_.height = height;
-  mask_.pixels.assign(static_cast<std::size_t>(width) * height, 255);
+  // New keypoints only where cam0's validity mask allows (reader.mask.cam0), away from live tracks.
+  const auto& valid = cameras_[0].mask;
+  if (valid && valid->width == width && valid->height == height) {
+    mask_.pixels.resize(valid->pixels.size());
+    for (std::size_t i = 0; i < valid->pixels.size(); ++i) mask_.pixels[i] = valid->pixels[i] != 0 ? 255 : 0;
+  } else {
+    mask_.pixels.assign(static_cast<std::size_t>(width) * height, 255);
+  }
   cv::Mat mask(height, width, CV_8UC1, mask_.pixels.data());
   const int radius = static_cast<int>(options_.min_distance_px);
   std::vector<Track> spaced;
@@ -70,7 +77,7 @@ int TrackBook::addDetections(const Keypoints& kp, int width, int height, const s
   for (std::size_t k = 0; k < kp.size(); ++k) {
     if (allowed && !(*allowed)[k]) continue;
     const Eigen::Vector2f p(static_cast<float>(kp.px[k].x()), static_cast<float>(kp.px[k].y()));
-    if (!inside(p, width, height)) continue;
+    if (!inside(p, width, height) || !cameras_[0].usable(p.x(), p.y())) continue;
     Track t{next_id_++, p, 1, kp.scores[k], {}, 0.0f, 0.0f};
     if (kp.descriptors.cols() > 0) t.descriptor = kp.descriptors.row(static_cast<Eigen::Index>(k)).transpose();
     if (k < kp.scales.size()) t.scale = kp.scales[k];
@@ -91,6 +98,7 @@ FeatureFrame TrackBook::beginFrame(Timestamp t_ns, std::uint64_t seq, std::size_
 
 bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& t, const Eigen::Vector2f& px) const {
   Eigen::Vector3d bearing;
+  if (!cameras_[c].usable(px.x(), px.y())) return false;  // outside the camera's validity mask
   if (!cameras_[c].model->unproject({px.x(), px.y()}, bearing) || bearing.z() <= 1e-3) return false;
   CameraFeatures& f = frame.cameras[c];
   const Eigen::Vector2d n = bearing.head<2>() / bearing.z();

@@ -52,7 +52,7 @@ void describeOptions(config::OptionScope& s, SourceOptions& o) {
   s.nested("topics", o.topics);
   s.add("stamp", o.stamp, "bags: stamp messages by their header ('header') or by bag time ('receive')")
       .oneOf({"header", "receive"});
-  s.add("time_offset_ns", o.time_offset_ns, "added to every stamp the source emits [ns]");
+  s.add("time_offset_ns", o.time_offset_ns, "added to every image stamp (image time + offset = IMU time, VINS-Fusion's td) [ns]");
   s.internal("config_dir", "folder of the dataset config, for relative calibration and mask paths");
   s.check("end_s", [&o] {
     return o.end_s > 0.0 && o.end_s <= o.start_s ? std::string("must be greater than start_s (or 0)") : std::string();

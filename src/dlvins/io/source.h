@@ -8,6 +8,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -55,24 +56,25 @@ struct SourceOptions {
   /// out like EuRoC's mav0 with only the yaml files (cam0/sensor.yaml, cam1/sensor.yaml, ...,
   /// imu0/sensor.yaml). A relative path is looked up in the working directory, then beside the
   /// dataset config (configs/datasets/). Empty = the data's own.
-  std::string calibration;
+  std::string calibration{};
   /// Validity masks (non-zero = usable pixel), one image file per camera, same lookup as
   /// `calibration`; empty = the whole image. Every extractor and tracker respects them.
   struct Masks {
-    std::string cam0, cam1;
-  } mask;
+    std::string cam0{}, cam1{};
+  } mask{};
   /// Bag topics (rosbag1, rosbag2 sources).
   struct Topics {
     std::string cam0 = "/cam0/image_raw";
     std::string cam1 = "/cam1/image_raw";
     std::string imu = "/imu0";
-  } topics;
+  } topics{};
   /// Bags: which time a message has: "header" (its header stamp) or "receive" (bag time).
   std::string stamp = "header";
-  /// Added to every stamp the source emits, images and IMU alike [ns] (e.g. a known camera delay).
+  /// Added to every image stamp, so that image time + offset = IMU time (VINS-Fusion's `td`, e.g. a
+  /// known camera delay) [ns].
   Timestamp time_offset_ns = 0;
   /// Folder of the dataset config the options came from (set by the run; for relative paths).
-  std::string config_dir;
+  std::string config_dir{};
 
   /// The file a relative `calibration` / `mask` path names: as given when it exists, else under
   /// `config_dir`; InputError naming `field` when neither exists.
@@ -95,6 +97,8 @@ class SensorSource {
   virtual std::optional<Measurement> next() = 0;
   /// Image frames the source will emit, if known up front (0 = unknown).
   virtual std::size_t frameCount() const { return 0; }
+  /// What the source counted (skipped or unpaired messages, gaps, ...), for summary.json.
+  virtual std::map<std::string, double> counters() const { return {}; }
   /// The ground truth of the data's body frame, when the data has one.
   virtual std::optional<Trajectory> groundTruth() const { return std::nullopt; }
 };

@@ -13,6 +13,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/estimator/estimator_options.h"
+#include "dlvins/io/bag/bag_source.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/estimator_stage.h"
 #include "dlvins/pipeline/stages.h"
@@ -163,6 +164,8 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
   r.timing = timing.allStats();
   for (const auto& [stage, stats] : r.loop.timing) r.timing[stage] = stats;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.source_name = source.name();
+  r.source_counters = source.counters();
   return r;
 }
 
@@ -173,6 +176,7 @@ RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o)
   io::SourceOptions source_options = o.reader;
   // The mode decides which cameras the source delivers: cam0 alone in mono.
   if (o.mode == "mono") source_options.max_cameras = 1;
+  io::bag::registerBagSources();
   const auto source = io::openSource(o.source, dataset, source_options);
   return run(*source, o);
 }
@@ -192,10 +196,14 @@ void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, 
   // The front-end and mode may themselves be set on the command line: apply those first.
   for (const auto& a : assignments)
     if (a.rfind("frontend=", 0) == 0 || a.rfind("mode=", 0) == 0) registry.setAssignment(a);
-  const auto dataset_file = configs_dir / "datasets" / (dataset + ".yaml");
+  // A dataset config by name (configs/datasets/<name>.yaml) or as a file of the user's.
+  const bool is_file = dataset.find('/') != std::string::npos || std::filesystem::path(dataset).extension() == ".yaml";
+  const auto dataset_file = is_file ? std::filesystem::path(dataset) : configs_dir / "datasets" / (dataset + ".yaml");
   if (!std::filesystem::exists(dataset_file))
     throw InputError("no such dataset configuration", {dataset_file.string(), 0, "--dataset-config"});
   registry.loadYaml(dataset_file);
+  // Relative calibration and mask paths in it resolve beside it.
+  o.reader.config_dir = std::filesystem::absolute(dataset_file).parent_path().string();
   // The extractor's settings, the tracker's, those of the pair (when it has any), then the mode's:
   // each file present is read, later keys override earlier ones.
   const auto [extractor, tracker] = frontend::splitFrontendName(o.frontend);
@@ -210,6 +218,7 @@ void composeRunOptions(RunOptions& o, const std::filesystem::path& configs_dir, 
 
 std::string describeParts() {
   dnn::registerLearnedExtractors();
+  io::bag::registerBagSources();
   std::string out;
   const auto section = [&out](const std::string& title, const auto& registry) {
     out += title + ":\n";
@@ -289,6 +298,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["failure_reasons"] = r.reset_reasons;
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
+  j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};
   if (!r.loop_closer.empty()) {
     const auto& l = r.loop;
     j["loop"] = {{"closer", r.loop_closer},          {"database_keyframes", l.keyframes},

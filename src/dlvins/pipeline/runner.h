@@ -75,6 +75,8 @@ struct RunResult {
   std::vector<SE3> extrinsics;                ///< final T_B_C per camera (estimated when enabled)
   double time_offset_s = 0.0;                 ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
+  std::string source_name;                    ///< the source that read the data
+  std::map<std::string, double> source_counters;  ///< what it counted (SensorSource::counters)
 };
 
 /// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...),

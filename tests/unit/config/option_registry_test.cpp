@@ -200,7 +200,8 @@ TEST(OptionDescriptions, EveryOptionIsSettableListedAndChecked) {
     const bool names_a_part = key.size() > 5 && key.compare(key.size() - 5, 5, ".name") == 0;
     if (key == "source" || key == "frontend" || names_a_part || key.find("model") != std::string::npos ||
         key.find("models_dir") != std::string::npos || key == "matcher.checkpoint" || key == "loop.vocabulary" ||
-        key == "loop.dinov2" || key == "loop.vlad")  // file paths: any text
+        key == "loop.dinov2" || key == "loop.vlad" || key == "reader.calibration" ||
+        key.rfind("reader.mask.", 0) == 0 || key.rfind("reader.topics.", 0) == 0)  // file paths, topic names: any text
       continue;
     try {
       r.setAssignment(key + "=not-a-value");

@@ -32,6 +32,9 @@ struct BagSourceStats {
 /// naming the bag and `reader.topics.*`, listing the topics that exist).
 std::unique_ptr<SensorSource> makeBagSource(std::unique_ptr<BagReader> bag, const SourceOptions& options);
 
+/// Registers the `rosbag1` and `rosbag2` sources (idempotent; the run does it).
+void registerBagSources();
+
 /// The bag source's counters (for a source made by makeBagSource; nullptr for any other).
 const BagSourceStats* bagSourceStats(const SensorSource& source);
 

@@ -7,6 +7,7 @@
 
 #include "dlvins/camera/camera_yaml.h"
 #include "dlvins/config/yaml_file.h"
+#include "dlvins/io/calibration_folder.h"
 #include "dlvins/core/error.h"
 #include "dlvins/io/image_io.h"
 #include "dlvins/io/text_table.h"
@@ -49,6 +50,22 @@ EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
     throw InputError("not an EuRoC/ASL dataset: no mav0/cam0 folder", {dataset.string(), 0, ""});
   readCameras(options);
   readImu();
+  if (!options.calibration.empty()) {
+    // A calibration of the user's replaces the folder's own (e.g. VINS-Fusion's EuRoC pinhole).
+    CalibrationFolder calib = readCalibrationFolder(options.resolve(options.calibration, "calibration"),
+                                                    static_cast<int>(cameras_.size()));
+    for (std::size_t c = 0; c < cameras_.size(); ++c) {
+      const auto& m = *calib.cameras[c].model;
+      if (m.width() != cameras_[c].model->width() || m.height() != cameras_[c].model->height())
+        throw InputError(fmt::format("cam{} calibration is {}x{}, the images are {}x{}", c, m.width(), m.height(),
+                                     cameras_[c].model->width(), cameras_[c].model->height()),
+                         {options.calibration, 0, "reader.calibration"});
+      cameras_[c] = std::move(calib.cameras[c]);
+    }
+    imu_calibration_ = calib.imu;
+  }
+  loadMasks(cameras_, options);
+  for (auto& f : frames_) f.t_ns += options.time_offset_ns;  // image time + offset = IMU time
   selectWindow(options);
 }
 
@@ -101,17 +118,7 @@ void EurocReader::readCameras(const EurocReaderOptions& options) {
 void EurocReader::readImu() {
   const fs::path dir = mav0_ / "imu0";
   const fs::path yaml = dir / "sensor.yaml";
-  if (fs::exists(yaml)) {
-    const config::YamlFile file(yaml);
-    const auto& root = file.root();
-    if (file.has(root, "T_BS")) imu_calibration_.T_B_I = SE3::fromMatrix(file.rigidTransform(root, "T_BS"));
-    imu_calibration_.rate_hz = file.number(root, "rate_hz", imu_calibration_.rate_hz);
-    auto& n = imu_calibration_.noise;
-    n.gyro_noise_density = file.number(root, "gyroscope_noise_density", n.gyro_noise_density);
-    n.gyro_random_walk = file.number(root, "gyroscope_random_walk", n.gyro_random_walk);
-    n.accel_noise_density = file.number(root, "accelerometer_noise_density", n.accel_noise_density);
-    n.accel_random_walk = file.number(root, "accelerometer_random_walk", n.accel_random_walk);
-  }
+  if (fs::exists(yaml)) imu_calibration_ = readImuSensorYaml(yaml);
   const TextTable table = readTextTable(dir / "data.csv", Delimiter::Comma);
   if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
   std::vector<Timestamp> stamps;
