@@ -24,6 +24,8 @@ PACKAGES=(
   # ROS bags without ROS: Debian's ROS 1 bag library and message types (rosbag1), the codecs of
   # ROS 1 chunks and MCAP chunks (rosbag2)
   librosbag-storage-dev libsensor-msgs-dev libroslz4-dev liblz4-dev libzstd-dev libbz2-dev
+  # zlib: the CRC-32 of MCAP chunks and summaries (rosbag2)
+  zlib1g-dev
   libjemalloc2 libjemalloc-dev
   python3 python3-matplotlib python3-numpy
   libtorch-dev

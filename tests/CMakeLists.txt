@@ -19,6 +19,10 @@ dlvins_test(io_test
   SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
   DEPS dlvins::io)
 
+dlvins_test(rosbag2_test
+  SOURCES unit/io/rosbag2_test.cpp
+  DEPS dlvins::bag yaml-cpp fmt::fmt)
+
 dlvins_test(eval_test
   SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp
           unit/eval/rpe_test.cpp

@@ -21,9 +21,18 @@ target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 dlvins_module(bag
   SOURCES io/bag/bag_reader.cpp io/bag/ros_messages.cpp io/bag/bag_source.cpp
           io/bag/rosbag1.cpp
-          io/bag/rosbag2.cpp
+          io/bag/rosbag2.cpp io/bag/rosbag2/metadata.cpp io/bag/rosbag2/sqlite_storage.cpp
+          io/bag/rosbag2/mcap_reader.cpp io/bag/rosbag2/mcap_writer.cpp
   DEPS dlvins::core dlvins::config dlvins::camera dlvins::io opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# rosbag2's storage files: sqlite3 (.db3) and MCAP with zstd / lz4 chunks (CRCs through zlib).
+find_package(SQLite3 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(DLVINS_ZSTD REQUIRED IMPORTED_TARGET libzstd)
+pkg_check_modules(DLVINS_LZ4 REQUIRED IMPORTED_TARGET liblz4)
+target_link_libraries(dlvins_bag PRIVATE SQLite::SQLite3 ZLIB::ZLIB PkgConfig::DLVINS_ZSTD PkgConfig::DLVINS_LZ4
+                                         spdlog::spdlog)
 
 dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
