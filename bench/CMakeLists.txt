@@ -35,3 +35,8 @@ add_executable(anyloc_bench anyloc_bench.cpp)
 target_link_libraries(anyloc_bench PRIVATE dlvins::loop dlvins::dnn dlvins::io dlvins_warnings)
 target_compile_definitions(anyloc_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dlvins_use_jemalloc(anyloc_bench)
+
+add_executable(rosbag2_bench rosbag2_bench.cpp)
+target_link_libraries(rosbag2_bench PRIVATE dlvins::bag dlvins_warnings)
+target_compile_definitions(rosbag2_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+dlvins_use_jemalloc(rosbag2_bench)  # as the CLI runs (glibc's trimming costs a page fault per page of each image)
