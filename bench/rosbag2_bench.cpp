@@ -168,9 +168,6 @@ int main(int argc, char** argv) {
   if (mode == "rss" && argc >= 5) {
     const double gb = std::stod(argv[2]);
     const fs::path work = argc > 5 ? fs::path(argv[5]) : fs::path("/var/tmp/dlvins_rosbag2_bench");
-    const Clip c = loadClip(source / "../shared/data/euroc_MH_01_easy_clip/mav0", 400);
-    const double pass_bytes = 2.0 * c.cam[0].size() * c.cam[0][0].second.size();
-    const auto repeat = static_cast<std::size_t>(std::ceil(gb * 1e9 / pass_bytes));
     const fs::path dir = work / "rss_bag";
     fs::remove_all(dir);
     BagWriterOptions o;
@@ -178,7 +175,11 @@ int main(int argc, char** argv) {
     o.compression = argv[4];
     o.split_bytes = 1ull << 30;  // 1 GiB files, as a recorder would split
     auto t0 = std::chrono::steady_clock::now();
-    writeClip(dir, o, c, repeat);
+    {
+      const Clip c = loadClip(source / "../shared/data/euroc_MH_01_easy_clip/mav0", 400);
+      const double pass_bytes = 2.0 * c.cam[0].size() * c.cam[0][0].second.size();
+      writeClip(dir, o, c, static_cast<std::size_t>(std::ceil(gb * 1e9 / pass_bytes)));
+    }
     fmt::print("wrote {} ({} {}): {:.2f} GB in {} files, {:.0f} s\n", dir.string(), o.storage, o.compression,
                folderBytes(dir) / 1e9, std::distance(fs::directory_iterator(dir), fs::directory_iterator{}) - 1,
                seconds(t0));
@@ -192,10 +193,11 @@ int main(int argc, char** argv) {
       if (++n % 2000 == 0) max_rss = std::max(max_rss, fieldKb("VmRSS:"));
     }
     const double read_s = seconds(t0);
-    fmt::print("read {} messages, {:.2f} GB in {:.1f} s ({:.0f} MB/s); RSS before {:.1f} MB, peak while reading {:.1f} "
-               "MB (VmHWM {:.1f} MB)\n",
-               n, bytes / 1e9, read_s, bytes / 1e6 / read_s, before / 1024.0, max_rss / 1024.0,
-               fieldKb("VmHWM:") / 1024.0);
+    const std::uint64_t peak = std::max(max_rss, fieldKb("VmHWM:"));
+    fmt::print("read {} messages, {:.2f} GB in {:.1f} s ({:.0f} MB/s); RSS before opening {:.1f} MB, peak while reading "
+               "{:.1f} MB (+{:.1f} MB)\n",
+               n, bytes / 1e9, read_s, bytes / 1e6 / read_s, before / 1024.0, peak / 1024.0,
+               (static_cast<double>(peak) - static_cast<double>(before)) / 1024.0);
     fs::remove_all(dir);
     return 0;
   }

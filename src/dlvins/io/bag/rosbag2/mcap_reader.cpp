@@ -166,7 +166,14 @@ class McapReader final : public StorageFileReader {
     if (chunks_.empty() && (!have_stats || stats_messages > 0)) {
       linearScan();
     } else {
-      for (auto& chunk : chunks_) indexChunk(chunk);
+      std::uint64_t indexed = 0;
+      for (auto& chunk : chunks_) {
+        indexChunk(chunk);
+        for (const auto& st : chunk.stats) indexed += st.count;
+      }
+      // Messages outside chunks (or chunks the summary does not list): the summary does not cover
+      // the file, so read the file itself.
+      if (have_stats && indexed != stats_messages) linearScan();
     }
     std::sort(chunks_.begin(), chunks_.end(), [](const ChunkEntry& a, const ChunkEntry& b) { return a.offset < b.offset; });
     channel_topic_.assign(65536, -1);
