@@ -3,6 +3,7 @@
 //                                          images + IMU), sqlite3 and MCAP none/lz4/zstd: frames/s
 //   rosbag2_bench rss GB STORAGE COMPRESSION [WORKDIR]   a generated bag of GB gigabytes (the clip's
 //                                          frames over and over), read through: peak RSS
+//   rosbag2_bench read BAG                 reads BAG through in this (fresh) process: peak RSS
 // Bags are written under WORKDIR (default /var/tmp/dlvins_rosbag2_bench) and deleted afterwards.
 #include <algorithm>
 #include <chrono>
@@ -108,6 +109,8 @@ double seconds(std::chrono::steady_clock::time_point a) {
 
 }  // namespace
 
+int readThrough(const fs::path& dir);
+
 int main(int argc, char** argv) {
   const std::string mode = argc > 1 ? argv[1] : "speed";
   const fs::path source = DLVINS_SOURCE_DIR;
@@ -183,9 +186,21 @@ int main(int argc, char** argv) {
     fmt::print("wrote {} ({} {}): {:.2f} GB in {} files, {:.0f} s\n", dir.string(), o.storage, o.compression,
                folderBytes(dir) / 1e9, std::distance(fs::directory_iterator(dir), fs::directory_iterator{}) - 1,
                seconds(t0));
+    if (argc > 6 && std::string(argv[6]) == "keep") return 0;  // for `rosbag2_bench read DIR` in a fresh process
+    const int rc = readThrough(dir);
+    fs::remove_all(dir);
+    return rc;
+  }
+  if (mode == "read" && argc == 3) return readThrough(argv[2]);
+  std::cerr << "usage: rosbag2_bench speed [MAV0] [WORKDIR] | rss GB STORAGE COMPRESSION [WORKDIR [keep]] | read BAG\n";
+  return 2;
+}
+
+int readThrough(const fs::path& dir) {
+  {
     std::ofstream("/proc/self/clear_refs") << "5";  // resets VmHWM: the peak below is the reading's
     const std::uint64_t before = fieldKb("VmRSS:");
-    t0 = std::chrono::steady_clock::now();
+    auto t0 = std::chrono::steady_clock::now();
     auto r = openBag(dir);
     std::uint64_t n = 0, bytes = 0, max_rss = 0;
     while (auto m = r->next()) {
@@ -198,9 +213,6 @@ int main(int argc, char** argv) {
                "{:.1f} MB (+{:.1f} MB)\n",
                n, bytes / 1e9, read_s, bytes / 1e6 / read_s, before / 1024.0, peak / 1024.0,
                (static_cast<double>(peak) - static_cast<double>(before)) / 1024.0);
-    fs::remove_all(dir);
     return 0;
   }
-  std::cerr << "usage: rosbag2_bench speed [MAV0] [WORKDIR] | rss GB STORAGE COMPRESSION [WORKDIR]\n";
-  return 2;
 }

@@ -135,7 +135,8 @@ class Rosbag2Reader final : public BagReader {
     }
     counters_.assign(topics_.size(), 0);
     heads_.assign(files_.size(), std::nullopt);
-    primed_ = false;
+    state_.assign(files_.size(), State::waiting);
+    lower_.assign(files_.size(), std::numeric_limits<Timestamp>::max());
     for (std::size_t f = 0; f < files_.size(); ++f) {
       const auto& ft = files_[f]->topics();
       std::vector<bool> w(ft.size());
@@ -143,6 +144,7 @@ class Rosbag2Reader final : public BagReader {
       for (std::size_t i = 0; i < ft.size(); ++i) {
         w[i] = wanted[file_topic_[f][i]];
         if (ft[i].count == 0) continue;
+        if (w[i] && ft[i].last_ns >= begin_ns) lower_[f] = std::min(lower_[f], std::max(ft[i].first_ns, begin_ns));
         if (ft[i].first_ns < begin_ns) any_before = true;
         if (ft[i].last_ns >= begin_ns) before_all = false;
       }
@@ -157,16 +159,28 @@ class Rosbag2Reader final : public BagReader {
   }
 
   std::optional<BagMessage> next() override {
-    if (!primed_) {
-      for (std::size_t f = 0; f < files_.size(); ++f) heads_[f] = files_[f]->next();
-      primed_ = true;
-    }
+    // Split files are read one after the other as far as their times allow: a file starts being
+    // read (its first chunk decompressed, its query run) only once its first selected message may
+    // come next, and lets go of its buffers when it is done, so that memory does not grow with
+    // the number of files.
     std::size_t best = files_.size();
-    for (std::size_t f = 0; f < files_.size(); ++f)
-      if (heads_[f] && (best == files_.size() || heads_[f]->time_ns < heads_[best]->time_ns)) best = f;
+    for (;;) {
+      best = files_.size();
+      for (std::size_t f = 0; f < files_.size(); ++f)
+        if (heads_[f] && (best == files_.size() || heads_[f]->time_ns < heads_[best]->time_ns)) best = f;
+      std::size_t wake = files_.size();
+      for (std::size_t f = 0; f < files_.size() && wake == files_.size(); ++f)
+        if (state_[f] == State::waiting &&
+            (lower_[f] == std::numeric_limits<Timestamp>::max() || best == files_.size() ||
+             lower_[f] <= heads_[best]->time_ns))
+          wake = f;
+      if (wake == files_.size()) break;
+      state_[wake] = State::reading;
+      advance(wake);
+    }
     if (best == files_.size()) return std::nullopt;
     FileMessage m = std::move(*heads_[best]);
-    heads_[best] = files_[best]->next();
+    advance(best);
     BagMessage out;
     out.topic = file_topic_[best][m.topic];
     out.receive_ns = m.time_ns;
@@ -176,6 +190,14 @@ class Rosbag2Reader final : public BagReader {
   }
 
  private:
+  void advance(std::size_t f) {
+    heads_[f] = files_[f]->next();
+    if (!heads_[f]) {
+      state_[f] = State::done;
+      files_[f]->release();
+    }
+  }
+
   std::vector<std::uint8_t> unzstd(const std::vector<std::uint8_t>& in, const BagMessage& m) const {
     const auto where = [&] {
       return InputLocation{path_.string(), 0, topics_[m.topic].name};
@@ -198,8 +220,10 @@ class Rosbag2Reader final : public BagReader {
   std::uint64_t metadata_total_ = 0;
   bool message_zstd_ = false;
   std::vector<std::uint64_t> counters_;
+  enum class State { waiting, reading, done };
   std::vector<std::optional<FileMessage>> heads_;
-  bool primed_ = false;
+  std::vector<State> state_;
+  std::vector<Timestamp> lower_;  ///< per file: no selected message before this time (max: none at all)
 };
 
 class Rosbag2Writer final : public BagWriter {

@@ -249,6 +249,13 @@ class McapReader final : public StorageFileReader {
                      [](const Candidate& a, const Candidate& b) { return a.key < b.key; });
   }
 
+  void release() override {
+    active_.clear();
+    spare_.clear();
+    zstd_.reset();
+    lz4_.reset();
+  }
+
   std::optional<FileMessage> next() override {
     for (;;) {
       Loaded* best = nullptr;

@@ -173,8 +173,13 @@ class SqliteReader final : public StorageFileReader {
     done_ = false;
   }
 
+  void release() override {
+    query_.reset();
+    sqlite3_db_release_memory(db_.get());
+  }
+
   std::optional<FileMessage> next() override {
-    if (done_) return std::nullopt;
+    if (done_ || !query_) return std::nullopt;
     if (!query_->step(fmt::format("reading the messages (after row id {})", last_id_))) {
       done_ = true;
       return std::nullopt;

@@ -39,6 +39,8 @@ class StorageFileReader {
   virtual void select(const std::vector<bool>& wanted, Timestamp begin_ns, Timestamp end_ns) = 0;
   /// The next selected message in time order (ties in stored order); nullopt at the end.
   virtual std::optional<FileMessage> next() = 0;
+  /// Frees what reading holds (buffers, caches) once next() has returned nullopt; select() starts over.
+  virtual void release() {}
 };
 
 class StorageFileWriter {
