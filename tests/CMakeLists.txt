@@ -32,6 +32,10 @@ set_target_properties(dlvins_ros1_reference PROPERTIES CXX_STANDARD 17 CXX_STAND
 target_link_libraries(dlvins_ros1_reference PUBLIC ${DLVINS_ROSCPP_SERIALIZATION} ${DLVINS_ROSTIME})
 target_link_libraries(bag_test PRIVATE dlvins_ros1_reference)
 
+dlvins_test(rosbag2_test
+  SOURCES unit/io/rosbag2_test.cpp
+  DEPS dlvins::bag yaml-cpp fmt::fmt)
+
 dlvins_test(eval_test
   SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp
           unit/eval/rpe_test.cpp
