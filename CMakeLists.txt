@@ -29,6 +29,8 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Ceres 2 REQUIRED)
+# ROS 1 bags: Debian's librosbag-storage-dev and its serialization libraries, liblz4, libbz2
+include(cmake/dlvins_ros1.cmake)
 # LibTorch: Debian's libtorch-dev (CPU), or any LibTorch (CUDA too) through -DTorch_DIR=...
 find_package(Torch REQUIRED CONFIG)
 # OpenMP for dnn/: ATen's at::parallel_for is a header template that splits work with

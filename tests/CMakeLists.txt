@@ -19,6 +19,19 @@ dlvins_test(io_test
   SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
   DEPS dlvins::io)
 
+# ROS 1 bags of the real clip written by Debian's ROS library itself (the reference for bag tests).
+add_library(dlvins_clip_bag STATIC support/clip_bag.cpp)
+target_link_libraries(dlvins_clip_bag PUBLIC dlvins_test_support dlvins::ros1_bag_storage opencv_core opencv_imgcodecs)
+target_include_directories(dlvins_clip_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# Debian's generated ROS 1 message structs (sensor_msgs::Image, ...) use std::allocator<void>::rebind,
+# which C++20 removed: the code that instantiates them is compiled as C++17.
+set_target_properties(dlvins_clip_bag PROPERTIES CXX_STANDARD 17)
+
+dlvins_test(rosbag1_test
+  SOURCES unit/io/rosbag1_test.cpp
+  DEPS dlvins::bag dlvins_clip_bag)
+set_target_properties(rosbag1_test PROPERTIES CXX_STANDARD 17)
+
 dlvins_test(eval_test
   SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp
           unit/eval/rpe_test.cpp

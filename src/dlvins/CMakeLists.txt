@@ -20,10 +20,12 @@ target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # ROS bags without ROS (io/bag/): the common layer, then one line per container.
 dlvins_module(bag
   SOURCES io/bag/bag_reader.cpp io/bag/ros_messages.cpp io/bag/bag_source.cpp
-          io/bag/rosbag1.cpp
+          io/bag/rosbag1/rosbag1_format.cpp io/bag/rosbag1/rosbag1_reader.cpp io/bag/rosbag1/rosbag1_writer.cpp
           io/bag/rosbag2.cpp
   DEPS dlvins::core dlvins::config dlvins::camera dlvins::io opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_include_directories(dlvins_bag SYSTEM PRIVATE ${DLVINS_LZ4_INCLUDE_DIR})
+target_link_libraries(dlvins_bag PRIVATE dlvins::ros1_bag_storage ${DLVINS_LZ4_LIBRARY} BZip2::BZip2)
 
 dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp

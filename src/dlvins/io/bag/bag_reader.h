@@ -32,6 +32,7 @@ struct TopicInfo {
   std::uint64_t message_count = 0;
   Timestamp first_ns = 0, last_ns = 0;  ///< receive times of its first and last message (0 when it has none)
   std::string definition;         ///< message definition text when the bag stores one (ROS 1 connections, MCAP schemas)
+  std::string md5sum;             ///< ROS 1: the connection's MD5 sum of the definition ("*" = any); empty for ROS 2
 };
 
 struct BagMessage {
