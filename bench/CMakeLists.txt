@@ -35,3 +35,14 @@ add_executable(anyloc_bench anyloc_bench.cpp)
 target_link_libraries(anyloc_bench PRIVATE dlvins::loop dlvins::dnn dlvins::io dlvins_warnings)
 target_compile_definitions(anyloc_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 dlvins_use_jemalloc(anyloc_bench)
+
+# ROS 1 bag reading speed and memory (bags of the real clip written by Debian's ROS library).
+add_library(dlvins_bench_clip_bag STATIC ${PROJECT_SOURCE_DIR}/tests/support/clip_bag.cpp)
+target_include_directories(dlvins_bench_clip_bag PUBLIC ${PROJECT_SOURCE_DIR}/tests)
+target_include_directories(dlvins_bench_clip_bag SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(dlvins_bench_clip_bag PRIVATE dlvins::ros1_bag_storage opencv_core opencv_imgcodecs)
+# Debian's generated ROS 1 message structs need C++17 (std::allocator<void>::rebind).
+set_target_properties(dlvins_bench_clip_bag PROPERTIES CXX_STANDARD 17)
+add_executable(rosbag1_bench rosbag1_bench.cpp)
+target_link_libraries(rosbag1_bench PRIVATE dlvins::bag dlvins_bench_clip_bag dlvins_warnings)
+dlvins_use_jemalloc(rosbag1_bench)  # as the CLI runs: glibc would return and re-fault each image buffer

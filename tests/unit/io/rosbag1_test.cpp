@@ -172,6 +172,66 @@ TEST(Rosbag1, SelectSeeksPastWhatLiesBefore) {
   }
 }
 
+TEST(Rosbag1, ChunksOverlappingInTimeComeOutInTimeOrder) {
+  // Written out of time order by the ROS library (one topic's whole span, then the other's, then
+  // a late burst), in small chunks: they overlap in time, and the reader must merge them.
+  const auto dir = dlvins::testing::makeTempDir("rosbag1");
+  const fs::path path = dir / "overlap.bag";
+  struct Written {
+    std::string topic;
+    std::int64_t t;
+    std::vector<std::uint8_t> bytes;
+  };
+  std::vector<Written> written;
+  {
+    rosbag::Bag bag(path.string(), rosbag::bagmode::Write);
+    bag.setChunkThreshold(2048);
+    const auto put = [&](const std::string& topic, std::int64_t t_ns, double value) {
+      sensor_msgs::Imu msg;
+      msg.header.stamp.fromNSec(std::uint64_t(t_ns));
+      msg.angular_velocity.x = value;
+      ros::Time t;
+      t.fromNSec(std::uint64_t(t_ns));
+      bag.write(topic, t, msg);
+      std::vector<std::uint8_t> bytes(ros::serialization::serializationLength(msg));
+      ros::serialization::OStream stream(bytes.data(), std::uint32_t(bytes.size()));
+      ros::serialization::serialize(stream, msg);
+      written.push_back({topic, t_ns, std::move(bytes)});
+    };
+    for (int i = 0; i < 200; ++i) put("/a", 1000000000 + i * 5000000, i);
+    for (int i = 0; i < 100; ++i) put("/b", 1000000000 + i * 10000000, -i);  // same times as /a's even ones
+    for (int i = 0; i < 20; ++i) put("/a", 1000000000 + i * 50000000 + 1, 1000 + i);
+    bag.close();
+  }
+  auto expected = written;
+  std::stable_sort(expected.begin(), expected.end(), [](const auto& a, const auto& b) { return a.t < b.t; });
+  auto reader = openBag(path);
+  ASSERT_EQ(reader->topics().size(), 2u);
+  EXPECT_EQ(reader->topics()[reader->topicIndex("/a")].message_count, 220u);
+  const auto got = readAllMessages(*reader);
+  ASSERT_EQ(got.size(), expected.size());
+  std::map<std::string, std::uint64_t> per_topic;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    ASSERT_EQ(reader->topics()[got[i].topic].name, expected[i].topic) << i;
+    ASSERT_EQ(got[i].receive_ns, expected[i].t) << i;
+    ASSERT_EQ(got[i].data, expected[i].bytes) << i;
+    ASSERT_EQ(got[i].index, per_topic[expected[i].topic]++) << i;
+  }
+  // From the middle, /b only: the same messages and indices as in the whole read.
+  const std::int64_t mid = 1000000000 + 333 * 1000000;
+  reader->select({reader->topicIndex("/b")}, mid, mid + 200000000);
+  const auto part = readAllMessages(*reader);
+  std::vector<const BagMessage*> want;
+  for (const auto& m : got)
+    if (reader->topics()[m.topic].name == "/b" && m.receive_ns >= mid && m.receive_ns < mid + 200000000) want.push_back(&m);
+  ASSERT_EQ(part.size(), want.size());
+  ASSERT_EQ(part.size(), 20u);
+  for (std::size_t i = 0; i < part.size(); ++i) {
+    EXPECT_EQ(part[i].index, want[i]->index);
+    EXPECT_EQ(part[i].data, want[i]->data);
+  }
+}
+
 TEST(Rosbag1, TopicIndexListsTheTopicsThatExist) {
   DLVINS_REQUIRE_SHARED();
   const auto dir = dlvins::testing::makeTempDir("rosbag1");

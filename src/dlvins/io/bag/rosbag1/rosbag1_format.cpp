@@ -177,19 +177,26 @@ ChunkRecord readChunkRecord(std::span<const std::uint8_t> chunk, std::size_t pos
 
 namespace {
 
-/// Output grows as it is produced, up to `limit` bytes (more is corrupt).
+/// Output grows as it is produced, up to `limit` + 1 bytes (more is corrupt).
 void grow(std::vector<std::uint8_t>& out, std::size_t used, std::size_t limit) {
   if (used < out.size()) return;
   out.resize(std::min<std::size_t>(limit + 1, std::max<std::size_t>(out.size() * 2, 64 * 1024)));
 }
 
-std::vector<std::uint8_t> lz4Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file,
-                                        std::uint64_t offset) {
+/// A first size for the output: the header's, unless it is far beyond what the input could hold
+/// (then it grows as decompression proceeds); never less than the capacity already there.
+void startOutput(std::vector<std::uint8_t>& out, std::size_t in_size, std::size_t ratio, std::uint32_t size) {
+  const std::size_t plausible = std::min<std::size_t>(std::size_t(size) + 1, in_size * ratio + 1024);
+  out.resize(std::min<std::size_t>(std::size_t(size) + 1, std::max(plausible, out.capacity())));
+}
+
+void lz4Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file, std::uint64_t offset,
+                   std::vector<std::uint8_t>& out) {
   LZ4F_dctx* raw = nullptr;
   if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)))
     file.fail(offset, "cannot create an lz4 decompression context");
   std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(raw, &LZ4F_freeDecompressionContext);
-  std::vector<std::uint8_t> out(std::min<std::size_t>(std::size_t(size) + 1, in.size() * 4 + 1024));
+  startOutput(out, in.size(), 4, size);
   std::size_t in_pos = 0, out_pos = 0, hint = 1;
   while (in_pos < in.size() && hint != 0) {
     grow(out, out_pos, size);
@@ -211,18 +218,17 @@ std::vector<std::uint8_t> lz4Decompress(std::span<const std::uint8_t> in, std::u
                                   out_pos > size ? "more than " + std::to_string(size) : std::to_string(out_pos), size),
               "compression");
   out.resize(out_pos);
-  return out;
 }
 
-std::vector<std::uint8_t> bz2Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file,
-                                        std::uint64_t offset) {
+void bz2Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file, std::uint64_t offset,
+                   std::vector<std::uint8_t>& out) {
   bz_stream stream{};
   if (BZ2_bzDecompressInit(&stream, 0, 0) != BZ_OK) file.fail(offset, "cannot create a bz2 decompression context");
   struct End {
     bz_stream* s;
     ~End() { BZ2_bzDecompressEnd(s); }
   } end{&stream};
-  std::vector<std::uint8_t> out(std::min<std::size_t>(std::size_t(size) + 1, in.size() * 8 + 1024));
+  startOutput(out, in.size(), 8, size);
   stream.next_in = const_cast<char*>(reinterpret_cast<const char*>(in.data()));
   stream.avail_in = unsigned(in.size());
   std::size_t out_pos = 0;
@@ -244,23 +250,23 @@ std::vector<std::uint8_t> bz2Decompress(std::span<const std::uint8_t> in, std::u
     file.fail(offset, fmt::format("corrupt bz2 chunk: {} bytes decompressed, its header says {}", out_pos, size),
               "compression");
   out.resize(out_pos);
-  return out;
 }
 
 }  // namespace
 
-std::vector<std::uint8_t> decompressChunk(const std::string& compression, std::span<const std::uint8_t> data,
-                                          std::uint32_t uncompressed_size, const BagFile& file,
-                                          std::uint64_t chunk_offset) {
+void decompressChunk(const std::string& compression, std::span<const std::uint8_t> data,
+                     std::uint32_t uncompressed_size, const BagFile& file, std::uint64_t chunk_offset,
+                     std::vector<std::uint8_t>& out) {
   if (compression == "none") {
     if (data.size() != uncompressed_size)
       file.fail(chunk_offset,
                 fmt::format("uncompressed chunk of {} bytes, its header says {}", data.size(), uncompressed_size),
                 "size");
-    return {data.begin(), data.end()};
+    out.assign(data.begin(), data.end());
+    return;
   }
-  if (compression == "lz4") return lz4Decompress(data, uncompressed_size, file, chunk_offset);
-  if (compression == "bz2") return bz2Decompress(data, uncompressed_size, file, chunk_offset);
+  if (compression == "lz4") return lz4Decompress(data, uncompressed_size, file, chunk_offset, out);
+  if (compression == "bz2") return bz2Decompress(data, uncompressed_size, file, chunk_offset, out);
   file.fail(chunk_offset, fmt::format("unknown chunk compression '{}' (none, lz4, bz2)", compression), "compression");
 }
 

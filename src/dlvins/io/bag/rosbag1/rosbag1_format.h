@@ -93,11 +93,12 @@ ChunkRecord readChunkRecord(std::span<const std::uint8_t> chunk, std::size_t pos
 
 /// Decompresses a chunk's data ("none", "lz4" (LZ4 frames, as roslz4 writes them) or "bz2") into
 /// exactly `uncompressed_size` bytes, growing the output as it is produced (a corrupt size
-/// allocates nothing it does not fill). InputError on an unknown compression, corrupt data or a
-/// size other than the header's.
-std::vector<std::uint8_t> decompressChunk(const std::string& compression, std::span<const std::uint8_t> data,
-                                          std::uint32_t uncompressed_size, const BagFile& file,
-                                          std::uint64_t chunk_offset);
+/// allocates nothing it does not fill) into `out`, whose capacity is reused (so that chunk after
+/// chunk neither zero-fills nor page-faults fresh memory). InputError on an unknown compression,
+/// corrupt data or a size other than the header's.
+void decompressChunk(const std::string& compression, std::span<const std::uint8_t> data,
+                     std::uint32_t uncompressed_size, const BagFile& file, std::uint64_t chunk_offset,
+                     std::vector<std::uint8_t>& out);
 
 /// Little-endian loads from a byte span whose size was checked by the caller.
 std::uint32_t loadU32(const std::uint8_t* p);

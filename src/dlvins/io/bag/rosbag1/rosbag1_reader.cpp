@@ -123,6 +123,8 @@ class Rosbag1Reader final : public BagReader {
   }
 
   void dropExhausted() {
+    for (auto& c : open_)
+      if (c.next == c.messages.size() && spare_.size() < 4) spare_.push_back(std::move(c.bytes));
     std::erase_if(open_, [](const OpenChunk& c) { return c.next == c.messages.size(); });
   }
 
@@ -173,14 +175,20 @@ class Rosbag1Reader final : public BagReader {
   OpenChunk parseChunk(const ChunkInfo& c) const {
     OpenChunk open;
     open.info = &c;
-    std::vector<std::uint8_t> stored(c.data_len);
-    file_.read(c.data_offset, stored, "chunk data");
+    // Buffers of chunks read before are reused: no zero-filling nor page faults of fresh memory.
+    if (!spare_.empty()) {
+      open.bytes = std::move(spare_.back());
+      spare_.pop_back();
+    }
     if (c.compression == "none") {
       if (c.size != c.data_len)
         file_.fail(c.pos, fmt::format("uncompressed chunk of {} bytes, its header says {}", c.data_len, c.size), "size");
-      open.bytes = std::move(stored);
+      open.bytes.resize(c.data_len);
+      file_.read(c.data_offset, open.bytes, "chunk data");
     } else {
-      open.bytes = decompressChunk(c.compression, stored, c.size, file_, c.pos);
+      stored_.resize(c.data_len);
+      file_.read(c.data_offset, stored_, "chunk data");
+      decompressChunk(c.compression, stored_, c.size, file_, c.pos, open.bytes);
     }
     // (time, record offset) of each connection's messages, to check against its index data.
     std::unordered_map<std::uint32_t, std::vector<std::pair<Timestamp, std::uint32_t>>> found;
@@ -405,6 +413,8 @@ class Rosbag1Reader final : public BagReader {
   Timestamp begin_ = 0, end_ = 0;
   std::vector<std::uint64_t> seen_;  ///< messages of each topic passed so far, in time order
   std::vector<OpenChunk> open_;
+  mutable std::vector<std::uint8_t> stored_;               ///< a compressed chunk as read
+  mutable std::vector<std::vector<std::uint8_t>> spare_;   ///< buffers of chunks done with
   std::size_t cursor_ = 0;
   bool finished_ = false;
 };
