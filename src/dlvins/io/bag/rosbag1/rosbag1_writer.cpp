@@ -5,6 +5,10 @@
 #include <rosbag/exceptions.h>
 
 #include <cstring>
+#include <ios>
+#include <limits>
+#include <map>
+#include <memory>
 
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
@@ -114,7 +118,7 @@ class Rosbag1Writer final : public BagWriter {
     ros::Time t;
     t.fromNSec(std::uint64_t(receive_ns));
     const RawMessage message{&def, &data};
-    guard(fmt::format("message {} of {}", counts_[topic], def.name), [&] { bag_.write(def.name, t, message); });
+    guard(fmt::format("message {}", counts_[topic]), [&] { bag_.write(def.name, t, message); }, def.name);
     ++counts_[topic];
   }
 
@@ -125,14 +129,17 @@ class Rosbag1Writer final : public BagWriter {
   }
 
  private:
+  /// Runs `f`, turning the library's exceptions into InputError naming the file (and topic).
   template <class F>
-  void guard(const std::string& what, F&& f) {
+  void guard(const std::string& what, F&& f, const std::string& topic = "") {
     try {
       f();
     } catch (const rosbag::BagException& e) {
-      throw InputError(fmt::format("rosbag: {}: {}", what, e.what()), {path_.string(), 0, ""});
+      throw InputError(fmt::format("rosbag: {}: {}", what, e.what()), {path_.string(), 0, topic});
     } catch (const ros::Exception& e) {
-      throw InputError(fmt::format("rosbag: {}: {}", what, e.what()), {path_.string(), 0, ""});
+      throw InputError(fmt::format("rosbag: {}: {}", what, e.what()), {path_.string(), 0, topic});
+    } catch (const std::ios_base::failure& e) {
+      throw InputError(fmt::format("rosbag: {}: {}", what, e.what()), {path_.string(), 0, topic});
     }
   }
 
