@@ -2,14 +2,20 @@
 //   rosbag1_bench speed MAV0 DIR      400-frame stereo bags (raw mono8 + IMU) of the clip, written by
 //                                     the ROS library into DIR, uncompressed and lz4; read 3 times each
 //   rosbag1_bench write-big MAV0 BAG GB [none|lz4]   a bag of about GB gigabytes (the clip's frames repeated)
-//   rosbag1_bench read BAG            reads every message (and decodes images to grey); prints the
-//                                     peak RSS (VmHWM) before and after, and the rate
+//   rosbag1_bench read BAG [--cold]   reads every message (and decodes images to grey); prints the
+//                                     peak RSS (VmHWM) before and after, and the rate; then a
+//                                     selection of the last second alone (a seek by the index).
+//                                     --cold: drops the bag's pages from the page cache first
+//                                     (posix_fadvise on that file only), so it is read from disk
+#include <fcntl.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include <fmt/format.h>
@@ -65,10 +71,11 @@ Pass readBag(const fs::path& path, bool decode) {
 
 void report(const std::string& label, const Pass& p) {
   // Wall time and CPU time (user + system): on a shared machine the CPU time is the steadier figure.
-  fmt::print("{:20s} wall {:6.3f} s {:6.0f} stereo frames/s {:5.0f} MB/s | cpu {:6.3f} s {:6.0f} frames/s "
-             "({} images, {} imu, {} MB)\n",
-             label, p.seconds, double(p.images) / 2 / p.seconds, double(p.bytes) / 1e6 / p.seconds, p.cpu_seconds,
-             double(p.images) / 2 / p.cpu_seconds, p.images, p.imu, p.bytes / 1000000);
+  fmt::print(
+      "{:20s} wall {:6.3f} s {:6.0f} stereo frames/s {:5.0f} MB/s | cpu {:6.3f} s {:6.0f} frames/s "
+      "({} images, {} imu, {} MB)\n",
+      label, p.seconds, double(p.images) / 2 / p.seconds, double(p.bytes) / 1e6 / p.seconds, p.cpu_seconds,
+      double(p.images) / 2 / p.cpu_seconds, p.images, p.imu, p.bytes / 1000000);
 }
 
 }  // namespace
@@ -108,12 +115,27 @@ int main(int argc, char** argv) {
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       return 0;
     }
-    if (mode == "read" && argc == 3) {
+    if (mode == "read" && (argc == 3 || (argc == 4 && std::string(argv[3]) == "--cold"))) {
+      if (argc == 4) {
+        const int fd = ::open(argv[2], O_RDONLY);
+        if (fd < 0 || ::fdatasync(fd) != 0 || ::posix_fadvise(fd, 0, 0, POSIX_FADV_DONTNEED) != 0)
+          throw std::runtime_error("cannot drop the bag's cached pages");
+        ::close(fd);
+      }
       fmt::print("VmHWM before opening: {} kB\n", statusKb("VmHWM:"));
       const Pass p = readBag(argv[2], true);
       report("read+decode", p);
       fmt::print("VmHWM after reading {:.2f} GB: {} kB (VmRSS now {} kB)\n", double(fs::file_size(argv[2])) / 1e9,
                  statusKb("VmHWM:"), statusKb("VmRSS:"));
+      const auto t0 = std::chrono::steady_clock::now();
+      auto reader = openBag(argv[2]);
+      dlvins::Timestamp last = 0;
+      for (const auto& t : reader->topics()) last = std::max(last, t.last_ns);
+      reader->select({}, last - 1'000'000'000, 0);
+      std::size_t n = 0;
+      while (reader->next()) ++n;
+      fmt::print("open + select(last second) + read its {} messages: {:.3f} s\n", n,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       return 0;
     }
   } catch (const std::exception& e) {

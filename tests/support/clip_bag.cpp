@@ -85,9 +85,12 @@ ClipBag writeClipBag(const fs::path& mav0, const fs::path& bag_path, const ClipB
   if (first >= last) throw std::runtime_error("no frames selected from " + mav0.string());
 
   rosbag::Bag bag(bag_path.string(), rosbag::bagmode::Write);
-  if (options.compression == "lz4") bag.setCompression(rosbag::compression::LZ4);
-  else if (options.compression == "bz2") bag.setCompression(rosbag::compression::BZ2);
-  else if (options.compression != "none") throw std::runtime_error("unknown compression " + options.compression);
+  if (options.compression == "lz4")
+    bag.setCompression(rosbag::compression::LZ4);
+  else if (options.compression == "bz2")
+    bag.setCompression(rosbag::compression::BZ2);
+  else if (options.compression != "none")
+    throw std::runtime_error("unknown compression " + options.compression);
   bag.setChunkThreshold(options.chunk_bytes);
 
   ClipBag out;

@@ -22,7 +22,7 @@ struct ClipBagOptions {
   bool imu = true;                   ///< imu0 rows within the frames' span (from 50 ms before the first frame)
   std::string cam0_topic = "/cam0/image_raw", cam1_topic = "/cam1/image_raw", imu_topic = "/imu0";
   std::uint32_t chunk_bytes = 768 * 1024;  ///< rosbag's chunk threshold
-  bool keep_bytes = true;  ///< keep each message's serialized bytes in the result
+  bool keep_bytes = true;                  ///< keep each message's serialized bytes in the result
   /// Write every image message `repeat` times over, each copy `repeat_period_ns` later (a big bag
   /// for memory measurements); 1 = the clip as it is.
   std::size_t repeat = 1;
@@ -32,10 +32,10 @@ struct ClipBagOptions {
 /// One message as written, in write order.
 struct ClipBagMessage {
   std::string topic;
-  std::int64_t t_ns = 0;               ///< receive time = header stamp
-  std::uint64_t size = 0;              ///< serialized bytes
-  std::uint64_t hash = 0;              ///< FNV-1a of the serialized bytes
-  std::vector<std::uint8_t> bytes;     ///< serialized message (when keep_bytes)
+  std::int64_t t_ns = 0;            ///< receive time = header stamp
+  std::uint64_t size = 0;           ///< serialized bytes
+  std::uint64_t hash = 0;           ///< FNV-1a of the serialized bytes
+  std::vector<std::uint8_t> bytes;  ///< serialized message (when keep_bytes)
 };
 
 struct ClipBag {
@@ -46,7 +46,8 @@ struct ClipBag {
 
 /// Writes `bag` from the clip folder `mav0` (with cam0/, cam1/, imu0/). Throws std::runtime_error
 /// when the clip cannot be read.
-ClipBag writeClipBag(const std::filesystem::path& mav0, const std::filesystem::path& bag, const ClipBagOptions& options);
+ClipBag writeClipBag(const std::filesystem::path& mav0, const std::filesystem::path& bag,
+                     const ClipBagOptions& options);
 
 /// FNV-1a 64 of bytes (as ClipBagMessage::hash).
 std::uint64_t fnv1a(const std::uint8_t* data, std::size_t size);

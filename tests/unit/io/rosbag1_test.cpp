@@ -223,7 +223,8 @@ TEST(Rosbag1, ChunksOverlappingInTimeComeOutInTimeOrder) {
   const auto part = readAllMessages(*reader);
   std::vector<const BagMessage*> want;
   for (const auto& m : got)
-    if (reader->topics()[m.topic].name == "/b" && m.receive_ns >= mid && m.receive_ns < mid + 200000000) want.push_back(&m);
+    if (reader->topics()[m.topic].name == "/b" && m.receive_ns >= mid && m.receive_ns < mid + 200000000)
+      want.push_back(&m);
   ASSERT_EQ(part.size(), want.size());
   ASSERT_EQ(part.size(), 20u);
   for (std::size_t i = 0; i < part.size(); ++i) {
@@ -426,7 +427,8 @@ TEST_F(BadBag, BrokenLengthsInsideAChunk) {
   const auto msg = std::find_if(inner.begin(), inner.end(), [](const Rec& r) { return r.op == 0x02; });
   ASSERT_NE(msg, inner.end());
   const std::size_t len_at = msg->data_offset - 4;
-  for (std::uint32_t len : {0x7fffffffu, 0xffffffffu, std::uint32_t(msg->data_len / 2), std::uint32_t(msg->data_len - 1)}) {
+  for (std::uint32_t len :
+       {0x7fffffffu, 0xffffffffu, std::uint32_t(msg->data_len / 2), std::uint32_t(msg->data_len - 1)}) {
     auto bytes = good_;
     std::memcpy(bytes.data() + len_at, &len, 4);
     expectInputError(bytes, "msg_len_" + std::to_string(len) + ".bag", "offset");
@@ -504,7 +506,8 @@ TEST_F(BadBag, NoCrashOnAnyByteOfTheStructure) {
       for (const Rec& q : walk(good_, r.data_offset, r.data_offset + r.data_len))
         for (std::size_t i = q.offset; i < q.data_offset; ++i) places.push_back(i);
     if (r.op == 0x04 || r.op == 0x06 || r.op == 0x07)
-      for (std::size_t i = r.data_offset; i < r.data_offset + std::min<std::size_t>(r.data_len, 64); ++i) places.push_back(i);
+      for (std::size_t i = r.data_offset; i < r.data_offset + std::min<std::size_t>(r.data_len, 64); ++i)
+        places.push_back(i);
   }
   ASSERT_GT(places.size(), 500u);
   std::size_t errors = 0;

@@ -214,8 +214,9 @@ void lz4Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const B
     file.fail(offset, fmt::format("corrupt lz4 chunk: {} bytes after the end of its frame", in.size() - in_pos),
               "compression");
   if (out_pos != size)
-    file.fail(offset, fmt::format("corrupt lz4 chunk: {} bytes decompressed, its header says {}",
-                                  out_pos > size ? "more than " + std::to_string(size) : std::to_string(out_pos), size),
+    file.fail(offset,
+              fmt::format("corrupt lz4 chunk: {} bytes decompressed, its header says {}",
+                          out_pos > size ? "more than " + std::to_string(size) : std::to_string(out_pos), size),
               "compression");
   out.resize(out_pos);
 }
@@ -243,8 +244,9 @@ void bz2Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const B
     if (rc == BZ_OK && stream.avail_in == 0 && stream.avail_out != 0) break;  // input ends inside the stream
   }
   if (rc != BZ_STREAM_END)
-    file.fail(offset, rc == BZ_OK ? "corrupt bz2 chunk: the stream ends early"
-                                  : fmt::format("corrupt bz2 chunk (libbz2 error {})", rc),
+    file.fail(offset,
+              rc == BZ_OK ? "corrupt bz2 chunk: the stream ends early"
+                          : fmt::format("corrupt bz2 chunk (libbz2 error {})", rc),
               "compression");
   if (out_pos != size)
     file.fail(offset, fmt::format("corrupt bz2 chunk: {} bytes decompressed, its header says {}", out_pos, size),

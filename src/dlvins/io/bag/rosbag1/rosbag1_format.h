@@ -68,7 +68,7 @@ RecordHeader parseHeader(std::span<const std::uint8_t> bytes, const BagFile& fil
 
 /// A record located in the file (its data not read).
 struct RecordRef {
-  std::uint64_t offset = 0;       ///< of its header_len field
+  std::uint64_t offset = 0;  ///< of its header_len field
   RecordHeader header;
   Op op{};
   std::uint64_t data_offset = 0;  ///< of its first data byte

@@ -32,8 +32,8 @@ using namespace rosbag1;
 constexpr std::string_view kMagic = "#ROSBAG V2.0\n";
 
 struct ChunkInfo {
-  std::uint64_t pos = 0;          ///< of the chunk record
-  Timestamp start = 0, end = 0;   ///< receive times of its first and last message (chunk info)
+  std::uint64_t pos = 0;         ///< of the chunk record
+  Timestamp start = 0, end = 0;  ///< receive times of its first and last message (chunk info)
   std::vector<std::pair<std::size_t, std::uint32_t>> counts;  ///< (topic, messages) of each of its connections
   std::vector<std::pair<std::uint32_t, std::uint32_t>> connection_counts;  ///< (connection id, messages)
   std::uint64_t data_offset = 0;
@@ -182,7 +182,8 @@ class Rosbag1Reader final : public BagReader {
     }
     if (c.compression == "none") {
       if (c.size != c.data_len)
-        file_.fail(c.pos, fmt::format("uncompressed chunk of {} bytes, its header says {}", c.data_len, c.size), "size");
+        file_.fail(c.pos, fmt::format("uncompressed chunk of {} bytes, its header says {}", c.data_len, c.size),
+                   "size");
       open.bytes.resize(c.data_len);
       file_.read(c.data_offset, open.bytes, "chunk data");
     } else {
@@ -212,18 +213,20 @@ class Rosbag1Reader final : public BagReader {
       if (topic == connection_topic_.end())
         file_.fail(c.pos, fmt::format("{}: message of connection {}, which the index does not declare", where, conn));
       if (t < c.start || t > c.end)
-        file_.fail(c.pos, fmt::format("{}: message time {} ns outside the chunk's [{}, {}] ns", where, t, c.start, c.end),
+        file_.fail(c.pos,
+                   fmt::format("{}: message time {} ns outside the chunk's [{}, {}] ns", where, t, c.start, c.end),
                    topics_[topic->second].name);
       found[conn].emplace_back(t, std::uint32_t(r.offset));
-      open.messages.push_back({t, topic->second, std::size_t(r.data.data() - open.bytes.data()),
-                               std::uint32_t(r.data.size())});
+      open.messages.push_back(
+          {t, topic->second, std::size_t(r.data.data() - open.bytes.data()), std::uint32_t(r.data.size())});
     }
     std::size_t declared = 0;
     for (const auto& [conn, count] : c.connection_counts) {
       declared += count;
       if (found[conn].size() != count)
-        file_.fail(c.pos, fmt::format("chunk holds {} messages of connection {} ({}), its index says {}",
-                                      found[conn].size(), conn, topics_[connection_topic_.at(conn)].name, count),
+        file_.fail(c.pos,
+                   fmt::format("chunk holds {} messages of connection {} ({}), its index says {}", found[conn].size(),
+                               conn, topics_[connection_topic_.at(conn)].name, count),
                    topics_[connection_topic_.at(conn)].name);
     }
     checkAgainstIndex(c, found);
@@ -236,8 +239,9 @@ class Rosbag1Reader final : public BagReader {
 
   /// Every message's time and place in the chunk must be those of the index data records after it
   /// (a flipped time or length inside an uncompressed chunk is found here, not read as valid).
-  void checkAgainstIndex(const ChunkInfo& c,
-                         std::unordered_map<std::uint32_t, std::vector<std::pair<Timestamp, std::uint32_t>>>& found) const {
+  void checkAgainstIndex(
+      const ChunkInfo& c,
+      std::unordered_map<std::uint32_t, std::vector<std::pair<Timestamp, std::uint32_t>>>& found) const {
     std::uint64_t pos = c.data_offset + c.data_len;
     for (std::size_t i = 0; i < c.connection_counts.size(); ++i) {
       const RecordRef r = readRecord(file_, pos, file_.size());
@@ -253,9 +257,10 @@ class Rosbag1Reader final : public BagReader {
         const Timestamp t = Timestamp(loadU32(data.data() + 12 * k)) * 1000000000 + loadU32(data.data() + 12 * k + 4);
         const std::uint32_t offset = loadU32(data.data() + 12 * k + 8);
         if (t != messages[k].first || offset != messages[k].second)
-          file_.fail(c.pos, fmt::format("message {} of connection {} in the chunk (time {} ns, at its byte {}) is not "
-                                        "where the index puts it (time {} ns, byte {})",
-                                        k, conn, messages[k].first, messages[k].second, t, offset),
+          file_.fail(c.pos,
+                     fmt::format("message {} of connection {} in the chunk (time {} ns, at its byte {}) is not "
+                                 "where the index puts it (time {} ns, byte {})",
+                                 k, conn, messages[k].first, messages[k].second, t, offset),
                      topics_[connection_topic_.at(conn)].name);
       }
       pos = r.end();
@@ -269,8 +274,8 @@ class Rosbag1Reader final : public BagReader {
     const std::string_view line(reinterpret_cast<const char*>(magic.data()), magic.size());
     if (line != kMagic) {
       if (line.starts_with("#ROSBAG V"))
-        file_.fail(0, fmt::format("unsupported ROS bag version '{}' (format 2.0 is read)",
-                                  line.substr(0, line.find('\n'))));
+        file_.fail(
+            0, fmt::format("unsupported ROS bag version '{}' (format 2.0 is read)", line.substr(0, line.find('\n'))));
       file_.fail(0, "not a ROS 1 bag: it does not start with '#ROSBAG V2.0'");
     }
     const RecordRef header = readRecord(file_, kMagic.size(), file_.size());
@@ -299,12 +304,14 @@ class Rosbag1Reader final : public BagReader {
       pos = r.end();
     }
     if (connection_ids.size() != conn_count || chunks_.size() != chunk_count)
-      file_.fail(header.offset, fmt::format("the bag header declares {} connections and {} chunks, its index holds {} and {}",
-                                            conn_count, chunk_count, connection_ids.size(), chunks_.size()));
+      file_.fail(header.offset,
+                 fmt::format("the bag header declares {} connections and {} chunks, its index holds {} and {}",
+                             conn_count, chunk_count, connection_ids.size(), chunks_.size()));
     spanned_.assign(topics_.size(), false);
     for (ChunkInfo& c : chunks_) readChunkIndex(c, index_pos);
-    std::sort(chunks_.begin(), chunks_.end(),
-              [](const ChunkInfo& a, const ChunkInfo& b) { return a.start < b.start || (a.start == b.start && a.pos < b.pos); });
+    std::sort(chunks_.begin(), chunks_.end(), [](const ChunkInfo& a, const ChunkInfo& b) {
+      return a.start < b.start || (a.start == b.start && a.pos < b.pos);
+    });
   }
 
   void readConnection(const RecordRef& r) {
@@ -337,11 +344,12 @@ class Rosbag1Reader final : public BagReader {
     c.end = r.header.time("end_time", file_, r.offset);
     const std::uint32_t count = r.header.u32("count", file_, r.offset);
     if (c.pos < kMagic.size() || c.pos >= index_pos)
-      file_.fail(r.offset, fmt::format("chunk position {} outside the file's chunks [{}, {})", c.pos, kMagic.size(), index_pos));
+      file_.fail(r.offset,
+                 fmt::format("chunk position {} outside the file's chunks [{}, {})", c.pos, kMagic.size(), index_pos));
     if (c.start > c.end) file_.fail(r.offset, "chunk info start time after its end time");
     if (r.data_len != std::uint64_t(count) * 8)
-      file_.fail(r.offset, fmt::format("chunk info of {} connections has {} data bytes (expected {})", count, r.data_len,
-                                       std::uint64_t(count) * 8));
+      file_.fail(r.offset, fmt::format("chunk info of {} connections has {} data bytes (expected {})", count,
+                                       r.data_len, std::uint64_t(count) * 8));
     std::vector<std::uint8_t> data(r.data_len);
     file_.read(r.data_offset, data, "chunk info");
     for (std::uint32_t i = 0; i < count; ++i) {
@@ -350,9 +358,12 @@ class Rosbag1Reader final : public BagReader {
       if (topic == connection_topic_.end())
         file_.fail(r.offset, fmt::format("chunk info names connection {}, which the index does not declare", conn));
       c.connection_counts.emplace_back(conn, n);
-      auto same = std::find_if(c.counts.begin(), c.counts.end(), [&](const auto& p) { return p.first == topic->second; });
-      if (same == c.counts.end()) c.counts.emplace_back(topic->second, n);
-      else same->second += n;
+      auto same =
+          std::find_if(c.counts.begin(), c.counts.end(), [&](const auto& p) { return p.first == topic->second; });
+      if (same == c.counts.end())
+        c.counts.emplace_back(topic->second, n);
+      else
+        same->second += n;
       topics_[topic->second].message_count += n;
     }
     chunks_.push_back(std::move(c));
@@ -379,8 +390,10 @@ class Rosbag1Reader final : public BagReader {
       const auto declared = std::find_if(c.connection_counts.begin(), c.connection_counts.end(),
                                          [&](const auto& p) { return p.first == conn; });
       if (declared == c.connection_counts.end() || declared->second != count)
-        file_.fail(r.offset, fmt::format("index data of connection {} ({} messages) disagrees with the chunk info of the "
-                                         "chunk at offset {}", conn, count, c.pos));
+        file_.fail(r.offset,
+                   fmt::format("index data of connection {} ({} messages) disagrees with the chunk info of the "
+                               "chunk at offset {}",
+                               conn, count, c.pos));
       if (r.data_len != std::uint64_t(count) * 12)
         file_.fail(r.offset, fmt::format("index data of {} messages has {} bytes (expected {})", count, r.data_len,
                                          std::uint64_t(count) * 12));
@@ -391,7 +404,8 @@ class Rosbag1Reader final : public BagReader {
         const std::uint32_t sec = loadU32(data.data() + 12 * k), nsec = loadU32(data.data() + 12 * k + 4);
         const Timestamp t = Timestamp(sec) * 1000000000 + nsec;
         if (nsec >= 1000000000u || t < c.start || t > c.end)
-          file_.fail(r.offset, fmt::format("index data entry {} has time {}.{:09d}, outside its chunk's span", k, sec, nsec),
+          file_.fail(r.offset,
+                     fmt::format("index data entry {} has time {}.{:09d}, outside its chunk's span", k, sec, nsec),
                      topic.name);
         const std::size_t ti = connection_topic_.at(conn);
         if (!spanned_[ti] || t < topic.first_ns) topic.first_ns = t;
@@ -413,8 +427,8 @@ class Rosbag1Reader final : public BagReader {
   Timestamp begin_ = 0, end_ = 0;
   std::vector<std::uint64_t> seen_;  ///< messages of each topic passed so far, in time order
   std::vector<OpenChunk> open_;
-  mutable std::vector<std::uint8_t> stored_;               ///< a compressed chunk as read
-  mutable std::vector<std::vector<std::uint8_t>> spare_;   ///< buffers of chunks done with
+  mutable std::vector<std::uint8_t> stored_;              ///< a compressed chunk as read
+  mutable std::vector<std::vector<std::uint8_t>> spare_;  ///< buffers of chunks done with
   std::size_t cursor_ = 0;
   bool finished_ = false;
 };

@@ -53,7 +53,8 @@ template <>
 struct Serializer<dlvins::io::bag::RawMessage> {
   template <typename Stream>
   static void write(Stream& stream, const dlvins::io::bag::RawMessage& m) {
-    if (!m.bytes->empty()) std::memcpy(stream.advance(std::uint32_t(m.bytes->size())), m.bytes->data(), m.bytes->size());
+    if (!m.bytes->empty())
+      std::memcpy(stream.advance(std::uint32_t(m.bytes->size())), m.bytes->data(), m.bytes->size());
   }
   static std::uint32_t serializedLength(const dlvins::io::bag::RawMessage& m) { return std::uint32_t(m.bytes->size()); }
 };
@@ -67,8 +68,10 @@ class Rosbag1Writer final : public BagWriter {
  public:
   Rosbag1Writer(const std::filesystem::path& path, const BagWriterOptions& options) : path_(path) {
     rosbag::compression::CompressionType compression = rosbag::compression::Uncompressed;
-    if (options.compression == "lz4") compression = rosbag::compression::LZ4;
-    else if (options.compression == "bz2") compression = rosbag::compression::BZ2;
+    if (options.compression == "lz4")
+      compression = rosbag::compression::LZ4;
+    else if (options.compression == "bz2")
+      compression = rosbag::compression::BZ2;
     else if (options.compression != "none")
       throw InputError(fmt::format("unknown rosbag1 compression '{}' (none, lz4, bz2)", options.compression),
                        {path.string(), 0, "compression"});
@@ -98,8 +101,8 @@ class Rosbag1Writer final : public BagWriter {
     const MessageKind kind = messageKind(type);
     Ros1TypeInfo info = kind == MessageKind::other ? Ros1TypeInfo{type, "*", definition} : ros1TypeInfo(kind);
     if (!definition.empty()) info.definition = definition;
-    auto def = std::make_unique<TopicDef>(TopicDef{name, std::move(info.type), std::move(info.md5sum),
-                                                   std::move(info.definition)});
+    auto def = std::make_unique<TopicDef>(
+        TopicDef{name, std::move(info.type), std::move(info.md5sum), std::move(info.definition)});
     topics_.push_back(std::move(def));
     return topics_.size() - 1;
   }
@@ -111,14 +114,15 @@ class Rosbag1Writer final : public BagWriter {
     const TopicDef& def = *topics_[topic];
     // ROS 1 times are uint32 seconds; rosbag refuses time 0 (its TIME_MIN is 1 ns).
     if (receive_ns <= 0 || receive_ns / 1000000000 > std::numeric_limits<std::uint32_t>::max())
-      throw InputError(fmt::format("message {}: receive time {} ns outside ROS 1 time (1 ns .. 2^32 s)", counts_[topic],
-                                   receive_ns),
-                       {path_.string(), 0, def.name});
+      throw InputError(
+          fmt::format("message {}: receive time {} ns outside ROS 1 time (1 ns .. 2^32 s)", counts_[topic], receive_ns),
+          {path_.string(), 0, def.name});
     if (closed_) throw InputError("write after close", {path_.string(), 0, def.name});
     ros::Time t;
     t.fromNSec(std::uint64_t(receive_ns));
     const RawMessage message{&def, &data};
-    guard(fmt::format("message {}", counts_[topic]), [&] { bag_.write(def.name, t, message); }, def.name);
+    guard(
+        fmt::format("message {}", counts_[topic]), [&] { bag_.write(def.name, t, message); }, def.name);
     ++counts_[topic];
   }
 
