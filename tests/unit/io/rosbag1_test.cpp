@@ -53,6 +53,7 @@ std::vector<BagMessage> readAllMessages(BagReader& reader) {
 struct Case {
   std::string compression, images;
 };
+void PrintTo(const Case& c, std::ostream* os) { *os << c.compression << " chunks, " << c.images << " images"; }
 
 class LibraryWrittenBag : public ::testing::TestWithParam<Case> {};
 
