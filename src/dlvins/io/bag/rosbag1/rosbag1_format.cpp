@@ -127,7 +127,15 @@ Op opOf(const RecordHeader& header, const BagFile& file, std::uint64_t offset) {
 }
 }  // namespace
 
+std::string withoutOffset(const std::string& detail) {
+  if (!detail.starts_with("offset ")) return detail;
+  const std::size_t colon = detail.find(": ");
+  return colon == std::string::npos ? detail : detail.substr(colon + 2);
+}
+
 RecordRef readRecord(const BagFile& file, std::uint64_t offset, std::uint64_t limit) {
+  // Running past the end of the file (not only of a section) is what a truncated bag looks like.
+  const char* truncated = limit >= file.size() ? " of the file (truncated bag?)" : "";
   limit = std::min(limit, file.size());
   RecordRef record;
   record.offset = offset;
@@ -136,7 +144,8 @@ RecordRef readRecord(const BagFile& file, std::uint64_t offset, std::uint64_t li
   file.read(offset, len_bytes, "record header length");
   const std::uint32_t header_len = loadU32(len_bytes);
   if (header_len > limit - offset - 8)
-    file.fail(offset, fmt::format("record header length {} exceeds the {} bytes left", header_len, limit - offset - 8));
+    file.fail(offset, fmt::format("record header length {} exceeds the {} bytes left{}", header_len, limit - offset - 8,
+                                  truncated));
   std::vector<std::uint8_t> header_bytes(header_len);
   file.read(offset + 4, header_bytes, "record header");
   record.header = parseHeader(header_bytes, file, offset + 4);
@@ -145,8 +154,8 @@ RecordRef readRecord(const BagFile& file, std::uint64_t offset, std::uint64_t li
   record.data_len = loadU32(len_bytes);
   record.data_offset = offset + 8 + header_len;
   if (record.data_len > limit - record.data_offset)
-    file.fail(offset, fmt::format("record data length {} exceeds the {} bytes left", record.data_len,
-                                  limit - record.data_offset));
+    file.fail(offset, fmt::format("record data length {} exceeds the {} bytes left{}", record.data_len,
+                                  limit - record.data_offset, truncated));
   return record;
 }
 
@@ -164,7 +173,7 @@ ChunkRecord readChunkRecord(std::span<const std::uint8_t> chunk, std::size_t pos
     record.header = parseHeader(chunk.subspan(pos + 4, header_len), file, chunk_offset);
     record.op = opOf(record.header, file, chunk_offset);
   } catch (const InputError& e) {
-    file.fail(chunk_offset, where(pos) + ": " + e.detail());
+    file.fail(chunk_offset, where(pos) + ": " + withoutOffset(e.detail()));
   }
   const std::size_t data_at = pos + 8 + header_len;
   const std::uint32_t data_len = loadU32(chunk.data() + pos + 4 + header_len);

@@ -100,6 +100,9 @@ void decompressChunk(const std::string& compression, std::span<const std::uint8_
                      std::uint32_t uncompressed_size, const BagFile& file, std::uint64_t chunk_offset,
                      std::vector<std::uint8_t>& out);
 
+/// An error's detail without its leading "offset N: " (when an outer error names the place).
+std::string withoutOffset(const std::string& detail);
+
 /// Little-endian loads from a byte span whose size was checked by the caller.
 std::uint32_t loadU32(const std::uint8_t* p);
 std::uint64_t loadU64(const std::uint8_t* p);

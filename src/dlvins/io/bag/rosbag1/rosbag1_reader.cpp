@@ -207,7 +207,7 @@ class Rosbag1Reader final : public BagReader {
         conn = r.header.u32("conn", file_, c.pos);
         t = r.header.time("time", file_, c.pos);
       } catch (const InputError& e) {
-        file_.fail(c.pos, where + ": " + e.detail());
+        file_.fail(c.pos, where + ": " + withoutOffset(e.detail()));
       }
       const auto topic = connection_topic_.find(conn);
       if (topic == connection_topic_.end())
