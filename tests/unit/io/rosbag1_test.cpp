@@ -161,6 +161,17 @@ TEST(Rosbag1, SelectSeeksPastWhatLiesBefore) {
   auto reader = openBag(dir / "corrupt.bag");
   EXPECT_THROW(readAllMessages(*reader), InputError);
   const auto expected = timeOrdered(written);
+  // After the error, reading goes on with the chunks after the corrupt one, indices unchanged.
+  std::map<std::pair<std::string, std::int64_t>, std::pair<std::uint64_t, const std::vector<std::uint8_t>*>> truth;
+  std::map<std::string, std::uint64_t> counts;
+  for (const auto& m : expected) truth[{m.topic, m.t_ns}] = {counts[m.topic]++, &m.bytes};
+  const auto rest = readAllMessages(*reader);
+  EXPECT_GT(rest.size(), expected.size() / 2);
+  for (const auto& m : rest) {
+    const auto& [index, want] = truth.at({reader->topics()[m.topic].name, m.receive_ns});
+    EXPECT_EQ(m.index, index);
+    EXPECT_EQ(m.data, *want);
+  }
   std::vector<const dlvins::testing::ClipBagMessage*> cam1;
   for (const auto& m : expected)
     if (m.topic == options.cam1_topic) cam1.push_back(&m);

@@ -13,7 +13,8 @@
 // Order: chunks sorted by their start time; a chunk is decompressed only when its start time is
 // not after the earliest message still pending in the chunks already open, so at most the chunks
 // that overlap in time are in memory at once (one or two in a recorded bag). Messages come out in
-// (receive time, file position) order, as rosbag::View gives them.
+// (receive time, file position) order. After an InputError from a corrupt chunk, next() goes on
+// with the chunks after it (the messages of the corrupt one are lost, not renumbered).
 
 #include <algorithm>
 #include <limits>
@@ -151,7 +152,13 @@ class Rosbag1Reader final : public BagReader {
         for (const auto& [topic, count] : c.counts) seen_[topic] += count;
         continue;
       }
-      open_.push_back(openChunk(c));
+      try {
+        open_.push_back(openChunk(c));
+      } catch (const InputError&) {
+        // A next call goes on after the corrupt chunk; its messages still count in the indices.
+        for (const auto& [topic, count] : c.counts) seen_[topic] += count;
+        throw;
+      }
       if (open_.back().messages.empty()) open_.pop_back();
     }
   }
