@@ -24,17 +24,28 @@ dlvins_test(bag_test
   DEPS dlvins::bag dlvins::io)
 # roscpp's own serializer, the independent truth for ROS 1 bytes: ROS 1's generated message
 # headers need C++17, so it is a library of its own, compiled as C++17.
-find_library(DLVINS_ROSCPP_SERIALIZATION roscpp_serialization REQUIRED)
-find_library(DLVINS_ROSTIME rostime REQUIRED)
 add_library(dlvins_ros1_reference STATIC support/ros1_reference.cpp)
 target_include_directories(dlvins_ros1_reference PUBLIC ${PROJECT_SOURCE_DIR}/tests)
 set_target_properties(dlvins_ros1_reference PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
-target_link_libraries(dlvins_ros1_reference PUBLIC ${DLVINS_ROSCPP_SERIALIZATION} ${DLVINS_ROSTIME})
+target_link_libraries(dlvins_ros1_reference PUBLIC dlvins::ros1_bag_storage)
 target_link_libraries(bag_test PRIVATE dlvins_ros1_reference)
 
 dlvins_test(rosbag2_test
   SOURCES unit/io/rosbag2_test.cpp
   DEPS dlvins::bag yaml-cpp fmt::fmt)
+
+# ROS 1 bags of the real clip written by Debian's ROS library itself (the reference for bag tests).
+add_library(dlvins_clip_bag STATIC support/clip_bag.cpp)
+target_link_libraries(dlvins_clip_bag PUBLIC dlvins_test_support dlvins::ros1_bag_storage opencv_core opencv_imgcodecs)
+target_include_directories(dlvins_clip_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# Debian's generated ROS 1 message structs (sensor_msgs::Image, ...) use std::allocator<void>::rebind,
+# which C++20 removed: the code that instantiates them is compiled as C++17.
+set_target_properties(dlvins_clip_bag PROPERTIES CXX_STANDARD 17)
+
+dlvins_test(rosbag1_test
+  SOURCES unit/io/rosbag1_test.cpp
+  DEPS dlvins::bag dlvins_clip_bag)
+set_target_properties(rosbag1_test PROPERTIES CXX_STANDARD 17)
 
 dlvins_test(eval_test
   SOURCES unit/eval/alignment_test.cpp unit/eval/ate_test.cpp unit/eval/evo_reference_test.cpp

@@ -20,7 +20,7 @@ target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # ROS bags without ROS (io/bag/): the common layer, then one line per container.
 dlvins_module(bag
   SOURCES io/bag/bag_reader.cpp io/bag/ros_messages.cpp io/bag/bag_source.cpp
-          io/bag/rosbag1.cpp
+          io/bag/rosbag1/rosbag1_format.cpp io/bag/rosbag1/rosbag1_reader.cpp io/bag/rosbag1/rosbag1_writer.cpp
           io/bag/rosbag2.cpp io/bag/rosbag2/metadata.cpp io/bag/rosbag2/sqlite_storage.cpp
           io/bag/rosbag2/mcap_reader.cpp io/bag/rosbag2/mcap_writer.cpp
   DEPS dlvins::core dlvins::config dlvins::camera dlvins::io opencv_core opencv_imgproc opencv_imgcodecs)
@@ -33,6 +33,9 @@ pkg_check_modules(DLVINS_ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(DLVINS_LZ4 REQUIRED IMPORTED_TARGET liblz4)
 target_link_libraries(dlvins_bag PRIVATE SQLite::SQLite3 ZLIB::ZLIB PkgConfig::DLVINS_ZSTD PkgConfig::DLVINS_LZ4
                                          spdlog::spdlog)
+# ROS 1 bags: our reader (bz2 chunks through libbz2, lz4 through liblz4 above), Debian's ROS 1
+# bag library for writing (cmake/dlvins_ros1.cmake).
+target_link_libraries(dlvins_bag PRIVATE dlvins::ros1_bag_storage BZip2::BZip2)
 
 dlvins_module(eval
   SOURCES eval/association.cpp eval/alignment.cpp eval/stats.cpp eval/ate.cpp eval/rpe.cpp eval/synthetic_trajectory.cpp
