@@ -26,12 +26,6 @@ struct RunArgs {
   bool sequential_flag = false;
 };
 
-std::filesystem::path configsDir(const std::string& given) {
-  if (!given.empty()) return given;
-  if (const char* env = std::getenv("DLVINS_CONFIG_DIR")) return env;
-  return DLVINS_DEFAULT_CONFIG_DIR;
-}
-
 void runRun(RunArgs a) {
   if (a.list_parts) {
     fmt::print("{}", pipeline::describeParts());

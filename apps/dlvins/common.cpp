@@ -177,4 +177,10 @@ nlohmann::json plotDescription(const io::Trajectory& gt, const std::vector<io::T
   return d;
 }
 
+std::filesystem::path configsDir(const std::string& given) {
+  if (!given.empty()) return given;
+  if (const char* env = std::getenv("DLVINS_CONFIG_DIR")) return env;
+  return DLVINS_DEFAULT_CONFIG_DIR;
+}
+
 }  // namespace dlvins::app

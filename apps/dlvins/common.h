@@ -43,7 +43,11 @@ nlohmann::json ateJson(const eval::AteResult& result, const eval::AteOptions& op
 /// Writes pretty JSON atomically; InputError naming the path on failure.
 void writeJson(const nlohmann::json& json, const std::filesystem::path& path);
 
+/// Where configs/ lives: `given`, else $DLVINS_CONFIG_DIR, else the source tree's.
+std::filesystem::path configsDir(const std::string& given);
+
 /// Registration of the subcommands.
+void registerBag(CLI::App& app);
 void registerEval(CLI::App& app);
 void registerPlot(CLI::App& app);
 void registerDemo(CLI::App& app);

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   dlvins::app::registerMatch(app);
   dlvins::app::registerBench(app);
   dlvins::app::registerVocab(app);
+  dlvins::app::registerBag(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

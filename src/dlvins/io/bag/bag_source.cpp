@@ -13,6 +13,12 @@
 #include "dlvins/io/bag/ros_messages.h"
 #include "dlvins/io/calibration_folder.h"
 
+// GCC 12 reports a false maybe-uninitialized on moving a std::variant<ImuSample, ImageFrame> into
+// the priority queue (the vector inside ImageFrame), at -O3 only.
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 namespace dlvins::io::bag {
 namespace {
 
@@ -92,13 +98,23 @@ class BagSource final : public SensorSource {
   }
   const BagSourceStats& stats() const { return stats_; }
 
+  // IMU samples cover the frames as in the folder readers: from the last sample before the first
+  // frame to the first sample at or after the last frame.
   std::optional<Measurement> next() override {
     for (;;) {
       if (!out_.empty() && (ended_ || safe(out_.top()))) {
         Item item = out_.top();
         out_.pop();
+        if (item.order == 0 && ended_ && frames_left_ == 0 && imu_after_last_) continue;
         emitted_until_ = item.t_ns;
-        if (auto* frame = std::get_if<ImageFrame>(&item.m)) frame->seq = stats_.frames++;
+        if (auto* frame = std::get_if<ImageFrame>(&item.m)) {
+          frame->seq = stats_.frames++;
+          --frames_left_;
+          last_frame_t_ = item.t_ns;
+          imu_after_last_ = false;
+        } else if (frames_left_ == 0 && stats_.frames > 0 && item.t_ns >= last_frame_t_) {
+          imu_after_last_ = true;  // the one sample after the last frame (so far)
+        }
         return std::move(item.m);
       }
       if (ended_) return std::nullopt;
@@ -256,7 +272,24 @@ class BagSource final : public SensorSource {
     s.t_ns = t;
     s.gyr = m.angular_velocity;
     s.acc = m.linear_acceleration;
+    if (!first_frame_queued_) {
+      before_first_frame_.push_back(s);  // until the first frame's stamp is known
+      if (before_first_frame_.size() > kMaxBuffered)  // no image for a long time: keep the recent half
+        before_first_frame_.erase(before_first_frame_.begin(), before_first_frame_.begin() + kMaxBuffered / 2);
+      return;
+    }
     out_.push({t, 0, seq_++, s});
+  }
+
+  // The first frame is known: of the samples before it only the last one is kept.
+  void queueFirstFrame(Timestamp t) {
+    first_frame_queued_ = true;
+    std::size_t first = 0;
+    for (std::size_t i = 0; i < before_first_frame_.size(); ++i)
+      if (before_first_frame_[i].t_ns < t) first = i;
+    for (std::size_t i = first; i < before_first_frame_.size(); ++i)
+      out_.push({before_first_frame_[i].t_ns, 0, seq_++, before_first_frame_[i]});
+    before_first_frame_.clear();
   }
 
   LazyImage lazyImage(std::size_t c, const PendingImage& p) const {
@@ -309,7 +342,11 @@ class BagSource final : public SensorSource {
         pending1_.erase(pending1_.begin(), best + 1);
       }
       pending0_.pop_front();
-      if (frames_seen_++ % static_cast<std::uint64_t>(options_.stride) == 0) out_.push({frame.t_ns, 1, seq_++, std::move(frame)});
+      if (frames_seen_++ % static_cast<std::uint64_t>(options_.stride) == 0) {
+        if (!first_frame_queued_) queueFirstFrame(frame.t_ns);
+        ++frames_left_;
+        out_.push({frame.t_ns, 1, seq_++, std::move(frame)});
+      }
     }
     if (at_end) {
       stats_.unpaired += pending1_.size();
@@ -330,6 +367,10 @@ class BagSource final : public SensorSource {
   Timestamp emitted_until_ = std::numeric_limits<Timestamp>::min();
   std::uint64_t seq_ = 0, frames_seen_ = 0;
   bool imu_ended_ = false, cams_ended_ = false, ended_ = false;
+  std::vector<ImuSample> before_first_frame_;
+  bool first_frame_queued_ = false, imu_after_last_ = false;
+  std::uint64_t frames_left_ = 0;  // frames queued, not yet emitted
+  Timestamp last_frame_t_ = 0;
   BagSourceStats stats_;
 };
 
