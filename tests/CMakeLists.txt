@@ -32,6 +32,12 @@ set_target_properties(dlvins_ros1_reference PROPERTIES CXX_STANDARD 17 CXX_STAND
 target_link_libraries(dlvins_ros1_reference PUBLIC ${DLVINS_ROSCPP_SERIALIZATION} ${DLVINS_ROSTIME})
 target_link_libraries(bag_test PRIVATE dlvins_ros1_reference)
 
+# configs/datasets/*: compose, calibration folders, camera round trips, masks, the reference files'
+# numbers (../shared/data/calibration); fast.
+dlvins_test(dataset_configs_test
+  SOURCES unit/io/dataset_configs_test.cpp
+  DEPS dlvins::pipeline dlvins::io yaml-cpp)
+
 dlvins_test(rosbag2_test
   SOURCES unit/io/rosbag2_test.cpp
   DEPS dlvins::bag yaml-cpp fmt::fmt)
