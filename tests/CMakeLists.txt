@@ -64,6 +64,12 @@ dlvins_test(cli_test
 add_dependencies(cli_test dlvins)
 target_compile_definitions(cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
 
+dlvins_test(bag_cli_test
+  SOURCES integration/bag_cli_test.cpp
+  DEPS dlvins::bag dlvins::io dlvins_clip_bag nlohmann_json::nlohmann_json)
+add_dependencies(bag_cli_test dlvins)
+target_compile_definitions(bag_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+
 dlvins_test(vocab_cli_test
   SOURCES integration/vocab_cli_test.cpp
   DEPS dlvins::loop dlvins::sim dlvins::io)
