@@ -60,6 +60,12 @@ bench: build
 	$(BUILD_DIR)/bench/anyloc_bench
 	@echo "== loop closure on the simulated loop preset (3 laps): odometry vs loop-closed ATE, true/false loops, bow and anyloc, stereo and mono"
 	tools/loop_bench.sh $(BUILD_DIR) build/bench/loop
+	@if [ -d ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data ]; then \
+	  echo "== bag reading speed, 400-frame stereo bags of the real clip (frames/s; must be >= 10x the estimator's), ROS 1 then rosbag2"; \
+	  $(BUILD_DIR)/bench/rosbag1_bench speed ../shared/data/euroc_MH_01_easy_clip/mav0 /var/tmp/dlvins_bench_bags && \
+	  $(BUILD_DIR)/bench/rosbag2_bench speed ../shared/data/euroc_MH_01_easy_clip/mav0 /var/tmp/dlvins_bench_bags; \
+	  rm -rf /var/tmp/dlvins_bench_bags; \
+	else echo "== skipping the bag benchmarks: ../shared/data/euroc_MH_01_easy_clip not found"; fi
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
