@@ -36,7 +36,7 @@ else
   echo "== anyloc skipped: no DINOv2 checkpoint and no python3-torch to make a seeded one"
 fi
 
-ate() { "$DL" eval ate --gt "$GT" --est "$1" | sed -E 's/ \| mean.*\| gt path/ | gt path/'; }
+ate() { "$DL" eval ate --keep-exit-zero --gt "$GT" --est "$1" | sed -E 's/ \| mean.*\| gt path/ | gt path/'; }
 for mode in stereo mono; do
   for path in $PATHS; do
     run=$OUT/run_${path}_${mode}

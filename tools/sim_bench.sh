@@ -33,7 +33,7 @@ for entry in "${PROFILES[@]}"; do
     out="$O/run_${name}_$mode"
     # shellcheck disable=SC2086
     "$B" run --dataset "$seq" --mode "$mode" --out "$out" ${RUN_FLAGS:-} > "$out.log" 2>&1 || { echo "$name $mode: run failed, see $out.log"; continue; }
-    "$B" eval ate --gt "$seq/mav0/state_groundtruth_estimate0/data.csv" --est "$out/odometry.tum" --json "$out/ate.json" > /dev/null 2>&1
+    "$B" eval ate --keep-exit-zero --gt "$seq/mav0/state_groundtruth_estimate0/data.csv" --est "$out/odometry.tum" --json "$out/ate.json" > /dev/null 2>&1
     python3 - "$out" "$name" "$mode" <<'PY'
 import json, sys
 out, name, mode = sys.argv[1:4]

@@ -19,6 +19,7 @@ struct AteArgs {
   std::string est;
   std::string json;
   bool samples = false;
+  bool keep_exit_zero = false;
 };
 
 struct RpeArgs {
@@ -51,6 +52,8 @@ void runAte(const AteArgs& a) {
              "scale {:.6f} | gt path {:.3f} m | {}\n",
              eval::alignModeName(o.align), r.stats.rmse, r.stats.mean, r.stats.median, r.stats.std, r.stats.min,
              r.stats.max, r.pairs, r.scale, r.gt_length_m, r.failed ? "FAILED: " + r.failure_reason : "ok");
+  // A failed run is not a result a script should take for one (3: evaluated, and it failed).
+  if (r.failed && !a.keep_exit_zero) throw ExitStatus{3};
 }
 
 void runRpe(const RpeArgs& a) {
@@ -195,13 +198,16 @@ void registerEval(CLI::App& app) {
       "ate",
       "Absolute trajectory error: associate stamps (nearest within --max-diff, as evo), align (Umeyama), report "
       "position error statistics. A run is marked failed when fewer than 5 poses associate, an error is "
-      "non-finite, or the RMSE exceeds 5% of the ground-truth path length over the associated span.");
+      "non-finite, or the RMSE exceeds 5% of the ground-truth path length over the associated span; then the "
+      "exit status is 3 (unless --keep-exit-zero).");
   addCompareOptions(*ate, ate_args->compare, "se3");
   ate->add_option("--est", ate_args->est, "estimated trajectory file")->required();
   ate->add_option("--json", ate_args->json,
                   "write the result as JSON (pairs, rmse, mean, median, std, min, max, sse, scale, gt_length_m, "
                   "failed, failure_reason, alignment)");
   ate->add_flag("--samples", ate_args->samples, "include per-pose stamps and errors in the JSON");
+  ate->add_flag("--keep-exit-zero", ate_args->keep_exit_zero,
+                "exit 0 also when the result is FAILED (default: exit 3), for scripts that read --json");
   ate->callback([ate_args] { runAte(*ate_args); });
 
   auto rpe_args = std::make_shared<RpeArgs>();

@@ -43,6 +43,12 @@ nlohmann::json ateJson(const eval::AteResult& result, const eval::AteOptions& op
 /// Writes pretty JSON atomically; InputError naming the path on failure.
 void writeJson(const nlohmann::json& json, const std::filesystem::path& path);
 
+/// Thrown by a command that finished but must exit with a non-zero status (no message printed:
+/// the command has said why).
+struct ExitStatus {
+  int code = 1;
+};
+
 /// Where configs/ lives: `given`, else $DLVINS_CONFIG_DIR, else the source tree's.
 std::filesystem::path configsDir(const std::string& given);
 

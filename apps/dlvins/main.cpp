@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const dlvins::app::ExitStatus& e) {
+    return e.code;
   } catch (const dlvins::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 1;

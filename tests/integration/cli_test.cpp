@@ -170,6 +170,31 @@ TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {
   EXPECT_EQ(j["pairs"], 0);
 }
 
+// A result that fails the paper's rule (RMSE above 5 % of the path) exits 3, unless the script
+// asks to read the JSON instead.
+TEST(CliBadInput, FailedAteExitsNonZeroUnlessAskedNotTo) {
+  const auto dir = t::makeTempDir("cli");
+  std::string gt, good, bad;
+  for (int k = 0; k < 20; ++k) {
+    // An arc of 3.8 m; the estimates wobble 1 mm / 0.5 m off it.
+    const double x = std::cos(0.2 * k), y = std::sin(0.2 * k), wobble = (k % 2 == 0 ? 1.0 : -1.0);
+    gt += fmt::format("{} {} {} 0 0 0 0 1\n", k, x, y);
+    good += fmt::format("{} {} {} {} 0 0 0 1\n", k, x, y, 0.001 * wobble);
+    bad += fmt::format("{} {} {} {} 0 0 0 1\n", k, x, y, 0.5 * wobble);
+  }
+  const auto g = t::writeFile(dir / "gt.tum", gt), ok = t::writeFile(dir / "ok.tum", good),
+             ko = t::writeFile(dir / "ko.tum", bad);
+  const CliRun fine = dlvins("eval ate --gt " + g.string() + " --est " + ok.string());
+  EXPECT_EQ(fine.rc, 0) << fine.out;
+  EXPECT_THAT(fine.out, HasSubstr("| ok"));
+  const CliRun failed = dlvins("eval ate --gt " + g.string() + " --est " + ko.string());
+  EXPECT_EQ(failed.rc, 3) << failed.out;
+  EXPECT_THAT(failed.out, HasSubstr("FAILED: "));
+  const CliRun kept = dlvins("eval ate --keep-exit-zero --gt " + g.string() + " --est " + ko.string());
+  EXPECT_EQ(kept.rc, 0) << kept.out;
+  EXPECT_THAT(kept.out, HasSubstr("FAILED: "));
+}
+
 }  // namespace
 
 namespace {
