@@ -186,6 +186,19 @@ TEST(EurocReaderBadInput, BrokenSensorYaml) {
   expectError(mav0, "imu0/sensor.yaml", 4, "T_BS.data", "expected 16 numbers, found 3");
 }
 
+// The IMU's noise must come from the data (issue 21: it silently defaulted), or from a calibration
+// folder given on purpose.
+TEST(EurocReaderBadInput, MissingImuSensorYamlIsAnErrorUnlessACalibrationIsNamed) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path mav0 = makeSmallDataset("euroc", 3);
+  fs::remove(mav0 / "imu0/sensor.yaml");
+  expectError(mav0, "imu0/sensor.yaml", 0, "", "IMU calibration not found");
+  SourceOptions o;
+  o.calibration = (clip() / "mav0").string();
+  EurocReader reader(mav0, o);
+  EXPECT_EQ(reader.imu().noise.gyro_noise_density, EurocReader(clip()).imu().noise.gyro_noise_density);
+}
+
 TEST(EurocReaderBadInput, InvalidOptions) {
   DLVINS_REQUIRE_SHARED();
   EXPECT_THROW(EurocReader(clip(), {.stride = 0}), InputError);

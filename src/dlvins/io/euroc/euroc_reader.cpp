@@ -49,7 +49,7 @@ EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
   if (!fs::is_directory(mav0_ / "cam0"))
     throw InputError("not an EuRoC/ASL dataset: no mav0/cam0 folder", {dataset.string(), 0, ""});
   readCameras(options);
-  readImu();
+  readImu(options.calibration.empty());
   if (!options.calibration.empty()) {
     // A calibration of the user's replaces the folder's own (e.g. VINS-Fusion's EuRoC pinhole).
     CalibrationFolder calib = readCalibrationFolder(options.resolve(options.calibration, "calibration"),
@@ -115,10 +115,17 @@ void EurocReader::readCameras(const EurocReaderOptions& options) {
                      {mav0_.string(), 0, ""});
 }
 
-void EurocReader::readImu() {
+void EurocReader::readImu(bool calibration_required) {
   const fs::path dir = mav0_ / "imu0";
   const fs::path yaml = dir / "sensor.yaml";
-  if (fs::exists(yaml)) imu_calibration_ = readImuSensorYaml(yaml);
+  // The IMU's noise and rate come from the data: never from silent defaults.
+  if (fs::exists(yaml)) {
+    imu_calibration_ = readImuSensorYaml(yaml);
+  } else if (calibration_required) {
+    throw InputError("IMU calibration not found (noise densities, random walks, rate, T_BS); add it, or name a "
+                     "calibration folder with --set reader.calibration=DIR",
+                     {yaml.string(), 0, ""});
+  }
   const TextTable table = readTextTable(dir / "data.csv", Delimiter::Comma);
   if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
   std::vector<Timestamp> stamps;

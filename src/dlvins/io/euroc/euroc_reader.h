@@ -51,7 +51,7 @@ class EurocReader {
     std::vector<std::filesystem::path> paths;
   };
   void readCameras(const EurocReaderOptions& options);
-  void readImu();
+  void readImu(bool calibration_required);
   void selectWindow(const EurocReaderOptions& options);
 
   std::filesystem::path mav0_;
