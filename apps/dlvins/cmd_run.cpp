@@ -1,4 +1,5 @@
 // dlvins run
+#include <algorithm>
 #include <cstdlib>
 #include <memory>
 
@@ -24,6 +25,7 @@ struct RunArgs {
   bool list_options = false, list_parts = false;
   std::string frontend, mode, source, extractor, tracker, loop;
   bool sequential_flag = false;
+  double start_s = -1.0, duration_s = -1.0;
 };
 
 void runRun(RunArgs a) {
@@ -47,6 +49,11 @@ void runRun(RunArgs a) {
     if (!value.empty()) flags.push_back(key + "=" + value);
   a.assignments.insert(a.assignments.begin(), flags.begin(), flags.end());
   if (a.sequential_flag) a.assignments.push_back("sequential=true");
+  // --start / --duration: the reader's window (bags seek to it through their index).
+  if (a.start_s >= 0.0) a.assignments.insert(a.assignments.begin(), fmt::format("reader.start_s={}", a.start_s));
+  if (a.duration_s > 0.0)
+    a.assignments.insert(a.assignments.begin(),
+                         fmt::format("reader.end_s={}", std::max(a.start_s, 0.0) + a.duration_s));
   pipeline::composeRunOptions(a.options, configsDir(a.configs_dir), a.dataset_config, a.config_files, a.assignments);
   if (a.list_options) {
     config::OptionRegistry registry;
@@ -82,6 +89,8 @@ void registerRun(CLI::App& app) {
   cmd->add_option("--tracker", a->tracker, "the front-end's tracker alone (lk, lg, nn)");
   cmd->add_option("--mode", a->mode, "stereo (default) or mono");
   cmd->add_option("--loop", a->loop, "loop closer (see --list-parts; default none: odometry only); writes loop.tum");
+  cmd->add_option("--start", a->start_s, "skip this many seconds after the first image (= --set reader.start_s)");
+  cmd->add_option("--duration", a->duration_s, "process this many seconds from --start (sets reader.end_s)");
   cmd->add_option("--dataset-config", a->dataset_config, "configs/datasets/<name>.yaml to start from")
       ->capture_default_str();
   cmd->add_option("--config", a->config_files, "further YAML files, applied in order (repeatable)");

@@ -30,11 +30,11 @@ std::string readAll(const fs::path& p) {
   return s.str();
 }
 
-// The first 6 s of the clip, stereo, sequential: the reference every bag run must reproduce.
-constexpr const char* kRun = " --sequential --set reader.end_s=6";
-
-std::string runOdometry(const std::string& dataset, const fs::path& out, const std::string& extra = "") {
-  const auto r = runDlvins("run --dataset " + dataset + " --out " + out.string() + kRun + extra);
+// The first 6 s of the clip (unless `window` says otherwise), stereo, sequential: the reference
+// every bag run must reproduce.
+std::string runOdometry(const std::string& dataset, const fs::path& out, const std::string& extra = "",
+                        const std::string& window = " --set reader.end_s=6") {
+  const auto r = runDlvins("run --dataset " + dataset + " --out " + out.string() + " --sequential" + window + extra);
   EXPECT_EQ(r.rc, 0) << r.out;
   return readAll(out / "odometry.tum");
 }
@@ -67,6 +67,14 @@ TEST(BagCli, LibraryWrittenRos1BagsGiveTheFolderOdometry) {
     const auto summary = nlohmann::json::parse(readAll(dir / ("run_" + compression) / "summary.json"));
     EXPECT_EQ(summary["source"]["name"], "rosbag1");
     EXPECT_EQ(summary["source"]["counters"]["unpaired_images"], 0.0);
+    if (compression == "none") {
+      // A window (--start / --duration) seeks into the bag: still the folder's odometry.
+      const std::string window = " --start 2 --duration 3";
+      const std::string folder = runOdometry(clip().string(), dir / "window_folder", "", window);
+      EXPECT_GT(std::count(folder.begin(), folder.end(), '\n'), 20);
+      EXPECT_EQ(runOdometry(bag.string(), dir / "window_bag", calibration(), window), folder);
+      EXPECT_EQ(nlohmann::json::parse(readAll(dir / "window_bag" / "summary.json"))["frames_in"], 61);
+    }
     fs::remove(bag);
   }
 }
