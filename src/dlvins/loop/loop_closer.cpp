@@ -1,5 +1,9 @@
 #include "dlvins/loop/loop_closer.h"
 
+#include <algorithm>
+
+#include "dlvins/loop/pose_graph/four_dof_factor.h"
+
 #include "dlvins/config/option_registry.h"
 #include "dlvins/loop/place_recognizer.h"
 #include "dlvins/loop/visual_loop_closer.h"
@@ -45,6 +49,37 @@ Registry<LoopCloserFactory>& loopCloserRegistry() {
         "DINOv2 ViT-S/14 + VLAD retrieval (AnyLoc), verification, 4-DoF pose graph");
   });
   return r;
+}
+
+std::vector<SE3> correctPath(const std::vector<KeyframeCorrection>& corrections, const std::vector<Timestamp>& stamps,
+                             const std::vector<SE3>& poses) {
+  if (corrections.empty()) return poses;
+  std::vector<SE3> out;
+  out.reserve(poses.size());
+  for (std::size_t i = 0; i < poses.size() && i < stamps.size(); ++i) {
+    const Timestamp t = stamps[i];
+    const auto it = std::lower_bound(corrections.begin(), corrections.end(), t,
+                                     [](const KeyframeCorrection& c, Timestamp v) { return c.t_ns < v; });
+    SE3 C;
+    if (it == corrections.begin()) {
+      C = it->T_W_odom;
+    } else if (it == corrections.end()) {
+      C = corrections.back().T_W_odom;
+    } else {
+      const KeyframeCorrection& a = *(it - 1);
+      const KeyframeCorrection& b = *it;
+      if (a.segment != b.segment) {
+        C = (t - a.t_ns <= b.t_ns - t ? a : b).T_W_odom;
+      } else {
+        const double s = b.t_ns > a.t_ns ? static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns) : 0.0;
+        const double ya = yawOf(a.T_W_odom.rotation()), yb = yawOf(b.T_W_odom.rotation());
+        const double yaw = ya + s * wrapAngle(yb - ya);
+        C = SE3(rotationZ(yaw), (1.0 - s) * a.T_W_odom.translation() + s * b.T_W_odom.translation());
+      }
+    }
+    out.push_back(C * poses[i]);
+  }
+  return out;
 }
 
 std::unique_ptr<LoopCloser> makeLoopCloser(const io::Rig& rig, const LoopOptions& options) {

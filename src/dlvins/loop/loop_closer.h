@@ -73,6 +73,15 @@ struct LoopRecord {
   std::string reason;     ///< accepted, or why not
   bool verified = false;  ///< passed geometric verification: T_candidate_query holds its measurement
   SE3 T_candidate_query;  ///< the query body in the candidate body frame, from PnP
+  double sigma_t_m = 0.0;      ///< the loop edge's translation sigma in the graph, sqrt(trace / 3) [m] (when verified)
+  double sigma_yaw_rad = 0.0;  ///< its yaw sigma [rad]
+};
+
+/// A keyframe's correction by the final pose graph: T_W_odom = T_W_B (graph) * T_odom_B^-1, 4 DoF.
+struct KeyframeCorrection {
+  Timestamp t_ns = 0;
+  std::size_t segment = 0;  ///< odometry segment (an estimator reset starts a new one)
+  SE3 T_W_odom;
 };
 
 /// What a loop closer did, for loops.csv and summary.json.
@@ -102,7 +111,17 @@ class LoopCloser {
   virtual void finish() {}
   /// What it did (after finish()).
   virtual LoopReport report() const { return {}; }
+  /// The final graph's correction of every keyframe it holds, in time order (after finish(); empty
+  /// when it has none): the whole path as the final graph sees it, as VINS-Fusion rewrites it.
+  virtual std::vector<KeyframeCorrection> corrections() const { return {}; }
 };
+
+/// The odometry path corrected by the final graph (loop_final.tum): each pose T_odom_B at time t gets
+/// the correction of the keyframes around t, interpolated in time (yaw and translation linearly),
+/// that of the nearest keyframe where the two lie in different segments, the first's before the
+/// first keyframe and the last's after the last. `poses` is left as it is when `corrections` is empty.
+std::vector<SE3> correctPath(const std::vector<KeyframeCorrection>& corrections, const std::vector<Timestamp>& stamps,
+                             const std::vector<SE3>& poses);
 
 using LoopCloserFactory = std::function<std::unique_ptr<LoopCloser>(const io::Rig&, const LoopOptions&)>;
 /// Loop closers by name; built-in: none (no loop closer), bow, anyloc.

@@ -75,6 +75,8 @@ void VisualLoopCloser::insert(const Keyframe& k) {
   entry.frame_id = event.frame_id;
   entry.t_ns = event.t_ns;
   entry.T_odom_B = event.T_odom_B;
+  if (reset_since_last_ && !entries_.empty()) ++segment_;
+  entry.segment = segment_;
   QueryView query;
   DescriptorSet corners;
   bool learned = false;
@@ -184,8 +186,13 @@ void VisualLoopCloser::insert(const Keyframe& k) {
     report_.records.push_back(r);
     if (!v.accepted) continue;
     ++report_.verified;
-    const std::size_t loop = graph_.addLoop(match.frame_id, event.frame_id, v.T_candidate_query);
+    const bool with_covariance = v.covariance.allFinite() && v.covariance.diagonal().minCoeff() > 0.0;
+    const std::size_t loop =
+        graph_.addLoop(match.frame_id, event.frame_id, v.T_candidate_query, with_covariance ? &v.covariance : nullptr);
     loop_records_.push_back(report_.records.size() - 1);
+    const Eigen::Matrix4d C = graph_.loopCovariance(loop);
+    report_.records.back().sigma_t_m = std::sqrt(C.topLeftCorner<3, 3>().trace() / 3.0);
+    report_.records.back().sigma_yaw_rad = std::sqrt(C(3, 3));
     if (graph_.loopState(loop) == LoopState::OdometryGate) {
       // Verified, but more than drift can explain away from the odometry: a look-alike place. The
       // next candidate may be the true one.
@@ -253,6 +260,14 @@ void VisualLoopCloser::finish() {
     pending_ = false;
     optimizeNow();
   }
+}
+
+std::vector<KeyframeCorrection> VisualLoopCloser::corrections() const {
+  std::lock_guard lock(graph_mutex_);
+  std::vector<KeyframeCorrection> out;
+  out.reserve(entries_.size());
+  for (const Entry& e : entries_) out.push_back({e.t_ns, e.segment, graph_.pose(e.frame_id) * e.T_odom_B.inverse()});
+  return out;
 }
 
 LoopReport VisualLoopCloser::report() const {

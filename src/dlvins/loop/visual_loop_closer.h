@@ -37,6 +37,7 @@ class VisualLoopCloser final : public LoopCloser {
   std::optional<SE3> drift() const override;
   void finish() override;
   LoopReport report() const override;
+  std::vector<KeyframeCorrection> corrections() const override;
 
  private:
   /// A keyframe of the database: what a later query needs to verify against it.
@@ -44,6 +45,7 @@ class VisualLoopCloser final : public LoopCloser {
     std::uint64_t frame_id = 0;
     Timestamp t_ns = 0;
     SE3 T_odom_B;
+    std::size_t segment = 0;
     CandidateView landmarks;
   };
   void insert(const Keyframe& keyframe);
@@ -61,6 +63,7 @@ class VisualLoopCloser final : public LoopCloser {
   bool have_last_ = false;
   Eigen::Vector3d last_position_ = Eigen::Vector3d::Zero();
   bool reset_since_last_ = false;
+  std::size_t segment_ = 0;  ///< odometry segment of the newest entry
   TimingRecorder timing_;
 
   mutable std::mutex graph_mutex_;  ///< the graph and the report

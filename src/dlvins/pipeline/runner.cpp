@@ -158,6 +158,14 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
     }
     r.loop_closer = closer->name();
     r.loop = closer->report();
+    if (loop_stopped.empty()) {
+      const auto corrections = closer->corrections();
+      if (!corrections.empty()) {
+        r.loop_final.stamps = r.odometry.stamps;
+        r.loop_final.source = r.odometry.source;
+        r.loop_final.poses = loop::correctPath(corrections, r.odometry.stamps, r.odometry.poses);
+      }
+    }
     r.loop.stopped = loop_stopped;
   }
   r.timing = timing.allStats();
@@ -228,11 +236,12 @@ std::string describeParts() {
 void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
+  if (!r.loop_final.empty()) io::writeTrajectory(r.loop_final, out / "loop_final.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closer.empty()) {
     fmt::memory_buffer loops;
     fmt::format_to(std::back_inserter(loops),
                    "t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason,"
-                   "tx_m,ty_m,tz_m,qw,qx,qy,qz\n");
+                   "tx_m,ty_m,tz_m,qw,qx,qy,qz,sigma_t_m,sigma_yaw_rad\n");
     // After the eight columns: the verified loop edge T_candidate_query (empty when the
     // candidate failed verification), for checking loops against ground truth (dlvins eval loops).
     for (const auto& l : r.loop.records) {
@@ -241,10 +250,10 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
       if (l.verified) {
         const auto& t = l.T_candidate_query.translation();
         const auto& q = l.T_candidate_query.quaternion();
-        fmt::format_to(std::back_inserter(loops), ",{:.5f},{:.5f},{:.5f},{:.7f},{:.7f},{:.7f},{:.7f}\n", t.x(), t.y(),
-                       t.z(), q.w(), q.x(), q.y(), q.z());
+        fmt::format_to(std::back_inserter(loops), ",{:.5f},{:.5f},{:.5f},{:.7f},{:.7f},{:.7f},{:.7f},{:.5f},{:.6f}\n",
+                       t.x(), t.y(), t.z(), q.w(), q.x(), q.y(), q.z(), l.sigma_t_m, l.sigma_yaw_rad);
       } else {
-        fmt::format_to(std::back_inserter(loops), ",,,,,,,\n");
+        fmt::format_to(std::back_inserter(loops), ",,,,,,,,,\n");
       }
     }
     writeFileAtomically(out / "loops.csv", std::string_view(loops.data(), loops.size()));

@@ -63,6 +63,8 @@ struct RunResult {
   io::Trajectory odometry;  ///< body pose per processed frame once initialized
   /// With a loop closer: the same poses with its drift correction of that moment (T_W_B).
   io::Trajectory loop_closed;
+  /// With a loop closer: the odometry corrected by the final pose graph (loop_final.tum).
+  io::Trajectory loop_final;
   std::size_t loop_keyframes = 0;  ///< keyframe events handed to the loop closer
   std::string loop_closer;         ///< its name ("" = none)
   loop::LoopReport loop;           ///< what the loop closer did (loops.csv, summary.json)

@@ -3,6 +3,8 @@
 // by loops, and bad use.
 #include "dlvins/loop/pose_graph/pose_graph.h"
 
+#include "dlvins/loop/loop_closer.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -59,6 +61,40 @@ TEST(FourDofFactor, JacobiansMatchNumericDifferentiation) {
     dlvins::testing::expectJacobiansMatch(f, {&euclidean, &euclidean}, params, 1e-6, 1e-8,
                                           "four_dof trial " + std::to_string(trial));
   }
+}
+
+TEST(FourDofFactor, FullInformationJacobiansMatchNumericDifferentiation) {
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const ceres::EuclideanManifold<4> euclidean;
+  for (int trial = 0; trial < 20; ++trial) {
+    const SE3 Ti(ypr(3.0 * u(rng), 0.3 * u(rng), 0.3 * u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 5.0);
+    const SE3 Tij(ypr(2.0 * u(rng), 0.1 * u(rng), 0.1 * u(rng)), Eigen::Vector3d(u(rng), u(rng), u(rng)) * 3.0);
+    Eigen::Matrix4d A = Eigen::Matrix4d::Random();
+    const Eigen::Matrix4d cov = 1e-3 * (A * A.transpose() + 0.1 * Eigen::Matrix4d::Identity());
+    const FourDofFactor f(fourDofMeasurement(Ti.rotation(), Tij), tilt(Ti), sqrtInformationOf(cov));
+    auto a = node(Ti), b = node(Ti * Tij);
+    for (double& v : a) v += 0.2 * u(rng);
+    for (double& v : b) v += 0.2 * u(rng);
+    const double* params[] = {a.data(), b.data()};
+    dlvins::testing::expectJacobiansMatch(f, {&euclidean, &euclidean}, params, 1e-6, 1e-7,
+                                          "four_dof full information trial " + std::to_string(trial));
+  }
+}
+
+TEST(FourDofFactor, SqrtInformationWhitensByTheCovariance) {
+  // |S e|^2 = e^T C^-1 e for any error e, and the isotropic constructor is S = diag(1/sigma).
+  Eigen::Matrix4d A;
+  A << 2, 0.3, 0, 0.1, 0.3, 1, 0.2, 0, 0, 0.2, 3, -0.4, 0.1, 0, -0.4, 0.5;
+  const Eigen::Matrix4d C = 1e-4 * A * A.transpose();
+  const Eigen::Matrix4d S = sqrtInformationOf(C);
+  for (int k = 0; k < 5; ++k) {
+    const Eigen::Vector4d e = Eigen::Vector4d::Random();
+    EXPECT_NEAR((S * e).squaredNorm(), e.dot(C.ldlt().solve(e)), 1e-6 * e.dot(C.ldlt().solve(e)));
+  }
+  const SE3 Ti(ypr(0.3, 0.1, 0.0), Eigen::Vector3d(1, 2, 3));
+  const FourDofFactor f(fourDofMeasurement(Ti.rotation(), SE3()), tilt(Ti), 0.05, 0.01);
+  EXPECT_TRUE(f.sqrtInformation().isApprox(Eigen::Vector4d(20, 20, 20, 100).asDiagonal().toDenseMatrix(), 1e-12));
 }
 
 TEST(FourDofFactor, ZeroAtTheMeasurementInvariantUnder4DofAndWhitened) {
@@ -191,8 +227,17 @@ SE3 trueLoop(const Chain& c, int m, int q, std::mt19937& rng) {
 
 const std::vector<int> kRevisits = {100, 110, 120, 130, 140, 150, 160, 170, 180, 190, 199};
 
+/// The graph's sequential sigmas for this odometry: it drifts far more than a VIO (2 % in position,
+/// 0.1 rad of yaw per lap, systematically), and the sigmas say so.
+PoseGraphOptions driftingOdometry() {
+  PoseGraphOptions o;
+  o.sequential_sigma_m_per_m = 0.05;
+  o.sequential_sigma_yaw_rad_per_m = 0.02;
+  return o;
+}
+
 PoseGraph graphOf(const Chain& c) {
-  PoseGraph g;
+  PoseGraph g(driftingOdometry());
   for (std::size_t k = 0; k < c.odom.size(); ++k) g.addKeyframe(1000 + 10 * k, c.odom[k]);
   return g;
 }
@@ -344,7 +389,7 @@ TEST(PoseGraph, ALoopWhoseGravityDisagreesIsRejected) {
 /// from a wrong pose (2 m and 0.5 rad off) with its own drift.
 struct TwoSegments {
   Chain c;
-  PoseGraph g;
+  PoseGraph g{driftingOdometry()};
 };
 
 TwoSegments twoSegments(std::mt19937& rng) {
@@ -427,6 +472,98 @@ TEST(PoseGraph, BadUseIsAClearError) {
   PoseGraphOptions o;
   o.sequential_edges = 0;
   EXPECT_NE(message([&] { PoseGraph bad(o); }).find("loop.pose_graph.sequential_edges"), std::string::npos);
+}
+
+TEST(PoseGraph, SequentialEdgesFollowTheDistanceTravelled) {
+  // Two keyframes 0.01 m apart and two 2 m apart, each pair then joined by the same loop that
+  // disagrees with the odometry by 3 cm: the short edge (sigma near its floor) barely gives, the
+  // long one (sigma grows with distance) follows the loop.
+  PoseGraphOptions o;
+  o.loop_sigma_m = 0.005;
+  const auto pull = [&o](double step) {
+    PoseGraph g(o);
+    g.addKeyframe(1, SE3());
+    g.addKeyframe(2, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(step, 0, 0)));
+    g.addLoop(1, 2, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(step + 0.03, 0, 0)));
+    g.optimize();
+    return g.pose(2).translation().x() - step;  // how far the loop moved keyframe 2
+  };
+  const double near = pull(0.01), far = pull(2.0);
+  EXPECT_LT(near, 0.01);
+  EXPECT_GT(far, 0.02);
+  // The expected weighted means: the loop's sigma against the edge's, in quadrature.
+  const double sl = o.loop_sigma_m, se = std::hypot(o.sequential_sigma_m, o.sequential_sigma_m_per_m * 2.0);
+  EXPECT_NEAR(far, 0.03 * se * se / (se * se + sl * sl), 2e-3);
+}
+
+TEST(PoseGraph, ALoopsCovarianceSetsItsWeight) {
+  // The 6-DoF covariance of T_match_query becomes the 4-DoF one: t = t0 + R rho, yaw from phi.
+  std::mt19937 rng(8);
+  const Chain c = twoLaps(rng);
+  PoseGraph g = graphOf(c);
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  cov.diagonal() << 1e-4, 4e-4, 9e-4, 1e-6, 4e-6, 9e-6;
+  const SE3 T = trueLoop(c, 50, 150, rng);
+  const std::size_t l = g.addLoop(id(50), id(150), T, &cov);
+  const Eigen::Matrix4d C = g.loopCovariance(l);
+  const PoseGraphOptions& o = g.options();
+  const Eigen::Matrix3d R = T.rotation();
+  const Eigen::Matrix3d want_t =
+      R * cov.topLeftCorner<3, 3>() * R.transpose() + o.loop_floor_m * o.loop_floor_m * Eigen::Matrix3d::Identity();
+  EXPECT_TRUE((C.topLeftCorner<3, 3>().isApprox(want_t, 1e-9)));
+  // The yaw variance: numerically, the spread of the yaw over samples of phi.
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Matrix3d R_W_q = c.odom[50].rotation() * R;
+  double var = 0.0;
+  const int samples = 20000;
+  for (int k = 0; k < samples; ++k) {
+    const Eigen::Vector3d phi(1e-3 * n(rng), 2e-3 * n(rng), 3e-3 * n(rng));
+    const double dy = wrapAngle(yawOf(R_W_q * so3::exp(phi)) - yawOf(R_W_q));
+    var += dy * dy / samples;
+  }
+  EXPECT_NEAR(C(3, 3) - o.loop_floor_yaw_rad * o.loop_floor_yaw_rad, var, 0.05 * var);
+  // Without a covariance: the fixed sigmas.
+  const std::size_t plain = g.addLoop(id(50), id(150), T);
+  EXPECT_NEAR(g.loopCovariance(plain)(0, 0), o.loop_sigma_m * o.loop_sigma_m, 1e-15);
+  EXPECT_NEAR(g.loopCovariance(plain)(3, 3), o.loop_sigma_yaw_rad * o.loop_sigma_yaw_rad, 1e-15);
+}
+
+TEST(PoseGraph, AnUncertainLoopPullsLessThanACertainOne) {
+  const auto pull = [](double sigma) {
+    PoseGraph g;
+    g.addKeyframe(1, SE3());
+    g.addKeyframe(2, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1.0, 0, 0)));
+    Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Identity() * 1e-6;
+    cov.topLeftCorner<3, 3>() *= sigma * sigma / 1e-6;
+    g.addLoop(1, 2, SE3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(1.03, 0, 0)), &cov);
+    g.optimize();
+    return g.pose(2).translation().x() - 1.0;
+  };
+  const double certain = pull(0.002), uncertain = pull(0.2);
+  EXPECT_GT(certain, 0.02);
+  EXPECT_LT(uncertain, 0.01);
+}
+
+TEST(CorrectPath, InterpolatesTheKeyframesCorrectionsInTime) {
+  const SE3 A(rotationZ(0.0), Eigen::Vector3d(0, 0, 0)), B(rotationZ(0.2), Eigen::Vector3d(1, 0, 0)),
+      C(rotationZ(-3.1), Eigen::Vector3d(0, 5, 0));
+  const std::vector<KeyframeCorrection> k = {{10, 0, A}, {20, 0, B}, {30, 1, C}};
+  const SE3 P(ypr(0.4, 0.1, -0.2), Eigen::Vector3d(2, -1, 0.5));
+  const std::vector<Timestamp> t = {5, 15, 20, 24, 26, 40};
+  const std::vector<SE3> out = correctPath(k, t, std::vector<SE3>(t.size(), P));
+  ASSERT_EQ(out.size(), t.size());
+  const auto expectPose = [&](const SE3& got, const SE3& correction, const char* what) {
+    const SE3 want = correction * P;
+    EXPECT_LT((got.translation() - want.translation()).norm(), 1e-12) << what;
+    EXPECT_LT(got.quaternion().angularDistance(want.quaternion()), 1e-12) << what;
+  };
+  expectPose(out[0], A, "before the first keyframe: its correction");
+  expectPose(out[1], SE3(rotationZ(0.1), Eigen::Vector3d(0.5, 0, 0)), "half way: half the yaw and translation");
+  expectPose(out[2], B, "at a keyframe: its correction");
+  expectPose(out[3], B, "between segments: the nearer keyframe's");
+  expectPose(out[4], C, "between segments: the nearer keyframe's");
+  expectPose(out[5], C, "after the last keyframe: its correction");
+  EXPECT_EQ(correctPath({}, t, std::vector<SE3>(t.size(), P)).size(), t.size());
 }
 
 TEST(PoseGraph, EveryOptionIsDescribed) {

@@ -1,9 +1,11 @@
 // Geometric verification of loop candidates against a known relative pose.
 #include <random>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "dlvins/core/so3.h"
 #include "dlvins/loop/verification.h"
 
 namespace dlvins::loop {
@@ -125,6 +127,75 @@ TEST(LoopVerification, FloatDescriptorsMatchByCosine) {
   DescriptorSet binary;
   binary.binary.push_back(Bits{});
   EXPECT_TRUE(matchDescriptors(a, binary, {}).empty()) << "different descriptor kinds never match";
+}
+
+/// The weighted refinement's covariance against Monte Carlo truth: landmarks whose depths are off by
+/// sigma_d = k d^2 along the candidate's rays and keypoints with the modelled noise; the errors of
+/// the refined pose, whitened by its covariance, must have the chi-square statistics of 6 DoF
+/// (mean 6), and a query further from the candidate (where depth errors matter) must get a larger
+/// translation covariance.
+TEST(LoopVerification, RefinementCovarianceMatchesMonteCarloErrors) {
+  VerificationOptions o;
+  o.keypoint_sigma_px = 1.0;
+  o.depth_sigma_per_m = 0.01;
+  const double sigma_n = o.keypoint_sigma_px / 460.0;
+  const auto run = [&](const SE3& T_candidate_query, int trials, double& mean_nees, double& trace_t) {
+    const Scene truth = makeScene(80, 0, T_candidate_query, 21);
+    const SE3 T_Cq_Bc = (truth.T_B_C0 * T_candidate_query).inverse();
+    const SE3 T_C_B = truth.T_B_C0.inverse();
+    std::mt19937_64 rng(22);
+    std::normal_distribution<double> n(0.0, 1.0);
+    mean_nees = 0.0;
+    trace_t = 0.0;
+    for (int trial = 0; trial < trials; ++trial) {
+      std::vector<Eigen::Vector3d> p_B;
+      std::vector<Eigen::Vector2d> observed;
+      for (const Eigen::Vector3d& p : truth.candidate.p_B) {
+        const Eigen::Vector3d p_C = T_C_B * p;
+        const double d = p_C.norm();
+        // Depth error along the candidate ray, the candidate keypoint's error across it.
+        Eigen::Vector3d noisy_C = p_C * (1.0 + o.depth_sigma_per_m * d * n(rng));
+        const Eigen::Vector2d shift(sigma_n * n(rng), sigma_n * n(rng));
+        noisy_C = noisy_C.z() * Eigen::Vector3d(noisy_C.x() / noisy_C.z() + shift.x(), noisy_C.y() / noisy_C.z() + shift.y(), 1.0);
+        p_B.push_back(truth.T_B_C0 * noisy_C);
+        const Eigen::Vector3d x = T_Cq_Bc * p;
+        observed.push_back(x.head<2>() / x.z() + sigma_n * Eigen::Vector2d(n(rng), n(rng)));
+      }
+      Eigen::Matrix<double, 6, 6> cov;
+      const SE3 est = refinePnp(T_Cq_Bc, p_B, observed, truth.T_B_C0, o, cov);
+      // Left perturbation: est = Exp(xi) truth.
+      const SE3 D = est * T_Cq_Bc.inverse();
+      Eigen::Matrix<double, 6, 1> xi;
+      xi.tail<3>() = so3::log(D.quaternion());
+      xi.head<3>() = D.translation();  // first order
+      mean_nees += xi.dot(cov.ldlt().solve(xi)) / trials;
+      trace_t += cov.topLeftCorner<3, 3>().trace() / trials;
+    }
+  };
+  double nees_near = 0.0, trace_near = 0.0, nees_far = 0.0, trace_far = 0.0;
+  run(SE3(Eigen::Quaterniond(Eigen::AngleAxisd(0.05, Eigen::Vector3d::UnitY())), Eigen::Vector3d(0.05, 0.0, 0.05)), 200,
+      nees_near, trace_near);
+  run(SE3(revisit().quaternion(), 3.0 * revisit().translation()), 200, nees_far, trace_far);
+  EXPECT_GT(nees_near, 3.0);
+  EXPECT_LT(nees_near, 10.0);
+  EXPECT_GT(nees_far, 3.0);
+  EXPECT_LT(nees_far, 10.0);
+  EXPECT_GT(trace_far, 2.0 * trace_near) << trace_near << " vs " << trace_far;
+}
+
+TEST(LoopVerification, AnAcceptedLoopCarriesACovarianceOfItsRelativePose) {
+  const Scene s = makeScene(120, 300, revisit(), 1);
+  const Verdict v = verifyLoop(s.candidate, s.query, s.T_B_C0, {});
+  ASSERT_TRUE(v.accepted) << v.reason;
+  EXPECT_TRUE(v.covariance.allFinite());
+  EXPECT_TRUE(v.covariance.isApprox(v.covariance.transpose(), 1e-9));
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(v.covariance);
+  EXPECT_GT(eig.eigenvalues().minCoeff(), 0.0);
+  // Its translation sigma is of the size of the actual error (half a pixel of noise, exact landmarks):
+  // millimetres to a couple of centimetres, not metres.
+  const double sigma_t = std::sqrt(v.covariance.topLeftCorner<3, 3>().trace() / 3.0);
+  EXPECT_GT(sigma_t, 1e-4);
+  EXPECT_LT(sigma_t, 0.05);
 }
 
 }  // namespace

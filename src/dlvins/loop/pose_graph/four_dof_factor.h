@@ -37,14 +37,24 @@ FourDofMeasurement fourDofMeasurement(const Eigen::Matrix3d& R_W_i, const SE3& T
 class FourDofFactor final : public ceres::SizedCostFunction<4, 4, 4> {
  public:
   /// `R_tilt_i`: node i's roll-pitch rotation Rz(-yaw) R_W_i from the odometry.
+  /// Isotropic: the translation residual divided by sigma_t_m, the yaw residual by sigma_yaw_rad.
   FourDofFactor(const FourDofMeasurement& measurement, const Eigen::Matrix3d& R_tilt_i, double sigma_t_m,
                 double sigma_yaw_rad);
+  /// A full square-root information S (4x4, S^T S = the inverse covariance of [t_ij; dyaw]): the
+  /// residual is S times the raw error [R_i^T (t_j - t_i) - t_ij ; wrap(yaw_j - yaw_i - dyaw_ij)].
+  FourDofFactor(const FourDofMeasurement& measurement, const Eigen::Matrix3d& R_tilt_i,
+                const Eigen::Matrix4d& sqrt_information);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+  const Eigen::Matrix4d& sqrtInformation() const { return S_; }
 
  private:
   FourDofMeasurement z_;
   Eigen::Matrix3d Rt_tilt_i_;  ///< R_tilt_i^T
-  double w_t_, w_yaw_;         ///< 1 / sigma
+  Eigen::Matrix4d S_;          ///< square-root information
 };
+
+/// S with S^T S = covariance^-1 (upper triangular, from a Cholesky factorization); the covariance
+/// must be symmetric positive definite (a non-positive one gets a tiny diagonal added).
+Eigen::Matrix4d sqrtInformationOf(const Eigen::Matrix4d& covariance);
 
 }  // namespace dlvins::loop

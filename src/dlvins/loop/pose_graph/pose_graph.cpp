@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Geometry>
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
@@ -22,11 +23,23 @@ namespace dlvins::loop {
 void describeOptions(config::OptionScope& s, PoseGraphOptions& o) {
   s.add("sequential_edges", o.sequential_edges, "edges from each keyframe to its N predecessors in its segment")
       .atLeast(1);
-  s.add("sequential_sigma_m", o.sequential_sigma_m, "translation sigma of a sequential edge [m]").greaterThan(0.0);
-  s.add("sequential_sigma_yaw_rad", o.sequential_sigma_yaw_rad, "yaw sigma of a sequential edge [rad]")
+  s.add("sequential_sigma_m", o.sequential_sigma_m, "translation sigma of a sequential edge, floor [m]")
       .greaterThan(0.0);
-  s.add("loop_sigma_m", o.loop_sigma_m, "translation sigma of a loop edge [m]").greaterThan(0.0);
-  s.add("loop_sigma_yaw_rad", o.loop_sigma_yaw_rad, "yaw sigma of a loop edge [rad]").greaterThan(0.0);
+  s.add("sequential_sigma_m_per_m", o.sequential_sigma_m_per_m,
+        "translation sigma of a sequential edge per metre travelled between its keyframes [m/m]")
+      .atLeast(0.0);
+  s.add("sequential_sigma_yaw_rad", o.sequential_sigma_yaw_rad, "yaw sigma of a sequential edge, floor [rad]")
+      .greaterThan(0.0);
+  s.add("sequential_sigma_yaw_rad_per_m", o.sequential_sigma_yaw_rad_per_m,
+        "yaw sigma of a sequential edge per metre travelled between its keyframes [rad/m]")
+      .atLeast(0.0);
+  s.add("loop_sigma_m", o.loop_sigma_m, "translation sigma of a loop edge without a covariance [m]").greaterThan(0.0);
+  s.add("loop_sigma_yaw_rad", o.loop_sigma_yaw_rad, "yaw sigma of a loop edge without a covariance [rad]")
+      .greaterThan(0.0);
+  s.add("loop_floor_m", o.loop_floor_m, "added in quadrature to a loop covariance's translation sigma [m]")
+      .atLeast(0.0);
+  s.add("loop_floor_yaw_rad", o.loop_floor_yaw_rad, "added in quadrature to a loop covariance's yaw sigma [rad]")
+      .atLeast(0.0);
   s.add("loop_loss_scale", o.loop_loss_scale, "Cauchy loss scale on a loop's whitened residual norm [sigmas]")
       .greaterThan(0.0);
   s.add("loop_chi2_gate", o.loop_chi2_gate,
@@ -88,11 +101,14 @@ struct PoseGraph::Impl {
   struct Edge {
     std::size_t i = 0, j = 0;  ///< node indices
     FourDofMeasurement z;
+    double w_t = 1.0, w_yaw = 1.0;  ///< 1 / sigma
   };
   struct Loop {
     std::size_t match = 0, query = 0;  ///< node indices
     SE3 T_match_query;
     FourDofMeasurement z;
+    Eigen::Matrix4d covariance = Eigen::Matrix4d::Identity();  ///< of [t; yaw]
+    double w_t = 1.0, w_yaw = 1.0;  ///< isotropic 1 / sigma for the closed-form start
     std::unique_ptr<FourDofFactor> cost;
     ceres::ResidualBlockId block = nullptr;  ///< in the problem (null: not in the graph)
     LoopState state = LoopState::Active;
@@ -207,11 +223,9 @@ struct PoseGraph::Impl {
     init_nodes.resize(nodes.size());
     for (std::size_t k = 0; k < nodes.size(); ++k) init_nodes[k] = {&nodes[k].x, &nodes[k].R_tilt, nodes[k].constant};
     init_edges.clear();
-    const double wt = 1.0 / options.sequential_sigma_m, wy = 1.0 / options.sequential_sigma_yaw_rad;
-    for (const Edge& e : edges) init_edges.push_back({e.i, e.j, &e.z, wt, wy});
+    for (const Edge& e : edges) init_edges.push_back({e.i, e.j, &e.z, e.w_t, e.w_yaw});
     for (const Loop& l : loops)
-      if (l.block)
-        init_edges.push_back({l.match, l.query, &l.z, 1.0 / options.loop_sigma_m, 1.0 / options.loop_sigma_yaw_rad});
+      if (l.block) init_edges.push_back({l.match, l.query, &l.z, l.w_t, l.w_yaw});
     initializer.run(init_nodes, init_edges);  // on failure the solve starts from where the nodes are
   }
 
@@ -289,14 +303,19 @@ void PoseGraph::addKeyframe(std::uint64_t id, const SE3& T_odom_B, bool new_segm
     Impl::Node& before = g.nodes[idx - static_cast<std::size_t>(k)];
     const FourDofMeasurement z =
         fourDofMeasurement(before.T_odom_B.rotation(), before.T_odom_B.inverse() * added.T_odom_B);
-    g.edges.push_back({idx - static_cast<std::size_t>(k), idx, z});
-    g.sequential.push_back(std::make_unique<FourDofFactor>(z, before.R_tilt, g.options.sequential_sigma_m,
-                                                           g.options.sequential_sigma_yaw_rad));
+    // Drift grows with the distance travelled between the two keyframes.
+    const PoseGraphOptions& o = g.options;
+    const double d = added.path_m - before.path_m;
+    const double sigma_t = std::hypot(o.sequential_sigma_m, o.sequential_sigma_m_per_m * d);
+    const double sigma_yaw = std::hypot(o.sequential_sigma_yaw_rad, o.sequential_sigma_yaw_rad_per_m * d);
+    g.edges.push_back({idx - static_cast<std::size_t>(k), idx, z, 1.0 / sigma_t, 1.0 / sigma_yaw});
+    g.sequential.push_back(std::make_unique<FourDofFactor>(z, before.R_tilt, sigma_t, sigma_yaw));
     g.problem.AddResidualBlock(g.sequential.back().get(), nullptr, before.x.data(), added.x.data());
   }
 }
 
-std::size_t PoseGraph::addLoop(std::uint64_t match, std::uint64_t query, const SE3& T_match_query) {
+std::size_t PoseGraph::addLoop(std::uint64_t match, std::uint64_t query, const SE3& T_match_query,
+                               const Eigen::Matrix<double, 6, 6>* covariance) {
   Impl& g = *impl_;
   const std::size_t m = g.index(match, "match");
   const std::size_t q = g.index(query, "query");
@@ -331,7 +350,32 @@ std::size_t PoseGraph::addLoop(std::uint64_t match, std::uint64_t query, const S
   l.query = q;
   l.T_match_query = T_match_query;
   l.z = fourDofMeasurement(nm.T_odom_B.rotation(), T_match_query);
-  l.cost = std::make_unique<FourDofFactor>(l.z, nm.R_tilt, o.loop_sigma_m, o.loop_sigma_yaw_rad);
+  if (covariance && covariance->allFinite()) {
+    // The 4-DoF measurement's covariance from the 6-DoF one: t = t0 + R_mq rho, and the yaw's
+    // derivative in phi by central differences (the twist about world z of R_W_m R_mq Exp(phi)).
+    Eigen::Matrix<double, 4, 6> J = Eigen::Matrix<double, 4, 6>::Zero();
+    const Eigen::Matrix3d R_mq = T_match_query.rotation();
+    J.block<3, 3>(0, 0) = R_mq;
+    const Eigen::Matrix3d R_W_q = nm.T_odom_B.rotation() * R_mq;
+    constexpr double h = 1e-6;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Matrix3d Rp = R_W_q * Eigen::AngleAxisd(h, Eigen::Vector3d::Unit(k)).toRotationMatrix();
+      const Eigen::Matrix3d Rm = R_W_q * Eigen::AngleAxisd(-h, Eigen::Vector3d::Unit(k)).toRotationMatrix();
+      J(3, 3 + k) = wrapAngle(yawOf(Rp) - yawOf(Rm)) / (2.0 * h);
+    }
+    l.covariance = J * (*covariance) * J.transpose();
+    l.covariance.diagonal() += Eigen::Vector4d(o.loop_floor_m * o.loop_floor_m, o.loop_floor_m * o.loop_floor_m,
+                                               o.loop_floor_m * o.loop_floor_m,
+                                               o.loop_floor_yaw_rad * o.loop_floor_yaw_rad);
+    l.covariance = 0.5 * (l.covariance + l.covariance.transpose());
+  } else {
+    l.covariance = Eigen::Vector4d(o.loop_sigma_m * o.loop_sigma_m, o.loop_sigma_m * o.loop_sigma_m,
+                                   o.loop_sigma_m * o.loop_sigma_m, o.loop_sigma_yaw_rad * o.loop_sigma_yaw_rad)
+                       .asDiagonal();
+  }
+  l.w_t = 1.0 / std::sqrt(std::max(l.covariance.topLeftCorner<3, 3>().trace() / 3.0, 1e-18));
+  l.w_yaw = 1.0 / std::sqrt(std::max(l.covariance(3, 3), 1e-18));
+  l.cost = std::make_unique<FourDofFactor>(l.z, nm.R_tilt, sqrtInformationOf(l.covariance));
   l.state = plausible ? LoopState::Active : LoopState::OdometryGate;
   return g.loops.size() - 1;
 }
@@ -397,6 +441,11 @@ LoopState PoseGraph::loopState(std::size_t loop) const {
         "pose graph: no loop " + std::to_string(loop) + " (" + std::to_string(impl_->loops.size()) + " added)",
         {"", 0, "loop"});
   return impl_->loops[loop].state;
+}
+
+Eigen::Matrix4d PoseGraph::loopCovariance(std::size_t loop) const {
+  loopState(loop);  // the range check
+  return impl_->loops[loop].covariance;
 }
 
 bool PoseGraph::loopActive(std::size_t loop) const { return loopState(loop) == LoopState::Active; }

@@ -53,15 +53,23 @@ namespace dlvins::loop {
 /// Keys `loop.pose_graph.*`.
 struct PoseGraphOptions {
   int sequential_edges = 4;  ///< edges from each keyframe to its N predecessors in its segment
-  /// Translation sigma of a sequential edge [m]. Looser than a VIO's true per-keyframe error on
-  /// purpose: the N overlapping edges of a keyframe are treated as independent, which stiffens the
-  /// chain about sqrt(N(N+1)(2N+1)/6)-fold, and the graph must bend to follow the loops.
-  double sequential_sigma_m = 0.1;
-  double sequential_sigma_yaw_rad = 0.02;  ///< yaw sigma of a sequential edge [rad]
+  /// Sequential edges follow the odometry's drift: a translation sigma of
+  /// sqrt(sequential_sigma_m^2 + (sequential_sigma_m_per_m * d)^2), d the path travelled between the
+  /// two keyframes (odometry), and likewise in yaw. A VIO drifts with distance, not per keyframe:
+  /// a fixed sigma per edge lets loops bend good odometry wherever the keyframes are dense. The
+  /// N overlapping edges of a keyframe are treated as independent, which stiffens the chain about
+  /// sqrt(N(N+1)(2N+1)/6)-fold; the figures below are chosen with that (and real drift) in mind.
+  double sequential_sigma_m = 0.002;        ///< translation sigma of a sequential edge, floor [m]
+  double sequential_sigma_m_per_m = 0.02;   ///< translation sigma per metre travelled [m/m]
+  double sequential_sigma_yaw_rad = 0.0005; ///< yaw sigma of a sequential edge, floor [rad]
+  double sequential_sigma_yaw_rad_per_m = 0.002;  ///< yaw sigma per metre travelled [rad/m]
+  /// Sigmas of a loop edge that comes without a covariance of its own (addLoop without one).
   double loop_sigma_m = 0.05;              ///< translation sigma of a loop edge (PnP) [m]
   double loop_sigma_yaw_rad = 0.01;        ///< yaw sigma of a loop edge [rad]
-  /// Cauchy loss scale on a loop edge's whitened residual norm (rho(s) = a^2 log(1 + s / a^2),
-  /// s = |r|^2): a loop a residuals of a sigmas away pulls half as hard as a quadratic would.
+  /// A loop with its own covariance (the PnP's, loop/verification.h) gets this much more, added in
+  /// quadrature: what the PnP model leaves out (calibration, the landmarks' correlated errors).
+  double loop_floor_m = 0.005;             ///< [m]
+  double loop_floor_yaw_rad = 0.001;       ///< [rad]
   double loop_loss_scale = 3.0;
   /// A loop whose whitened squared residual (4 DoF) exceeds this after the robust solve is switched
   /// off; 18.47 is the 99.9 % quantile of chi-square with 4 degrees of freedom.
@@ -116,7 +124,13 @@ class PoseGraph {
   /// (from PnP); both ids must exist and differ (InputError otherwise). Returns the loop's index
   /// (0, 1, ... in order of addition). The odometry gate runs here; the loop enters the graph at the
   /// next optimize().
-  std::size_t addLoop(std::uint64_t match, std::uint64_t query, const SE3& T_match_query);
+  /// `covariance` (optional): of T_match_query's right perturbation [rho (m), phi (rad)] in the query
+  /// body frame, T_match_query * Exp(delta) (6x6); without it the loop gets loop_sigma_m and
+  /// loop_sigma_yaw_rad.
+  std::size_t addLoop(std::uint64_t match, std::uint64_t query, const SE3& T_match_query,
+                      const Eigen::Matrix<double, 6, 6>* covariance = nullptr);
+  /// The 4x4 covariance of loop `loop`'s 4-DoF measurement [t (m, match body frame); yaw (rad)].
+  Eigen::Matrix4d loopCovariance(std::size_t loop) const;
   /// Optimizes all nodes (the oldest keyframe of the oldest segment is the fixed gauge; a segment not yet
   /// joined by any loop keeps its first node fixed).
   PoseGraphSummary optimize();
