@@ -33,6 +33,9 @@ void describeOptions(config::OptionScope& s, PoseGraphOptions& o) {
   s.add("sequential_sigma_yaw_rad_per_m", o.sequential_sigma_yaw_rad_per_m,
         "yaw sigma of a sequential edge per metre travelled between its keyframes [rad/m]")
       .atLeast(0.0);
+  s.add("sequential_sigma_yaw_rad_per_rad", o.sequential_sigma_yaw_rad_per_rad,
+        "yaw sigma of a sequential edge per radian turned between its keyframes [rad/rad]")
+      .atLeast(0.0);
   s.add("loop_sigma_m", o.loop_sigma_m, "translation sigma of a loop edge without a covariance [m]").greaterThan(0.0);
   s.add("loop_sigma_yaw_rad", o.loop_sigma_yaw_rad, "yaw sigma of a loop edge without a covariance [rad]")
       .greaterThan(0.0);
@@ -89,6 +92,7 @@ struct PoseGraph::Impl {
     double yaw_odom = 0.0;
     std::size_t segment = 0;
     double path_m = 0.0;  ///< distance travelled since the segment's first keyframe (odometry) [m]
+    double turn_rad = 0.0;  ///< rotation angle turned since the segment's first keyframe (odometry) [rad]
     bool constant = false;
   };
   struct Segment {
@@ -282,6 +286,7 @@ void PoseGraph::addKeyframe(std::uint64_t id, const SE3& T_odom_B, bool new_segm
     const Impl::Node& prev = g.nodes.back();
     node.segment = prev.segment;
     node.path_m = prev.path_m + (T_odom_B.translation() - prev.T_odom_B.translation()).norm();
+    node.turn_rad = prev.turn_rad + prev.T_odom_B.quaternion().angularDistance(T_odom_B.quaternion());
   } else {
     node.segment = g.segments.size();
   }
@@ -305,9 +310,10 @@ void PoseGraph::addKeyframe(std::uint64_t id, const SE3& T_odom_B, bool new_segm
         fourDofMeasurement(before.T_odom_B.rotation(), before.T_odom_B.inverse() * added.T_odom_B);
     // Drift grows with the distance travelled between the two keyframes.
     const PoseGraphOptions& o = g.options;
-    const double d = added.path_m - before.path_m;
+    const double d = added.path_m - before.path_m, turn = added.turn_rad - before.turn_rad;
     const double sigma_t = std::hypot(o.sequential_sigma_m, o.sequential_sigma_m_per_m * d);
-    const double sigma_yaw = std::hypot(o.sequential_sigma_yaw_rad, o.sequential_sigma_yaw_rad_per_m * d);
+    const double sigma_yaw = std::hypot(o.sequential_sigma_yaw_rad, o.sequential_sigma_yaw_rad_per_m * d,
+                                        o.sequential_sigma_yaw_rad_per_rad * turn);
     g.edges.push_back({idx - static_cast<std::size_t>(k), idx, z, 1.0 / sigma_t, 1.0 / sigma_yaw});
     g.sequential.push_back(std::make_unique<FourDofFactor>(z, before.R_tilt, sigma_t, sigma_yaw));
     g.problem.AddResidualBlock(g.sequential.back().get(), nullptr, before.x.data(), added.x.data());

@@ -55,7 +55,7 @@ struct PoseGraphOptions {
   int sequential_edges = 4;  ///< edges from each keyframe to its N predecessors in its segment
   /// Sequential edges follow the odometry's drift: a translation sigma of
   /// sqrt(sequential_sigma_m^2 + (sequential_sigma_m_per_m * d)^2), d the path travelled between the
-  /// two keyframes (odometry), and likewise in yaw. A VIO drifts with distance, not per keyframe:
+  /// two keyframes (odometry), and likewise in yaw, with a term in the angle turned as well. A VIO drifts with distance, not per keyframe:
   /// a fixed sigma per edge lets loops bend good odometry wherever the keyframes are dense. The
   /// N overlapping edges of a keyframe are treated as independent, which stiffens the chain about
   /// sqrt(N(N+1)(2N+1)/6)-fold; the figures below are chosen with that (and real drift) in mind.
@@ -63,6 +63,9 @@ struct PoseGraphOptions {
   double sequential_sigma_m_per_m = 0.02;   ///< translation sigma per metre travelled [m/m]
   double sequential_sigma_yaw_rad = 0.0005; ///< yaw sigma of a sequential edge, floor [rad]
   double sequential_sigma_yaw_rad_per_m = 0.002;  ///< yaw sigma per metre travelled [rad/m]
+  /// Yaw sigma per radian turned [rad/rad]: a gyro's scale and axis errors turn into heading error
+  /// as the body rotates, whatever the distance (a hovering turn drifts too).
+  double sequential_sigma_yaw_rad_per_rad = 0.01;
   /// Sigmas of a loop edge that comes without a covariance of its own (addLoop without one).
   double loop_sigma_m = 0.05;              ///< translation sigma of a loop edge (PnP) [m]
   double loop_sigma_yaw_rad = 0.01;        ///< yaw sigma of a loop edge [rad]
