@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Loop closure on simulated sequences that revisit places: odometry vs loop-closed ATE, true and
+# Loop closure on simulated sequences that revisit places: odometry vs loop-closed ATE (online,
+# loop.tum, and by the final pose graph, loop_final.tum), true and
 # false loops (dlvins eval loops checks every verified edge against ground truth), per path (bow,
 # anyloc) and mode (stereo, mono), and odometry frames/s (threaded) with and without a loop closer.
 # Usage: tools/loop_bench.sh BUILD_DIR OUT_DIR [DURATION_S]
@@ -45,6 +46,7 @@ for mode in stereo mono; do
     "$DL" run --dataset "$SEQ" --mode "$mode" --sequential --loop "$path" "${extra[@]}" --out "$run" | tail -1
     echo "== $path $mode: odometry  $(ate "$run/odometry.tum")"
     echo "== $path $mode: loop      $(ate "$run/loop.tum")"
+    echo "== $path $mode: final     $(ate "$run/loop_final.tum")"
     "$DL" eval loops --gt "$GT" --loops "$run/loops.csv" --json "$run/loops_eval.json"
     /usr/bin/python3 -c "import json,sys; d=json.load(open(sys.argv[1])); t=d['timing_ms']; \
 print('   loop stages [ms mean / p95]:', ', '.join(f'{k} {v[\"mean\"]:.1f}/{v[\"p95\"]:.1f}' for k,v in sorted(t.items()) if k.startswith('loop')))" "$run/summary.json"

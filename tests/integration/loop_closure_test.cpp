@@ -147,7 +147,19 @@ TEST(LoopClosure, BowFindsOnlyTrueRevisitsOnTwoLapsAndLowersTheAte) {
   EXPECT_GE(accepted, 3) << "the second lap revisits the first";
   EXPECT_EQ(static_cast<std::size_t>(accepted), r.loop.accepted);
   EXPECT_LT(ate_loop, 0.85 * ate_odom) << "loop-closed " << ate_loop << " m, odometry " << ate_odom << " m";
-  std::cout << "two laps, stereo bow, 80 tracks: ATE odometry " << ate_odom << " m, loop-closed " << ate_loop << " m, "
+  // The final graph's path: every odometry pose, corrected at least as well as online.
+  ASSERT_EQ(r.loop_final.size(), r.odometry.size());
+  const double ate_final = ateOf(r.loop_final, gt);
+  EXPECT_LT(ate_final, 0.85 * ate_odom) << "final graph " << ate_final << " m, odometry " << ate_odom << " m";
+  EXPECT_LT(ate_final, 1.05 * ate_loop) << "final graph " << ate_final << " m, online " << ate_loop << " m";
+  // Every verified loop carries the sigmas it has in the graph.
+  for (const auto& l : r.loop.records)
+    if (l.verified) {
+      EXPECT_GT(l.sigma_t_m, 0.0);
+      EXPECT_GT(l.sigma_yaw_rad, 0.0);
+    }
+  std::cout << "two laps, stereo bow, 80 tracks: ATE odometry " << ate_odom << " m, loop-closed " << ate_loop
+            << " m (final graph " << ate_final << " m), "
             << accepted << " loops of " << r.loop.records.size() << " candidates, " << r.loop.keyframes
             << " database keyframes\n";
   // Outputs: loops.csv with its header, loop counters in summary.json.
@@ -159,6 +171,8 @@ TEST(LoopClosure, BowFindsOnlyTrueRevisitsOnTwoLapsAndLowersTheAte) {
   EXPECT_EQ(header.rfind("t_query_ns,t_candidate_ns,similarity,matches,inliers_f,inliers_pnp,accepted,reason,", 0), 0u)
       << header;
   EXPECT_TRUE(fs::exists(out / "loop.tum"));
+  EXPECT_TRUE(fs::exists(out / "loop_final.tum"));
+  EXPECT_NE(header.find(",qz,sigma_t_m,sigma_yaw_rad"), std::string::npos) << header;
 
   // One false loop forced through verification: the pose graph switches it off.
   g_truth = &gt;
@@ -202,6 +216,10 @@ TEST(LoopClosure, NoLoopIsAcceptedBeforeTheFirstRevisitAndAFailingCloserLeavesTh
     EXPECT_EQ(r.odometry.poses[k].translation(), odometry_only.odometry.poses[k].translation()) << k;
     EXPECT_EQ(r.loop_closed.poses[k].translation(), r.odometry.poses[k].translation()) << "no correction " << k;
   }
+  // Without loops the final graph is the odometry too (identity corrections, to rounding).
+  ASSERT_EQ(r.loop_final.size(), r.odometry.size());
+  for (std::size_t k = 0; k < r.odometry.size(); ++k)
+    EXPECT_LT((r.loop_final.poses[k].translation() - r.odometry.poses[k].translation()).norm(), 1e-9) << k;
   // A loop closer whose verification throws stops with the reason; the odometry carries on, whole.
   o.loop.name = "test_throwing";
   o.loop.exclude_recent = 1;
