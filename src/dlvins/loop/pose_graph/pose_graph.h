@@ -55,10 +55,12 @@ struct PoseGraphOptions {
   int sequential_edges = 4;  ///< edges from each keyframe to its N predecessors in its segment
   /// Sequential edges follow the odometry's drift: a translation sigma of
   /// sqrt(sequential_sigma_m^2 + (sequential_sigma_m_per_m * d)^2), d the path travelled between the
-  /// two keyframes (odometry), and likewise in yaw, with a term in the angle turned as well. A VIO drifts with distance, not per keyframe:
-  /// a fixed sigma per edge lets loops bend good odometry wherever the keyframes are dense. The
-  /// N overlapping edges of a keyframe are treated as independent, which stiffens the chain about
-  /// sqrt(N(N+1)(2N+1)/6)-fold; the figures below are chosen with that (and real drift) in mind.
+  /// two keyframes (odometry), and likewise in yaw (with a term in the angle turned as well). A VIO
+  /// drifts with distance, not per keyframe: a fixed sigma per edge lets loops bend good odometry
+  /// wherever the keyframes are dense. The N overlapping edges of a keyframe are treated as
+  /// independent; with sigmas proportional to their spans that stiffens the chain by
+  /// 1 + 1/2 + ... + 1/N in information (2.1 for N = 4) over a single chain of edges. The defaults are
+  /// set from the simulated EuRoC flight's odometry (3 mm per 0.5 m, 14 mm per 8 m) with room to spare.
   double sequential_sigma_m = 0.002;        ///< translation sigma of a sequential edge, floor [m]
   double sequential_sigma_m_per_m = 0.02;   ///< translation sigma per metre travelled [m/m]
   double sequential_sigma_yaw_rad = 0.0005; ///< yaw sigma of a sequential edge, floor [rad]
