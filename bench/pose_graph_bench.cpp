@@ -62,9 +62,19 @@ SE3 relative(const Scenario& s, int m, int q) {
   return s.truth[static_cast<std::size_t>(m)].inverse() * s.truth[static_cast<std::size_t>(q)];
 }
 
+/// Sequential sigmas for this odometry: its drift is systematic and large (0.8 mrad of yaw and
+/// 0.3 % of scale per metre, 2 mm of height per keyframe; 0.5 rad of yaw over the five laps), well
+/// beyond the defaults' drift model, which would switch some of the true loops off.
+dlvins::loop::PoseGraphOptions driftingOdometry() {
+  dlvins::loop::PoseGraphOptions o;
+  o.sequential_sigma_m_per_m = 0.05;
+  o.sequential_sigma_yaw_rad_per_m = 0.02;
+  return o;
+}
+
 /// The graph with all keyframes and 20 loops: laps 2-5 each revisit lap 1 at four places.
 PoseGraph build(const Scenario& s, int keyframes, bool false_loop) {
-  PoseGraph g;
+  PoseGraph g(driftingOdometry());
   for (int k = 0; k < keyframes; ++k) g.addKeyframe(static_cast<std::uint64_t>(k), s.odom[static_cast<std::size_t>(k)]);
   for (int lap = 1; lap < 5; ++lap)
     for (const int at : {10, 60, 110, 160, 195}) {
