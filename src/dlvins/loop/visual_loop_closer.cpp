@@ -132,6 +132,17 @@ void VisualLoopCloser::insert(const Keyframe& k) {
     std::vector<Eigen::Vector2d> corner_px;
     std::vector<BriefDescriptor> corner_descriptors;
     brief_.detectAndCompute(image, options_.corners, corner_px, corner_descriptors);
+    // Only where the camera's validity mask allows (reader.mask.cam0), as the front-end.
+    if (cam0_.mask) {
+      std::size_t kept = 0;
+      for (std::size_t i = 0; i < corner_px.size(); ++i)
+        if (cam0_.usable(corner_px[i].x(), corner_px[i].y())) {
+          corner_px[kept] = corner_px[i];
+          corner_descriptors[kept++] = corner_descriptors[i];
+        }
+      corner_px.resize(kept);
+      corner_descriptors.resize(kept);
+    }
     corners.binary = corner_descriptors;
     // A corner on a landmark's keypoint (LK tracks GFTT corners) would be its near-copy and make
     // Lowe's ratio test reject the true match: corners within 3 px of one are left out.
