@@ -1,5 +1,7 @@
 #include "dlvins/io/image_io.h"
 
+#include <optional>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -8,10 +10,11 @@
 
 namespace dlvins::io {
 
-Image8U readGrayImage(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw InputError("image file not found", {path.string(), 0, ""});
-  cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (raw.empty()) throw InputError("not a decodable image", {path.string(), 0, ""});
+namespace {
+
+// A decoded image (cv::IMREAD_UNCHANGED) as 8-bit grey: colour to luminance (BT.601), 16-bit
+// scaled to 8; nullopt for any other pixel type.
+std::optional<Image8U> grayOf(const cv::Mat& raw) {
   cv::Mat gray;
   if (raw.channels() == 3) {
     cv::cvtColor(raw, gray, cv::COLOR_BGR2GRAY);
@@ -21,7 +24,7 @@ Image8U readGrayImage(const std::filesystem::path& path) {
     gray = raw;
   }
   if (gray.depth() == CV_16U) gray.convertTo(gray, CV_8U, 1.0 / 256.0);
-  if (gray.type() != CV_8UC1) throw InputError("unsupported pixel type (expected 8- or 16-bit)", {path.string(), 0, ""});
+  if (gray.type() != CV_8UC1) return std::nullopt;
   Image8U out;
   out.width = gray.cols;
   out.height = gray.rows;
@@ -30,6 +33,31 @@ Image8U readGrayImage(const std::filesystem::path& path) {
   for (int y = 0; y < gray.rows; ++y)
     std::copy_n(gray.ptr<std::uint8_t>(y), gray.cols, out.pixels.data() + static_cast<std::size_t>(y) * gray.cols);
   return out;
+}
+
+}  // namespace
+
+Image8U readGrayImage(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw InputError("image file not found", {path.string(), 0, ""});
+  cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  if (raw.empty()) throw InputError("not a decodable image", {path.string(), 0, ""});
+  std::optional<Image8U> gray = grayOf(raw);
+  if (!gray) throw InputError("unsupported pixel type (expected 8- or 16-bit)", {path.string(), 0, ""});
+  return std::move(*gray);
+}
+
+Image8U decodeGrayImage(const std::uint8_t* data, std::size_t size, const std::string& what) {
+  if (size == 0) throw InputError(what + ": empty");
+  cv::Mat raw;
+  try {
+    raw = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data)), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw InputError(what + " does not decode: " + e.what());
+  }
+  if (raw.empty()) throw InputError(what + " does not decode");
+  std::optional<Image8U> gray = grayOf(raw);
+  if (!gray) throw InputError(what + ": unsupported pixel type (expected 8- or 16-bit)");
+  return std::move(*gray);
 }
 
 void writePng(const Image8U& image, const std::filesystem::path& path) {

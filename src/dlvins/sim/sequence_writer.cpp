@@ -19,6 +19,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/io/image_io.h"
+#include "dlvins/io/calibration_folder.h"
 #include "dlvins/io/trajectory_io.h"
 
 namespace dlvins::sim {
@@ -64,23 +65,18 @@ void prepareOutput(const fs::path& out) {
     throw InputError("output folder is not writable", {parent.string(), 0, "--out"});
 }
 
-std::string imuSensorYaml(const ImuSynthOptions& imu, const SE3& T_B_I) {
-  return fmt::format(
-      "#Default imu sensor yaml file\n"
-      "sensor_type: imu\n"
-      "comment: dlvins simulated IMU (EuRoC ADIS16448 noise model)\n\n"
-      "# Sensor extrinsics wrt. the body-frame.\n"
-      "T_BS:\n  cols: 4\n  rows: 4\n"
-      "  data: {}\n"
-      "rate_hz: {}\n\n"
-      "# inertial sensor noise model parameters (static)\n"
-      "gyroscope_noise_density: {}     # [ rad / s / sqrt(Hz) ]   ( gyro \"white noise\" )\n"
-      "gyroscope_random_walk: {}       # [ rad / s^2 / sqrt(Hz) ] ( gyro bias diffusion )\n"
-      "accelerometer_noise_density: {}  # [ m / s^2 / sqrt(Hz) ]   ( accel \"white noise\" )\n"
-      "accelerometer_random_walk: {}    # [ m / s^3 / sqrt(Hz) ].  ( accel bias diffusion )\n",
-      camera::formatMatrixRows(T_B_I.matrix(), 9), imu.rate_hz, imu.noise_free ? 0.0 : imu.noise.gyro_noise_density,
-      imu.noise_free ? 0.0 : imu.noise.gyro_random_walk, imu.noise_free ? 0.0 : imu.noise.accel_noise_density,
-      imu.noise_free ? 0.0 : imu.noise.accel_random_walk);
+// imu0/sensor.yaml in EuRoC's layout (io::writeImuSensorYaml), zero noise for a noise-free IMU.
+void writeImuSensorYaml(const ImuSynthOptions& imu, const SE3& T_B_I, const fs::path& path) {
+  ImuCalibration calib;
+  calib.T_B_I = T_B_I;
+  calib.rate_hz = imu.rate_hz;
+  if (imu.noise_free) {
+    calib.noise.gyro_noise_density = calib.noise.gyro_random_walk = 0.0;
+    calib.noise.accel_noise_density = calib.noise.accel_random_walk = 0.0;
+  } else {
+    calib.noise = imu.noise;
+  }
+  io::writeImuSensorYaml(calib, path, "dlvins simulated IMU (EuRoC ADIS16448 noise model)");
 }
 
 void writeImuCsv(const ImuSequence& imu, const fs::path& path) {
@@ -268,7 +264,7 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
                                   fmt::format("dlvins simulated {} ({})", cam.name, o.camera));
     }
     writeImuCsv(imu, mav0 / "imu0/data.csv");
-    writeFileAtomically(mav0 / "imu0/sensor.yaml", imuSensorYaml(o.imu, o.T_B_I));
+    writeImuSensorYaml(o.imu, o.T_B_I, mav0 / "imu0/sensor.yaml");
     io::writeTrajectory(gt, mav0 / "state_groundtruth_estimate0/data.csv", io::TrajectoryFormat::Asl);
     const bool imu_is_body = o.T_B_I.translation().isZero(0.0) && o.T_B_I.quaternion().vec().isZero(0.0);
     writeFileAtomically(mav0 / "body.yaml", imu_is_body ? "comment: dlvins simulated body (IMU frame)\n"

@@ -6,7 +6,6 @@
 
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 // Only the message traits (type names, MD5 sums, definitions) of Debian's libsensor-msgs-dev:
 // header-only, nothing of ROS is linked for them.
@@ -15,6 +14,7 @@
 #include <sensor_msgs/Imu.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/io/image_io.h"
 
 namespace dlvins::io::bag {
 namespace {
@@ -339,26 +339,7 @@ Image8U imageToGray(const ImageMsg& m) {
 }
 
 Image8U compressedToGray(const CompressedImageMsg& m) {
-  if (m.data.empty()) throw InputError(fmt::format("empty compressed image (format '{}')", m.format));
-  cv::Mat raw;
-  try {
-    raw = cv::imdecode(cv::Mat(1, static_cast<int>(m.data.size()), CV_8UC1, const_cast<std::uint8_t*>(m.data.data())),
-                       cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    throw InputError(fmt::format("compressed image (format '{}') does not decode: {}", m.format, e.what()));
-  }
-  if (raw.empty()) throw InputError(fmt::format("compressed image (format '{}') does not decode", m.format));
-  cv::Mat gray;
-  if (raw.channels() == 3) {
-    cv::cvtColor(raw, gray, cv::COLOR_BGR2GRAY);
-  } else if (raw.channels() == 4) {
-    cv::cvtColor(raw, gray, cv::COLOR_BGRA2GRAY);
-  } else {
-    gray = raw;
-  }
-  if (gray.depth() == CV_16U) gray.convertTo(gray, CV_8U, 1.0 / 256.0);
-  if (gray.type() != CV_8UC1) throw InputError(fmt::format("compressed image (format '{}') of an unsupported pixel type", m.format));
-  return fromMat(gray);
+  return decodeGrayImage(m.data.data(), m.data.size(), fmt::format("compressed image (format '{}')", m.format));
 }
 
 ImageMsg grayToImage(const Image8U& image, Timestamp stamp_ns, const std::string& frame_id) {
