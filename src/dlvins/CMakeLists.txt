@@ -20,7 +20,7 @@ target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # ROS bags without ROS (io/bag/): the common layer, then one line per container.
 dlvins_module(bag
   SOURCES io/bag/bag_reader.cpp io/bag/ros_messages.cpp io/bag/bag_source.cpp
-          io/bag/bag_convert.cpp
+          io/bag/bag_convert.cpp io/bag/decompress.cpp
           io/bag/rosbag1/rosbag1_format.cpp io/bag/rosbag1/rosbag1_reader.cpp io/bag/rosbag1/rosbag1_writer.cpp
           io/bag/rosbag2.cpp io/bag/rosbag2/metadata.cpp io/bag/rosbag2/sqlite_storage.cpp
           io/bag/rosbag2/mcap_reader.cpp io/bag/rosbag2/mcap_writer.cpp

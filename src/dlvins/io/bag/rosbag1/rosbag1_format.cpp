@@ -1,8 +1,6 @@
 #include "dlvins/io/bag/rosbag1/rosbag1_format.h"
 
-#include <bzlib.h>
 #include <fcntl.h>
-#include <lz4frame.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -14,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/io/bag/decompress.h"
 
 namespace dlvins::io::bag::rosbag1 {
 
@@ -184,87 +183,6 @@ ChunkRecord readChunkRecord(std::span<const std::uint8_t> chunk, std::size_t pos
   return record;
 }
 
-namespace {
-
-/// Output grows as it is produced, up to `limit` + 1 bytes (more is corrupt).
-void grow(std::vector<std::uint8_t>& out, std::size_t used, std::size_t limit) {
-  if (used < out.size()) return;
-  out.resize(std::min<std::size_t>(limit + 1, std::max<std::size_t>(out.size() * 2, 64 * 1024)));
-}
-
-/// A first size for the output: the header's, unless it is far beyond what the input could hold
-/// (then it grows as decompression proceeds); never less than the capacity already there.
-void startOutput(std::vector<std::uint8_t>& out, std::size_t in_size, std::size_t ratio, std::uint32_t size) {
-  const std::size_t plausible = std::min<std::size_t>(std::size_t(size) + 1, in_size * ratio + 1024);
-  out.resize(std::min<std::size_t>(std::size_t(size) + 1, std::max(plausible, out.capacity())));
-}
-
-void lz4Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file, std::uint64_t offset,
-                   std::vector<std::uint8_t>& out) {
-  LZ4F_dctx* raw = nullptr;
-  if (LZ4F_isError(LZ4F_createDecompressionContext(&raw, LZ4F_VERSION)))
-    file.fail(offset, "cannot create an lz4 decompression context");
-  std::unique_ptr<LZ4F_dctx, decltype(&LZ4F_freeDecompressionContext)> ctx(raw, &LZ4F_freeDecompressionContext);
-  startOutput(out, in.size(), 4, size);
-  std::size_t in_pos = 0, out_pos = 0, hint = 1;
-  while (in_pos < in.size() && hint != 0) {
-    grow(out, out_pos, size);
-    std::size_t out_n = out.size() - out_pos, in_n = in.size() - in_pos;
-    hint = LZ4F_decompress(ctx.get(), out.data() + out_pos, &out_n, in.data() + in_pos, &in_n, nullptr);
-    if (LZ4F_isError(hint))
-      file.fail(offset, fmt::format("corrupt lz4 chunk: {}", LZ4F_getErrorName(hint)), "compression");
-    in_pos += in_n;
-    out_pos += out_n;
-    if (out_pos > size) break;
-    if (in_n == 0 && out_n == 0 && out_pos < out.size()) break;  // no progress: truncated frame
-  }
-  if (hint != 0) file.fail(offset, "corrupt lz4 chunk: the frame ends early", "compression");
-  if (in_pos != in.size())
-    file.fail(offset, fmt::format("corrupt lz4 chunk: {} bytes after the end of its frame", in.size() - in_pos),
-              "compression");
-  if (out_pos != size)
-    file.fail(offset,
-              fmt::format("corrupt lz4 chunk: {} bytes decompressed, its header says {}",
-                          out_pos > size ? "more than " + std::to_string(size) : std::to_string(out_pos), size),
-              "compression");
-  out.resize(out_pos);
-}
-
-void bz2Decompress(std::span<const std::uint8_t> in, std::uint32_t size, const BagFile& file, std::uint64_t offset,
-                   std::vector<std::uint8_t>& out) {
-  bz_stream stream{};
-  if (BZ2_bzDecompressInit(&stream, 0, 0) != BZ_OK) file.fail(offset, "cannot create a bz2 decompression context");
-  struct End {
-    bz_stream* s;
-    ~End() { BZ2_bzDecompressEnd(s); }
-  } end{&stream};
-  startOutput(out, in.size(), 8, size);
-  stream.next_in = const_cast<char*>(reinterpret_cast<const char*>(in.data()));
-  stream.avail_in = unsigned(in.size());
-  std::size_t out_pos = 0;
-  int rc = BZ_OK;
-  while (rc == BZ_OK) {
-    grow(out, out_pos, size);
-    if (out_pos > size) break;
-    stream.next_out = reinterpret_cast<char*>(out.data() + out_pos);
-    stream.avail_out = unsigned(out.size() - out_pos);
-    rc = BZ2_bzDecompress(&stream);
-    out_pos = out.size() - stream.avail_out;
-    if (rc == BZ_OK && stream.avail_in == 0 && stream.avail_out != 0) break;  // input ends inside the stream
-  }
-  if (rc != BZ_STREAM_END)
-    file.fail(offset,
-              rc == BZ_OK ? "corrupt bz2 chunk: the stream ends early"
-                          : fmt::format("corrupt bz2 chunk (libbz2 error {})", rc),
-              "compression");
-  if (out_pos != size)
-    file.fail(offset, fmt::format("corrupt bz2 chunk: {} bytes decompressed, its header says {}", out_pos, size),
-              "compression");
-  out.resize(out_pos);
-}
-
-}  // namespace
-
 void decompressChunk(const std::string& compression, std::span<const std::uint8_t> data,
                      std::uint32_t uncompressed_size, const BagFile& file, std::uint64_t chunk_offset,
                      std::vector<std::uint8_t>& out) {
@@ -276,9 +194,13 @@ void decompressChunk(const std::string& compression, std::span<const std::uint8_
     out.assign(data.begin(), data.end());
     return;
   }
-  if (compression == "lz4") return lz4Decompress(data, uncompressed_size, file, chunk_offset, out);
-  if (compression == "bz2") return bz2Decompress(data, uncompressed_size, file, chunk_offset, out);
-  file.fail(chunk_offset, fmt::format("unknown chunk compression '{}' (none, lz4, bz2)", compression), "compression");
+  if (compression != "lz4" && compression != "bz2")
+    file.fail(chunk_offset, fmt::format("unknown chunk compression '{}' (none, lz4, bz2)", compression), "compression");
+  try {
+    decompress(compression, data, uncompressed_size, out);
+  } catch (const InputError& e) {
+    file.fail(chunk_offset, fmt::format("corrupt {} chunk: {}", compression, e.detail()), "compression");
+  }
 }
 
 }  // namespace dlvins::io::bag::rosbag1

@@ -4,9 +4,7 @@
 // that overlap in time merged message by message. Files without a summary (or without chunk
 // indexes) are scanned once, linearly, at open.
 #include <fcntl.h>
-#include <lz4frame.h>
 #include <unistd.h>
-#include <zstd.h>
 
 #include <algorithm>
 #include <limits>
@@ -15,6 +13,7 @@
 #include <fmt/format.h>
 
 #include "dlvins/core/error.h"
+#include "dlvins/io/bag/decompress.h"
 #include "dlvins/io/bag/rosbag2/mcap_format.h"
 #include "dlvins/io/bag/rosbag2/storage.h"
 
@@ -252,8 +251,6 @@ class McapReader final : public StorageFileReader {
   void release() override {
     active_.clear();
     spare_.clear();
-    zstd_.reset();
-    lz4_.reset();
   }
 
   std::optional<FileMessage> next() override {
@@ -464,22 +461,17 @@ class McapReader final : public StorageFileReader {
                                    "accepts",
                                    where, usize, kMaxChunkBytes),
                        {file_.name(), 0, ""});
-    l.records.resize(static_cast<std::size_t>(usize));
     if (compression.empty()) {
       if (data.size() != usize)
         throw InputError(fmt::format("corrupt MCAP {}: {} bytes of records, its header says {}", where, data.size(), usize),
                          {file_.name(), 0, ""});
-      std::copy(data.begin(), data.end(), l.records.begin());
-    } else if (compression == "zstd") {
-      if (!zstd_) zstd_.reset(ZSTD_createDCtx());
-      const std::size_t n = ZSTD_decompressDCtx(zstd_.get(), l.records.data(), l.records.size(), data.data(), data.size());
-      if (ZSTD_isError(n))
-        throw InputError(fmt::format("corrupt MCAP {}: zstd: {}", where, ZSTD_getErrorName(n)), {file_.name(), 0, ""});
-      if (n != usize)
-        throw InputError(fmt::format("corrupt MCAP {}: zstd gave {} bytes, its header says {}", where, n, usize),
-                         {file_.name(), 0, ""});
-    } else if (compression == "lz4") {
-      decompressLz4(data, l.records, where);
+      l.records.assign(data.begin(), data.end());
+    } else if (compression == "zstd" || compression == "lz4") {
+      try {
+        decompress(compression, data, usize, l.records);
+      } catch (const InputError& e) {
+        throw InputError(fmt::format("corrupt MCAP {}: {}: {}", where, compression, e.detail()), {file_.name(), 0, ""});
+      }
     } else {
       throw InputError(fmt::format("unsupported MCAP chunk compression '{}' in the {} (supported: none, lz4, zstd)",
                                    compression, where),
@@ -489,34 +481,6 @@ class McapReader final : public StorageFileReader {
       throw InputError(fmt::format("corrupt MCAP {}: CRC mismatch of its {} uncompressed bytes", where, usize),
                        {file_.name(), 0, ""});
     parseRecords(l, chunk.offset, want, where.c_str());
-  }
-
-  void decompressLz4(std::span<const std::uint8_t> in, std::vector<std::uint8_t>& out, const std::string& where) {
-    if (!lz4_) {
-      LZ4F_dctx* ctx = nullptr;
-      if (LZ4F_isError(LZ4F_createDecompressionContext(&ctx, LZ4F_VERSION)))
-        throw InputError("cannot create an lz4 context", {file_.name(), 0, ""});
-      lz4_.reset(ctx);
-    }
-    LZ4F_resetDecompressionContext(lz4_.get());
-    std::size_t in_done = 0, out_done = 0;
-    for (;;) {
-      std::size_t in_n = in.size() - in_done, out_n = out.size() - out_done;
-      const std::size_t hint = LZ4F_decompress(lz4_.get(), out.data() + out_done, &out_n, in.data() + in_done, &in_n, nullptr);
-      if (LZ4F_isError(hint))
-        throw InputError(fmt::format("corrupt MCAP {}: lz4: {}", where, LZ4F_getErrorName(hint)), {file_.name(), 0, ""});
-      in_done += in_n;
-      out_done += out_n;
-      if (hint == 0) break;  // frame complete
-      if (in_n == 0 && out_n == 0)
-        throw InputError(fmt::format("corrupt MCAP {}: lz4 data ends early or holds more than the {} bytes its header "
-                                     "says",
-                                     where, out.size()),
-                         {file_.name(), 0, ""});
-    }
-    if (out_done != out.size())
-      throw InputError(fmt::format("corrupt MCAP {}: lz4 gave {} bytes, its header says {}", where, out_done, out.size()),
-                       {file_.name(), 0, ""});
   }
 
   template <class Want>
@@ -601,13 +565,6 @@ class McapReader final : public StorageFileReader {
     }
   }
 
-  struct ZstdFree {
-    void operator()(ZSTD_DCtx* c) const { ZSTD_freeDCtx(c); }
-  };
-  struct Lz4Free {
-    void operator()(LZ4F_dctx* c) const { LZ4F_freeDecompressionContext(c); }
-  };
-
   fs::path path_;
   RandomFile file_;
   std::map<std::uint16_t, Schema> schemas_;
@@ -621,8 +578,6 @@ class McapReader final : public StorageFileReader {
   std::size_t next_candidate_ = 0;
   std::vector<std::unique_ptr<Loaded>> active_;
   std::vector<std::vector<std::uint8_t>> spare_;
-  std::unique_ptr<ZSTD_DCtx, ZstdFree> zstd_;
-  std::unique_ptr<LZ4F_dctx, Lz4Free> lz4_;
 };
 
 }  // namespace
