@@ -20,6 +20,7 @@
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/io/image_io.h"
 #include "dlvins/io/calibration_folder.h"
+#include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/trajectory_io.h"
 
 namespace dlvins::sim {
@@ -77,17 +78,6 @@ void writeImuSensorYaml(const ImuSynthOptions& imu, const SE3& T_B_I, const fs::
     calib.noise = imu.noise;
   }
   io::writeImuSensorYaml(calib, path, "dlvins simulated IMU (EuRoC ADIS16448 noise model)");
-}
-
-void writeImuCsv(const ImuSequence& imu, const fs::path& path) {
-  fmt::memory_buffer b;
-  fmt::format_to(std::back_inserter(b),
-                 "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-                 "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
-  for (const auto& s : imu.samples)
-    fmt::format_to(std::back_inserter(b), "{},{},{},{},{},{},{}\n", s.t_ns, s.gyr.x(), s.gyr.y(), s.gyr.z(), s.acc.x(),
-                   s.acc.y(), s.acc.z());
-  writeFileAtomically(path, std::string_view(b.data(), b.size()));
 }
 
 }  // namespace
@@ -263,7 +253,7 @@ SimulationReport simulateSequence(const fs::path& out, const SimulationOptions& 
       camera::saveEurocSensorYaml(cam, mav0 / cam.name / "sensor.yaml",
                                   fmt::format("dlvins simulated {} ({})", cam.name, o.camera));
     }
-    writeImuCsv(imu, mav0 / "imu0/data.csv");
+    io::writeEurocImuCsv(imu.samples, mav0 / "imu0/data.csv");
     writeImuSensorYaml(o.imu, o.T_B_I, mav0 / "imu0/sensor.yaml");
     io::writeTrajectory(gt, mav0 / "state_groundtruth_estimate0/data.csv", io::TrajectoryFormat::Asl);
     const bool imu_is_body = o.T_B_I.translation().isZero(0.0) && o.T_B_I.quaternion().vec().isZero(0.0);

@@ -8,8 +8,8 @@
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
 #include "dlvins/io/bag/ros_messages.h"
+#include "dlvins/io/euroc/euroc_reader.h"
 #include "dlvins/io/image_io.h"
-#include "dlvins/io/text_table.h"
 
 namespace dlvins::io::bag {
 namespace fs = std::filesystem;
@@ -123,10 +123,7 @@ ConvertStats bagToEuroc(BagReader& bag, const SourceOptions& options, const fs::
 
   for (const auto& cam : cams) fs::create_directories(mav0 / cam.name / "data");
   fs::create_directories(mav0 / "imu0");
-  fmt::memory_buffer imu_csv;
-  fmt::format_to(std::back_inserter(imu_csv),
-                 "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
-                 "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+  std::vector<ImuSample> imu;
   for (auto& cam : cams) fmt::format_to(std::back_inserter(cam.csv), "#timestamp [ns],filename\n");
   Timestamp imu_last = std::numeric_limits<Timestamp>::min();
 
@@ -148,9 +145,7 @@ ConvertStats bagToEuroc(BagReader& bag, const SourceOptions& options, const fs::
           continue;
         }
         imu_last = t;
-        fmt::format_to(std::back_inserter(imu_csv), "{},{},{},{},{},{},{}\n", t, m.angular_velocity.x(),
-                       m.angular_velocity.y(), m.angular_velocity.z(), m.linear_acceleration.x(),
-                       m.linear_acceleration.y(), m.linear_acceleration.z());
+        imu.push_back({t, m.angular_velocity, m.linear_acceleration});
         ++stats.imu;
         continue;
       }
@@ -183,7 +178,7 @@ ConvertStats bagToEuroc(BagReader& bag, const SourceOptions& options, const fs::
     }
   }
   for (const auto& cam : cams) writeFileAtomically(mav0 / cam.name / "data.csv", cam.csv);
-  writeFileAtomically(mav0 / "imu0" / "data.csv", std::string_view(imu_csv.data(), imu_csv.size()));
+  writeEurocImuCsv(imu, mav0 / "imu0" / "data.csv");
   copyCalibration(options, mav0, cams.size());
   return stats;
 }
@@ -200,31 +195,21 @@ ConvertStats eurocToBag(const fs::path& dataset, const SourceOptions& options, c
   const auto type_of = [&](MessageKind k) { return ros1 ? ros1TypeInfo(k).type : ros2TypeName(k); };
   const auto definition_of = [&](MessageKind k) { return ros1 ? ros1TypeInfo(k).definition : std::string(); };
 
-  // Everything is read up front (file lists and IMU rows); images one at a time while writing.
+  // File lists and IMU rows are read up front; images one at a time while writing.
   struct Row {
     Timestamp t;
     int source;  // camera index, or -1 for IMU
     std::size_t index;
   };
-  std::vector<std::vector<std::pair<Timestamp, fs::path>>> cams;
+  std::vector<EurocImageList> cams;
   const std::string* names[] = {&options.topics.cam0, &options.topics.cam1};
-  for (std::size_t c = 0; c < 2 && fs::is_directory(mav0 / fmt::format("cam{}", c)); ++c) {
-    const TextTable table = readTextTable(mav0 / fmt::format("cam{}", c) / "data.csv", Delimiter::Comma);
-    std::vector<std::pair<Timestamp, fs::path>> list;
-    for (const auto& row : table.rows) {
-      table.requireColumns(row, 2, "timestamp [ns],filename");
-      list.emplace_back(table.nanoseconds(row, 0, "timestamp"), mav0 / fmt::format("cam{}", c) / "data" / row.fields[1]);
-    }
-    cams.push_back(std::move(list));
-  }
-  const TextTable imu_table = readTextTable(mav0 / "imu0" / "data.csv", Delimiter::Comma);
+  for (std::size_t c = 0; c < 2 && fs::is_directory(mav0 / fmt::format("cam{}", c)); ++c)
+    cams.push_back(readEurocImageList(mav0 / fmt::format("cam{}", c)));
+  const std::vector<ImuSample> imu = readEurocImuCsv(mav0 / "imu0" / "data.csv");
   std::vector<Row> rows;
   for (std::size_t c = 0; c < cams.size(); ++c)
-    for (std::size_t i = 0; i < cams[c].size(); ++i) rows.push_back({cams[c][i].first, static_cast<int>(c), i});
-  for (std::size_t i = 0; i < imu_table.rows.size(); ++i) {
-    imu_table.requireColumns(imu_table.rows[i], 7, "timestamp [ns], w_x, w_y, w_z, a_x, a_y, a_z");
-    rows.push_back({imu_table.nanoseconds(imu_table.rows[i], 0, "timestamp"), -1, i});
-  }
+    for (std::size_t i = 0; i < cams[c].stamps.size(); ++i) rows.push_back({cams[c].stamps[i], static_cast<int>(c), i});
+  for (std::size_t i = 0; i < imu.size(); ++i) rows.push_back({imu[i].t_ns, -1, i});
   // Time order; an IMU row stamped like an image first, then cameras in order (a stable merge).
   std::stable_sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) {
     if (a.t != b.t) return a.t < b.t;
@@ -240,19 +225,16 @@ ConvertStats eurocToBag(const fs::path& dataset, const SourceOptions& options, c
   std::uint32_t seq = 0;
   for (const Row& r : rows) {
     if (r.source < 0) {
-      const auto& row = imu_table.rows[r.index];
       ImuMsg m;
       m.header = {seq++, r.t, "imu0"};
-      m.angular_velocity = {imu_table.number(row, 1, "w_RS_S_x"), imu_table.number(row, 2, "w_RS_S_y"),
-                            imu_table.number(row, 3, "w_RS_S_z")};
-      m.linear_acceleration = {imu_table.number(row, 4, "a_RS_S_x"), imu_table.number(row, 5, "a_RS_S_y"),
-                               imu_table.number(row, 6, "a_RS_S_z")};
+      m.angular_velocity = imu[r.index].gyr;
+      m.linear_acceleration = imu[r.index].acc;
       writer->write(imu_topic, r.t, encodeImu(m, ser));
       ++stats.imu;
       continue;
     }
     const auto c = static_cast<std::size_t>(r.source);
-    const fs::path& file = cams[c][r.index].second;
+    const fs::path& file = cams[c].files[r.index];
     const std::string frame_id = fmt::format("cam{}", c);
     if (image_kind == MessageKind::image) {
       writer->write(cam_topics[c], r.t, encodeImage(grayToImage(readGrayImage(file), r.t, frame_id), ser));

@@ -7,6 +7,7 @@
 
 #include "dlvins/camera/camera_yaml.h"
 #include "dlvins/config/yaml_file.h"
+#include "dlvins/core/atomic_write.h"
 #include "dlvins/io/calibration_folder.h"
 #include "dlvins/core/error.h"
 #include "dlvins/io/image_io.h"
@@ -16,18 +17,11 @@
 namespace dlvins::io {
 namespace fs = std::filesystem;
 
-namespace {
-
-struct CameraList {
-  std::vector<Timestamp> stamps;
-  std::vector<fs::path> files;
-};
-
-CameraList readCameraCsv(const fs::path& cam_dir) {
+EurocImageList readEurocImageList(const fs::path& cam_dir) {
   const fs::path csv = cam_dir / "data.csv";
   const TextTable table = readTextTable(csv, Delimiter::Comma);
   if (table.rows.empty()) throw InputError("no images listed", {csv.string(), 0, ""});
-  CameraList list;
+  EurocImageList list;
   for (const auto& row : table.rows) {
     table.requireColumns(row, 2, "timestamp [ns],filename");
     list.stamps.push_back(table.nanoseconds(row, 0, "timestamp"));
@@ -40,7 +34,35 @@ CameraList readCameraCsv(const fs::path& cam_dir) {
   return list;
 }
 
-}  // namespace
+std::vector<ImuSample> readEurocImuCsv(const fs::path& csv) {
+  const TextTable table = readTextTable(csv, Delimiter::Comma);
+  if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
+  std::vector<Timestamp> stamps;
+  std::vector<ImuSample> samples;
+  samples.reserve(table.rows.size());
+  for (const auto& row : table.rows) {
+    table.requireColumns(row, 7, "timestamp [ns], w_x, w_y, w_z, a_x, a_y, a_z");
+    ImuSample s;
+    s.t_ns = table.nanoseconds(row, 0, "timestamp");
+    s.gyr = {table.number(row, 1, "w_RS_S_x"), table.number(row, 2, "w_RS_S_y"), table.number(row, 3, "w_RS_S_z")};
+    s.acc = {table.number(row, 4, "a_RS_S_x"), table.number(row, 5, "a_RS_S_y"), table.number(row, 6, "a_RS_S_z")};
+    stamps.push_back(s.t_ns);
+    samples.push_back(s);
+  }
+  requireIncreasing(table, stamps, "timestamp");
+  return samples;
+}
+
+void writeEurocImuCsv(const std::vector<ImuSample>& samples, const fs::path& path) {
+  fmt::memory_buffer b;
+  fmt::format_to(std::back_inserter(b),
+                 "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],"
+                 "a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n");
+  for (const auto& s : samples)
+    fmt::format_to(std::back_inserter(b), "{},{},{},{},{},{},{}\n", s.t_ns, s.gyr.x(), s.gyr.y(), s.gyr.z(), s.acc.x(),
+                   s.acc.y(), s.acc.z());
+  writeFileAtomically(path, std::string_view(b.data(), b.size()));
+}
 
 EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
   options.validate();
@@ -70,7 +92,7 @@ EurocReader::EurocReader(const fs::path& dataset, EurocReaderOptions options) {
 }
 
 void EurocReader::readCameras(const EurocReaderOptions& options) {
-  std::vector<CameraList> lists;
+  std::vector<EurocImageList> lists;
   for (int c = 0; options.max_cameras == 0 || c < options.max_cameras; ++c) {
     const fs::path dir = mav0_ / fmt::format("cam{}", c);
     if (!fs::is_directory(dir)) {
@@ -82,10 +104,10 @@ void EurocReader::readCameras(const EurocReaderOptions& options) {
     camera::CameraCalibration calib = camera::loadCameraYaml(dir / "sensor.yaml");
     calib.name = fmt::format("cam{}", c);
     cameras_.push_back(std::move(calib));
-    lists.push_back(readCameraCsv(dir));
+    lists.push_back(readEurocImageList(dir));
   }
   // Pair every cam0 stamp with the nearest stamp of each other camera.
-  const CameraList& base = lists.front();
+  const EurocImageList& base = lists.front();
   for (std::size_t i = 0; i < base.stamps.size(); ++i) {
     FrameFiles frame{base.stamps[i], {base.files[i]}};
     bool complete = true;
@@ -126,20 +148,7 @@ void EurocReader::readImu(bool calibration_required) {
                      "calibration folder with --set reader.calibration=DIR",
                      {yaml.string(), 0, ""});
   }
-  const TextTable table = readTextTable(dir / "data.csv", Delimiter::Comma);
-  if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
-  std::vector<Timestamp> stamps;
-  imu_.reserve(table.rows.size());
-  for (const auto& row : table.rows) {
-    table.requireColumns(row, 7, "timestamp [ns], w_x, w_y, w_z, a_x, a_y, a_z");
-    ImuSample s;
-    s.t_ns = table.nanoseconds(row, 0, "timestamp");
-    s.gyr = {table.number(row, 1, "w_RS_S_x"), table.number(row, 2, "w_RS_S_y"), table.number(row, 3, "w_RS_S_z")};
-    s.acc = {table.number(row, 4, "a_RS_S_x"), table.number(row, 5, "a_RS_S_y"), table.number(row, 6, "a_RS_S_z")};
-    stamps.push_back(s.t_ns);
-    imu_.push_back(s);
-  }
-  requireIncreasing(table, stamps, "timestamp");
+  imu_ = readEurocImuCsv(dir / "data.csv");
 }
 
 void EurocReader::selectWindow(const EurocReaderOptions& options) {

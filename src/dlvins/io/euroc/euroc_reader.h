@@ -64,6 +64,18 @@ class EurocReader {
   std::size_t next_imu_ = 0, next_frame_ = 0;
 };
 
+/// camN/data.csv of a camera folder: stamps (increasing) and image files (each checked to exist).
+/// Errors name the file, line and field.
+struct EurocImageList {
+  std::vector<Timestamp> stamps;
+  std::vector<std::filesystem::path> files;
+};
+EurocImageList readEurocImageList(const std::filesystem::path& cam_dir);
+/// imu0/data.csv: samples with increasing stamps; errors name the file, line and field.
+std::vector<ImuSample> readEurocImuCsv(const std::filesystem::path& csv);
+/// Writes imu0/data.csv in EuRoC's layout, every value the shortest text that reads back exactly.
+void writeEurocImuCsv(const std::vector<ImuSample>& samples, const std::filesystem::path& path);
+
 /// The `euroc` source: an EurocReader with its Rig (T_B_I applied to the cameras).
 std::unique_ptr<SensorSource> makeEurocSource(const std::filesystem::path& dataset, const SourceOptions& options);
 /// A folder holding mav0/cam0, or mav0's own folder.
