@@ -2,10 +2,9 @@
 
 #include <algorithm>
 
-#include "dlvins/loop/pose_graph/four_dof_factor.h"
-
 #include "dlvins/config/option_registry.h"
 #include "dlvins/loop/place_recognizer.h"
+#include "dlvins/loop/pose_graph/four_dof_factor.h"
 #include "dlvins/loop/visual_loop_closer.h"
 
 namespace dlvins::loop {
