@@ -58,6 +58,17 @@ dlvins_test(eval_test
           unit/eval/rpe_test.cpp
   DEPS dlvins::eval nlohmann_json::nlohmann_json)
 
+find_package(SQLite3 REQUIRED)  # the bench tests read results databases directly
+dlvins_test(bench_test
+  SOURCES unit/bench/sweep_spec_test.cpp unit/bench/report_test.cpp
+  DEPS dlvins::bench SQLite::SQLite3 nlohmann_json::nlohmann_json)
+
+dlvins_test(sweep_cli_test
+  SOURCES integration/sweep_cli_test.cpp
+  DEPS dlvins::bench dlvins::io SQLite::SQLite3 nlohmann_json::nlohmann_json)
+add_dependencies(sweep_cli_test dlvins)
+target_compile_definitions(sweep_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+
 dlvins_test(cli_test
   SOURCES integration/cli_test.cpp
   DEPS dlvins::io nlohmann_json::nlohmann_json)

@@ -155,7 +155,9 @@ void registerExtract(CLI::App& app) {
 
 void registerBench(CLI::App& app) {
   auto a = std::make_shared<ExtractArgs>();
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks of single components.");
+  CLI::App* bench = app.add_subcommand(
+      "bench", "Sweeps over front-ends x datasets x modes with their tables (sweep, report), and benchmarks of single "
+               "components (extract, match).");
   bench->require_subcommand(1);
   CLI::App* cmd = bench->add_subcommand(
       "extract",
@@ -167,6 +169,7 @@ void registerBench(CLI::App& app) {
   cmd->add_option("--json", a->json, "also write {\"median_ms\",\"p90_ms\",\"peak_rss_mb\",\"frames\"} here");
   cmd->callback([a] { runBench(*a); });
   registerBenchMatch(*bench);
+  registerBenchSweep(*bench);
 }
 
 }  // namespace dlvins::app

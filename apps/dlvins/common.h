@@ -66,6 +66,8 @@ void registerMatch(CLI::App& app);
 void registerVocab(CLI::App& app);
 /// `dlvins bench match`, under the bench command.
 void registerBenchMatch(CLI::App& bench);
+/// `dlvins bench sweep | sweep-task | report`, under the bench command.
+void registerBenchSweep(CLI::App& bench);
 
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.

@@ -104,3 +104,12 @@ dlvins_module(loop
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp
   DEPS dlvins::loop dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)
+
+# Sweeps over front-ends x datasets x modes: runs as child processes, results in SQLite, tables.
+dlvins_module(bench
+  SOURCES bench/sweep_spec.cpp bench/process.cpp bench/run_task.cpp bench/result_store.cpp bench/sweep_runner.cpp
+          bench/report.cpp
+  DEPS dlvins::pipeline dlvins::eval dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::loop
+       nlohmann_json::nlohmann_json)
+target_link_libraries(dlvins_bench PRIVATE SQLite::SQLite3)
+target_compile_definitions(dlvins_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -44,6 +44,7 @@ struct FrontendStats {
   int stereo_depth = 0;         ///< dropped by the gate: depth not positive or out of range
   int stereo_reprojection = 0;  ///< dropped by the gate: reprojection error too large
   int stereo_epipolar = 0;      ///< LK: dropped by its epipolar gate (tracker.stereo_epipolar_px)
+  double extract_ms = 0.0;      ///< wall time in the extractor this frame [ms] (the rest of the front-end is tracking)
 };
 
 struct FeatureFrame {

@@ -122,6 +122,9 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
         for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c) images.push_back(&frame.images[c].get());
         e.features = tracker->track(frame.t_ns, frame.seq, images);
         e.frontend_ms = ft.stop();
+        // The runtime table's split: extraction, and the rest of the front-end (tracking or matching).
+        timing.record("extract", e.features.stats.extract_ms);
+        timing.record("track", e.frontend_ms - e.features.stats.extract_ms);
         e.estimate = tracked++ % static_cast<std::size_t>(o.estimate_every) == 0;
         if (closer) e.images.assign(frame.images.begin(), frame.images.begin() + static_cast<long>(images.size()));
         emit(std::move(e));

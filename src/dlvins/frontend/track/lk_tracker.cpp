@@ -1,5 +1,7 @@
 #include "dlvins/frontend/track/lk_tracker.h"
 
+#include <chrono>
+
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -139,7 +141,9 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
   // 3. Spacing, then new keypoints where the mask allows, up to the cap.
   const Mask& mask = book_.spaceTracks(width, height);
   if (const int wanted = book_.wanted(); wanted > 0) {
+    const auto t_extract = std::chrono::steady_clock::now();
     const Keypoints detected = extractor_->extract(*images[0], wanted, &mask);
+    stats.extract_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_extract).count();
     stats.detected = static_cast<int>(detected.size());
     stats.new_tracks = book_.addDetections(detected, width, height);
   }

@@ -1,6 +1,7 @@
 #include "dlvins/frontend/track/matching_tracker.h"
 
 #include <algorithm>
+#include <chrono>
 #include <unordered_map>
 
 #include <fmt/format.h>
@@ -36,7 +37,9 @@ FeatureFrame MatchingTracker::track(Timestamp t_ns, std::uint64_t seq, const std
   std::vector<const Image8U*> batch{images[0]};
   if (stereo) batch.push_back(images[1]);
   const int candidates = std::max(book_.options().max_features, book_.options().match_candidates);
+  const auto t_extract = std::chrono::steady_clock::now();
   const std::vector<Keypoints> detections = extractor_->extractBatch(batch, candidates, {});
+  stats.extract_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_extract).count();
   const Keypoints& det = detections[0];
   if (det.size() > 0 && det.descriptors.rows() != static_cast<Eigen::Index>(det.size()))
     throw InputError(fmt::format("extractor '{}' gives no descriptors: a matching tracker needs them "
