@@ -1,7 +1,9 @@
 # The plot script is compiled into the binary so `dlvins plot` works from any directory.
 file(READ ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py DLVINS_PLOT_SCRIPT)
+file(READ ${PROJECT_SOURCE_DIR}/tools/plot_sweep.py DLVINS_SWEEP_PLOT_SCRIPT)
 configure_file(plot_script.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp @ONLY)
-set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py
+                                                                ${PROJECT_SOURCE_DIR}/tools/plot_sweep.py)
 
 add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp cmd_models.cpp cmd_extract.cpp cmd_match.cpp cmd_vocab.cpp cmd_bag.cpp cmd_sweep.cpp common.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp)

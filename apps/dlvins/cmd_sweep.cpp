@@ -9,6 +9,7 @@
 #include "common.h"
 #include "dlvins/bench/process.h"
 #include "dlvins/bench/report.h"
+#include "dlvins/bench/sweep_plots.h"
 #include "dlvins/bench/sweep_runner.h"
 #include "dlvins/core/atomic_write.h"
 #include "dlvins/core/error.h"
@@ -30,6 +31,11 @@ struct SweepArgs {
 struct TaskArgs {
   std::string config, db;
   std::size_t index = 0;
+};
+
+struct PlotArgs {
+  std::string db, out, formats = "png,pdf";
+  bench::PlotOptions options;
 };
 
 struct ReportArgs {
@@ -89,6 +95,16 @@ void runReportCommand(const ReportArgs& a) {
     writeFileAtomically(a.out, text);
 }
 
+void runPlotCommand(const PlotArgs& a) {
+  const bench::ResultStore store = bench::ResultStore::openForReading(a.db);
+  const std::vector<bench::RunRecord> rows = store.all();
+  if (rows.empty()) throw InputError("no runs in the database", {a.db, 0, "--db"});
+  const nlohmann::json d = bench::sweepPlotDescription(rows, a.options);
+  const std::vector<std::string> files = runSweepPlotScript(d, a.out, a.formats);
+  for (const auto& m : d["missing"]) fmt::print("left out of the trajectory grids (no trajectory): {}\n", m.get<std::string>());
+  fmt::print("wrote {} figures in {}\n", files.size(), a.out);
+}
+
 }  // namespace
 
 void registerBenchSweep(CLI::App& bench) {
@@ -118,6 +134,19 @@ void registerBenchSweep(CLI::App& bench) {
   task->add_option("--db", t->db, "the sweep's database (locates the run folders; not written)")->required();
   task->add_option("--index", t->index, "run index (0-based, in `dlvins bench sweep --dry-run`'s order)")->required();
   task->callback([t] { runTaskCommand(*t); });
+
+  auto p = std::make_shared<PlotArgs>();
+  CLI::App* plot = bench.add_subcommand(
+      "plot",
+      "Figures from a sweep's database (matplotlib): ATE stereo vs mono, LK vs LightGlue, runtime per stage "
+      "(stacked), one ablation curve per axis (e.g. the keypoint cap, the covariance gain), and per sequence the "
+      "aligned trajectories of every configuration against ground truth.");
+  plot->add_option("--db", p->db, "results database")->required();
+  plot->add_option("--out", p->out, "folder for the figures")->required();
+  plot->add_option("--formats", p->formats, "comma-separated: png, pdf, svg")->capture_default_str();
+  plot->add_option("--unit", p->options.unit, "ATE unit: m | cm | mm")->capture_default_str();
+  plot->add_flag("!--no-trajectories", p->options.trajectories, "skip the trajectory grids");
+  plot->callback([p] { runPlotCommand(*p); });
 
   auto r = std::make_shared<ReportArgs>();
   CLI::App* report = bench.add_subcommand(

@@ -111,16 +111,20 @@ std::string shellQuote(const std::string& s) {
 
 }  // namespace
 
-void runPlotScript(const nlohmann::json& description, const std::filesystem::path& png) {
+namespace {
+/// Runs an embedded plot script on a JSON description with further arguments; returns its output.
+std::string runEmbeddedScript(const char* text, const std::string& name, const nlohmann::json& description,
+                              const std::vector<std::string>& args, const std::filesystem::path& target) {
   const auto dir = std::filesystem::temp_directory_path() / fmt::format("dlvins_plot_{}", ::getpid());
   std::filesystem::create_directories(dir);
-  const auto script = dir / "plot_trajectories.py";
+  const auto script = dir / name;
   const auto data = dir / "plot.json";
-  writeFileAtomically(script, plotScript());
+  writeFileAtomically(script, text);
   writeFileAtomically(data, description.dump());
-  if (png.has_parent_path()) std::filesystem::create_directories(png.parent_path());
-  const std::string cmd = fmt::format("{} {} {} {} 2>&1", shellQuote(pythonInterpreter()), shellQuote(script.string()),
-                                      shellQuote(data.string()), shellQuote(png.string()));
+  std::string cmd = fmt::format("{} {} {}", shellQuote(pythonInterpreter()), shellQuote(script.string()),
+                                shellQuote(data.string()));
+  for (const auto& a : args) cmd += " " + shellQuote(a);
+  cmd += " 2>&1";
   std::string output;
   int status = -1;
   if (FILE* pipe = ::popen(cmd.c_str(), "r")) {
@@ -133,8 +137,32 @@ void runPlotScript(const nlohmann::json& description, const std::filesystem::pat
     std::string hint;
     if (output.find("No module named") != std::string::npos)
       hint = " (python3-matplotlib is missing: run scripts/install-deps.sh, or set DLVINS_PYTHON)";
-    throw InputError(fmt::format("plotting failed{}:\n{}", hint, output), {png.string(), 0, ""});
+    throw InputError(fmt::format("plotting failed{}:\n{}", hint, output), {target.string(), 0, ""});
   }
+  return output;
+}
+}  // namespace
+
+void runPlotScript(const nlohmann::json& description, const std::filesystem::path& png) {
+  if (png.has_parent_path()) std::filesystem::create_directories(png.parent_path());
+  runEmbeddedScript(plotScript(), "plot_trajectories.py", description, {png.string()}, png);
+}
+
+std::vector<std::string> runSweepPlotScript(const nlohmann::json& description, const std::filesystem::path& out_dir,
+                                            const std::string& formats) {
+  std::filesystem::create_directories(out_dir);
+  const std::string output =
+      runEmbeddedScript(sweepPlotScript(), "plot_sweep.py", description, {out_dir.string(), formats}, out_dir);
+  std::vector<std::string> files;
+  std::size_t start = 0;
+  while (start < output.size()) {
+    const std::size_t end = output.find('\n', start);
+    const std::string line = output.substr(start, end == std::string::npos ? std::string::npos : end - start);
+    if (!line.empty()) files.push_back(line);
+    if (end == std::string::npos) break;
+    start = end + 1;
+  }
+  return files;
 }
 
 nlohmann::json plotDescription(const io::Trajectory& gt, const std::vector<io::Trajectory>& estimates,

@@ -72,6 +72,9 @@ void registerBenchSweep(CLI::App& bench);
 /// Runs the plot script on a JSON description; InputError when python/matplotlib is missing or the
 /// script fails.
 void runPlotScript(const nlohmann::json& description, const std::filesystem::path& png);
+/// Runs tools/plot_sweep.py (embedded) on a sweep's plot description; returns the files written.
+std::vector<std::string> runSweepPlotScript(const nlohmann::json& description, const std::filesystem::path& out_dir,
+                                            const std::string& formats);
 
 /// Builds the plot description of one ground truth and several estimates.
 nlohmann::json plotDescription(const io::Trajectory& gt, const std::vector<io::Trajectory>& estimates,

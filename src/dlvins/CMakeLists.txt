@@ -108,7 +108,7 @@ dlvins_module(pipeline
 # Sweeps over front-ends x datasets x modes: runs as child processes, results in SQLite, tables.
 dlvins_module(bench
   SOURCES bench/sweep_spec.cpp bench/process.cpp bench/run_task.cpp bench/result_store.cpp bench/sweep_runner.cpp
-          bench/report.cpp
+          bench/report.cpp bench/sweep_plots.cpp
   DEPS dlvins::pipeline dlvins::eval dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::loop
        nlohmann_json::nlohmann_json)
 target_link_libraries(dlvins_bench PRIVATE SQLite::SQLite3)

@@ -161,6 +161,19 @@ TEST(SweepCli, RunsTheMatrixResumesAfterAKillAndReports) {
       testing::runDlvins(fmt::format("bench report --db {} --format latex --out {}/t.tex", db.string(), dir.string()));
   ASSERT_EQ(tex.rc, 0) << tex.out;
   EXPECT_TRUE(fs::file_size(dir / "t.tex") > 500);
+  // The figures: one per kind, PNG and PDF.
+  const testing::CliRun plot = testing::runDlvins(fmt::format("bench plot --db {} --out {}/figs", db.string(), dir.string()));
+  ASSERT_EQ(plot.rc, 0) << plot.out;
+  for (const char* name : {"ate_stereo_vs_mono", "runtime_stages", "ablation_tracker.max_features", "trajectories_clip"}) {
+    for (const char* ext : {".png", ".pdf"}) {
+      const fs::path f = dir / "figs" / (std::string(name) + ext);
+      ASSERT_TRUE(fs::exists(f)) << f;
+      std::ifstream in(f, std::ios::binary);
+      std::string magic(4, '\0');
+      in.read(magic.data(), 4);
+      EXPECT_EQ(magic, std::string(ext) == ".png" ? "\x89PNG" : "%PDF") << f;
+    }
+  }
 }
 
 TEST(SweepCli, TheFailureRuleAndAHungRunAreRecordedAndTheSweepGoesOn) {

@@ -14,7 +14,7 @@ namespace {
 // Columns after id, in this order everywhere (create, insert, select).
 constexpr const char* kColumns[] = {
     "run_key",      "config_hash", "config",      "sweep",       "dataset",     "dataset_group",
-    "dataset_path", "frontend",    "mode",        "loop",        "axes",        "label",
+    "dataset_path", "ground_truth", "gt_format", "align", "max_diff_s", "frontend",    "mode",        "loop",        "axes",        "label",
     "repeat",       "failed",      "failure_reason", "ate_odom_m", "ate_loop_m", "ate_loop_online_m",
     "loop_failure", "rpe_trans_m", "rpe_rot_deg", "path_m",      "fps",         "wall_s",
     "init_time_s",  "frames",      "poses",       "resets",      "stages",      "extract_ms",
@@ -27,7 +27,8 @@ std::string createSql() {
   for (const char* c : kColumns) {
     const std::string name = c;
     const bool text = name == "run_key" || name == "config_hash" || name == "config" || name == "sweep" ||
-                      name == "dataset" || name == "dataset_group" || name == "dataset_path" || name == "frontend" ||
+                      name == "dataset" || name == "dataset_group" || name == "dataset_path" || name == "ground_truth" ||
+                      name == "gt_format" || name == "align" || name == "frontend" ||
                       name == "mode" || name == "loop" || name == "axes" || name == "label" ||
                       name == "failure_reason" || name == "loop_failure" || name == "stages" || name == "out_dir" ||
                       name == "version" || name == "machine" || name == "started_at" || name == "finished_at";
@@ -143,8 +144,10 @@ void ResultStore::put(const RunRecord& r) {
   };
   const auto integer = [&](long v) { sqlite3_bind_int64(st, ++k, v); };
   for (const auto& v : {r.run_key, r.config_hash, r.config_json, r.sweep, r.dataset, r.dataset_group, r.dataset_path,
-                        r.frontend, r.mode, r.loop, r.axes, r.label})
+                        r.ground_truth, r.gt_format, r.align})
     text(v);
+  real(r.max_diff_s);
+  for (const auto& v : {r.frontend, r.mode, r.loop, r.axes, r.label}) text(v);
   integer(r.repeat);
   integer(r.failed ? 1 : 0);
   text(r.failure_reason);
@@ -189,7 +192,7 @@ std::vector<RunRecord> ResultStore::all() const {
   while (sqlite3_step(st) == SQLITE_ROW) {
     nlohmann::json j;
     for (int i = 0; i < kColumnCount; ++i) {
-      const std::string name = kColumns[i] == std::string("config") ? "config" : kColumns[i];
+      const std::string name = kColumns[i];
       switch (sqlite3_column_type(st, i)) {
         case SQLITE_INTEGER: j[name] = static_cast<long>(sqlite3_column_int64(st, i)); break;
         case SQLITE_FLOAT: j[name] = sqlite3_column_double(st, i); break;

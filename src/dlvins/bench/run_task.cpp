@@ -150,6 +150,10 @@ nlohmann::json RunRecord::toJson() const {
           {"dataset", dataset},
           {"dataset_group", dataset_group},
           {"dataset_path", dataset_path},
+          {"ground_truth", ground_truth},
+          {"gt_format", gt_format},
+          {"align", align},
+          {"max_diff_s", number(max_diff_s)},
           {"frontend", frontend},
           {"mode", mode},
           {"loop", loop},
@@ -190,6 +194,10 @@ RunRecord RunRecord::fromJson(const nlohmann::json& j) {
   r.dataset = text("dataset");
   r.dataset_group = text("dataset_group");
   r.dataset_path = text("dataset_path");
+  r.ground_truth = text("ground_truth");
+  r.gt_format = text("gt_format");
+  r.align = text("align");
+  r.max_diff_s = number(j, "max_diff_s");
   r.frontend = text("frontend");
   r.mode = text("mode");
   r.loop = text("loop");
@@ -244,6 +252,10 @@ RunRecord describeRun(const SweepSpec& spec, const RunSpec& run) {
   r.dataset = d.name;
   r.dataset_group = d.group;
   r.dataset_path = d.path.string();
+  r.ground_truth = d.ground_truth.string();
+  r.gt_format = d.gt_format;
+  r.align = d.align;
+  r.max_diff_s = d.max_diff_s;
   r.frontend = run.frontend;
   r.mode = run.mode;
   r.loop = run.loop;

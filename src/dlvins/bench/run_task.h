@@ -21,6 +21,8 @@ struct RunRecord {
   std::string config_hash;  ///< of the composed options (every key and value `dlvins run` uses)
   std::string config_json;  ///< those options, {key: value}
   std::string sweep, dataset, dataset_group, dataset_path, frontend, mode, loop, axes, label;
+  std::string ground_truth, gt_format, align;  ///< how the run was judged
+  double max_diff_s = NAN;
   int repeat = 0;
   bool failed = false;
   std::string failure_reason;  ///< the paper's rule (too few poses, non-finite, ATE > 5 % of path) or the crash
