@@ -34,6 +34,12 @@ PACKAGES=(
   libdnnl-dev ocl-icd-opencl-dev
   # /usr/bin/time for `make bench`
   time
+  # `dlvins bench sweep --engine slurm`'s test starts a throw-away one-node cluster on localhost
+  # (tests/support/slurm_cluster): the controller, the node daemon, sbatch/squeue/sacct/scancel and
+  # munge's authentication daemon (not the slurm-wlm metapackage, which pulls docs and extras).
+  # Their init scripts are not started where policy-rc.d forbids it or no runlevel is known (a
+  # container, a chroot); under systemd slurmctld/slurmd stay inactive without /etc/slurm/slurm.conf.
+  slurmctld slurmd slurm-client munge
 )
 
 for arg in "$@"; do

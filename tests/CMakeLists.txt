@@ -193,3 +193,9 @@ dlvins_test(dnn_lightglue_test
   SOURCES unit/dnn/lightglue_test.cpp unit/dnn/onnx_reader_test.cpp
   DEPS dlvins::dnn dlvins::io dlvins::camera dlvins_euroc_stereo)
 dlvins_use_jemalloc(dnn_lightglue_test)
+
+# The Slurm engine of `dlvins bench sweep`: its pieces without a cluster, then a sparse array job on
+# a one-node cluster the test starts itself (support/slurm_cluster; skipped where it cannot start).
+dlvins_test(bench_slurm_test
+  SOURCES unit/bench/slurm_job_test.cpp unit/bench/slurm_engine_test.cpp support/slurm_cluster.cpp
+  DEPS dlvins::bench_slurm dlvins::config)

@@ -104,3 +104,11 @@ dlvins_module(loop
 dlvins_module(pipeline
   SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp
   DEPS dlvins::loop dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)
+
+
+# The Slurm engine of `dlvins bench sweep` (one sbatch --array job per sweep); to be folded into
+# dlvins_bench.
+dlvins_module(bench_slurm
+  SOURCES bench/slurm_engine.cpp bench/slurm_job.cpp bench/capture_command.cpp
+  DEPS dlvins::core dlvins::config)
+target_link_libraries(dlvins_bench_slurm PRIVATE spdlog::spdlog fmt::fmt)
