@@ -71,6 +71,14 @@ $SUDO git clone -q --no-local "$REPO" "$ROOT/work/dlvins"
 echo "fresh-machine-check: cloned $(git -C "$REPO" rev-parse --short HEAD) into /work/dlvins"
 bind /proc "$ROOT/proc"
 bind /sys "$ROOT/sys"
+# The cgroup file systems under /sys, which a plain bind leaves out: slurmd (the Slurm engine's
+# test cluster, tests/support/slurm_cluster) does not start without them. A slave copy, so that
+# nothing done in the root reaches the host's mounts; cleanup's lazy umount detaches the subtree.
+if mountpoint -q /sys/fs/cgroup; then
+  $SUDO mount --rbind /sys/fs/cgroup "$ROOT/sys/fs/cgroup"
+  $SUDO mount --make-rslave "$ROOT/sys/fs/cgroup"
+  MOUNTS+=("$ROOT/sys/fs/cgroup")
+fi
 bind /dev "$ROOT/dev"
 bind /dev/pts "$ROOT/dev/pts"
 if [ "$SHARED" -eq 1 ] && [ -d "$REPO/../shared" ]; then bind "$(cd "$REPO/../shared" && pwd)" "$ROOT/work/shared" ro; fi

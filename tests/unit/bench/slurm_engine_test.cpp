@@ -64,11 +64,12 @@ std::unique_ptr<testing::SlurmCluster> SlurmEngineTest::cluster_;
 
 TEST_F(SlurmEngineTest, RunsASparseArrayAndReportsStatesAndProgress) {
   const auto dir = cluster_->dir() / "sparse";
-  const auto task = writeTask(dir, 3, 0.5);
+  const auto task = writeTask(dir, 3, 1.0);
   SlurmOptions o = options(dir / "work");
   o.max_parallel = 2;
   const std::vector<std::string> argv = {"/bin/sh", task.string(), "--label", "it's a \"test\" $HOME"};
 
+  EXPECT_TRUE(slurmAvailable(o));
   std::vector<SlurmProgress> seen;
   const auto states = runSlurmArray({4, 1, 3}, argv, o, [&](const SlurmProgress& p) { seen.push_back(p); });
 

@@ -169,5 +169,53 @@ TEST(SlurmJob, MissingOrRefusingSbatchIsAnInputErrorWithItsMessage) {
   EXPECT_TRUE(fs::exists(o.work_dir / "dlvins-sweep.sbatch.sh"));
 }
 
+/// A stand-in for a Slurm command: a shell script in `dir`, made executable.
+fs::path fakeCommand(const fs::path& dir, const std::string& name, const std::string& body) {
+  const auto path = testing::writeFile(dir / name, "#!/bin/sh\n" + body);
+  fs::permissions(path, fs::perms::owner_all);
+  return path;
+}
+
+TEST(SlurmJob, FollowsTheJobThroughSqueueAndTakesSacctsFinalStates) {
+  // Scripted Slurm: squeue shows both tasks pending, then 1 running, then the job purged (squeue's
+  // "Invalid job id"); sacct has the final word: 1 COMPLETED, 2 TIMEOUT.
+  const auto dir = testing::makeTempDir("slurm_fake");
+  SlurmOptions o;
+  o.work_dir = dir / "work";
+  o.poll_s = 0.05;
+  o.sbatch = fakeCommand(dir, "sbatch", "printf '%s\\n' \"$@\" > \"$(dirname \"$0\")/sbatch.argv\"\necho '42;c'\n");
+  o.squeue = fakeCommand(dir, "squeue", R"(n=$(cat "$(dirname "$0")/polls" 2>/dev/null || echo 0)
+echo $((n + 1)) > "$(dirname "$0")/polls"
+case $n in
+  0) echo "1 PENDING 0"; echo "2 PENDING 0" ;;
+  1) echo "1 RUNNING 0"; echo "2 PENDING 0" ;;
+  *) echo "slurm_load_jobs error: Invalid job id specified" >&2; exit 1 ;;
+esac
+)");
+  o.sacct = fakeCommand(dir, "sacct", "echo '42_1|COMPLETED|0:0'; echo '42_2|TIMEOUT|0:15'\n");
+  std::vector<SlurmProgress> seen;
+  const auto states = runSlurmArray({2, 1}, {"/bin/true"}, o, [&](const SlurmProgress& p) { seen.push_back(p); });
+  ASSERT_EQ(states.size(), 2u);
+  EXPECT_EQ(states[0].index, 1u);
+  EXPECT_EQ(states[0].state, "COMPLETED");
+  EXPECT_EQ(states[0].exit_code, 0);
+  EXPECT_EQ(states[1].state, "TIMEOUT");
+  EXPECT_EQ(states[1].exit_code, 128 + 15);
+  // Progress: 2 pending; 1 running + 1 pending; both finished (purged); the final states.
+  ASSERT_EQ(seen.size(), 4u);
+  EXPECT_EQ(seen[0].job_id, "42");
+  EXPECT_EQ(seen[0].pending, 2u);
+  EXPECT_EQ(seen[1].running, 1u);
+  EXPECT_EQ(seen[1].pending, 1u);
+  EXPECT_EQ(seen[2].finished, 2u);
+  EXPECT_EQ(seen[2].tasks[1].state, "UNKNOWN");  // left the queue unseen: sacct tells
+  EXPECT_EQ(seen[3].tasks[1].state, "TIMEOUT");
+  EXPECT_TRUE(seen[3].note.empty()) << seen[3].note;
+  std::ifstream argv_file(dir / "sbatch.argv");
+  std::string text((std::istreambuf_iterator<char>(argv_file)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("--array=1,2\n"), std::string::npos) << text;
+  EXPECT_NE(text.find((o.work_dir / "dlvins-sweep.sbatch.sh").string()), std::string::npos) << text;
+}
+
 }  // namespace
 }  // namespace dlvins::bench
