@@ -41,8 +41,11 @@ class SignalGuard {
     struct sigaction action {};
     action.sa_handler = onSignal;
     sigemptyset(&action.sa_mask);
-    sigaction(SIGINT, &action, &old_int_);
-    sigaction(SIGTERM, &action, &old_term_);
+    // A signal the program ignores (nohup, a background job) stays ignored: it cancels nothing.
+    sigaction(SIGINT, nullptr, &old_int_);
+    sigaction(SIGTERM, nullptr, &old_term_);
+    if (old_int_.sa_handler != SIG_IGN) sigaction(SIGINT, &action, nullptr);
+    if (old_term_.sa_handler != SIG_IGN) sigaction(SIGTERM, &action, nullptr);
   }
   ~SignalGuard() { restore(); }
   SignalGuard(const SignalGuard&) = delete;
@@ -141,6 +144,7 @@ class ArrayJobWatcher {
         cancelled = true;
         cancel(signal);
         guard.restoreAndRaise(signal);  // by default this ends the program here
+        g_signal = 0;                   // the caller's handler returned: wait for the cancelled tasks
       }
       if (poll()) {
         last_ok = Clock::now();
@@ -272,7 +276,10 @@ std::vector<SlurmTaskState> runSlurmArray(const std::vector<std::size_t>& indice
     throw InputError("cannot create the Slurm work folder: " + ec.message(),
                      {options.work_dir.string(), 0, "work_dir"});
 
-  const auto script = options.work_dir / (options.job_name + ".sbatch.sh");
+  std::string file_name = options.job_name;  // the job name in a file name: no folders, no odd characters
+  for (char& c : file_name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_' && c != '.') c = '_';
+  const auto script = options.work_dir / (file_name + ".sbatch.sh");
   writeFileAtomically(script, slurmJobScript(task_argv));
   std::filesystem::permissions(script, std::filesystem::perms::owner_all | std::filesystem::perms::group_read |
                                            std::filesystem::perms::group_exec | std::filesystem::perms::others_read |

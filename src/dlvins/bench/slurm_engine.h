@@ -56,8 +56,9 @@ struct SlurmProgress {
 /// Returns the final state per index, ascending. InputError with the command's stderr when sbatch is missing or
 /// refuses the job, or when `options` are out of range. A SIGINT or SIGTERM while waiting scancels the job, then
 /// the previous disposition of that signal applies (re-raised: by default the program ends); when the caller's
-/// own handler returns, the engine waits for the cancelled tasks and returns their states.
-/// Empty `indices`: returns {} without calling Slurm.
+/// own handler returns, the engine waits for the cancelled tasks and returns their states (a signal the program
+/// ignores stays ignored). The job script is `<work_dir>/<job_name>.sbatch.sh`. Not for two threads at once (one
+/// signal flag). Empty `indices`: returns {} without calling Slurm.
 std::vector<SlurmTaskState> runSlurmArray(const std::vector<std::size_t>& indices,
                                           const std::vector<std::string>& task_argv, const SlurmOptions& options,
                                           const std::function<void(const SlurmProgress&)>& on_progress);

@@ -6,11 +6,15 @@
 #include <signal.h>
 
 #include <atomic>
+#include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
+#include <thread>
 
+#include "dlvins/bench/capture_command.h"
 #include "dlvins/bench/slurm_engine.h"
 #include "support/slurm_cluster.h"
 #include "support/test_paths.h"
@@ -128,6 +132,33 @@ TEST_F(SlurmEngineTest, SigintWhileWaitingCancelsTheJob) {
   EXPECT_EQ(g_interrupts.load(), 1);
   ASSERT_EQ(states.size(), 2u);
   for (const auto& s : states) EXPECT_EQ(s.state, "CANCELLED") << "task " << s.index;
+}
+
+TEST_F(SlurmEngineTest, SigintWithTheDefaultDispositionCancelsTheJobAndEndsTheProgram) {
+  const auto dir = cluster_->dir() / "default";
+  const auto task = writeTask(dir, -1, 120.0);
+  SlurmOptions o = options(dir / "work");
+  o.job_name = "sigint-default";
+  // "fast": the dying child is a fork of this process, so it talks to this test's cluster.
+  GTEST_FLAG_SET(death_test_style, "fast");
+  EXPECT_EXIT(
+      {
+        ::signal(SIGINT, SIG_DFL);
+        runSlurmArray({7}, {"/bin/sh", task.string()}, o, [](const SlurmProgress& p) {
+          if (p.running > 0) ::kill(::getpid(), SIGINT);
+        });
+        std::_Exit(0);
+      },
+      ::testing::KilledBySignal(SIGINT), "");
+  // The program ended, but not before it cancelled its job (COMPLETING while Slurm kills the task).
+  CommandOutput queue;
+  for (int i = 0; i < 150; ++i) {
+    queue = captureCommand({"squeue", "-h", "-r", "-t", "all", "-n", o.job_name, "-o", "%K %T"});
+    ASSERT_EQ(queue.exit_code, 0) << queue.err;
+    if (queue.out != "7 COMPLETING\n") break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  EXPECT_EQ(queue.out, "7 CANCELLED\n");
 }
 
 }  // namespace
