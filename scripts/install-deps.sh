@@ -37,8 +37,9 @@ PACKAGES=(
   # `dlvins bench sweep --engine slurm`'s test starts a throw-away one-node cluster on localhost
   # (tests/support/slurm_cluster): the controller, the node daemon, sbatch/squeue/sacct/scancel and
   # munge's authentication daemon (not the slurm-wlm metapackage, which pulls docs and extras).
-  # Their init scripts are not started where policy-rc.d forbids it or no runlevel is known (a
-  # container, a chroot); under systemd slurmctld/slurmd stay inactive without /etc/slurm/slurm.conf.
+  # Their init scripts are not started where policy-rc.d forbids it or no init system runs (a
+  # container, a chroot); under systemd slurmctld/slurmd stay inactive without /etc/slurm/slurm.conf
+  # (their units' condition) and munge starts with the key its package made (the test uses its own).
   slurmctld slurmd slurm-client munge
 )
 
