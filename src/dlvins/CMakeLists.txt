@@ -113,3 +113,10 @@ dlvins_module(bench
        nlohmann_json::nlohmann_json)
 target_link_libraries(dlvins_bench PRIVATE SQLite::SQLite3)
 target_compile_definitions(dlvins_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# The Slurm engine of `dlvins bench sweep` (one sbatch --array job per sweep); to be folded into
+# dlvins_bench.
+dlvins_module(bench_slurm
+  SOURCES bench/slurm_engine.cpp bench/slurm_job.cpp bench/capture_command.cpp
+  DEPS dlvins::core dlvins::config)
+target_link_libraries(dlvins_bench_slurm PRIVATE spdlog::spdlog fmt::fmt)
