@@ -64,7 +64,7 @@ dlvins_test(bench_test
   DEPS dlvins::bench SQLite::SQLite3 nlohmann_json::nlohmann_json)
 
 dlvins_test(sweep_cli_test
-  SOURCES integration/sweep_cli_test.cpp
+  SOURCES integration/sweep_cli_test.cpp support/slurm_cluster.cpp
   DEPS dlvins::bench dlvins::io SQLite::SQLite3 nlohmann_json::nlohmann_json)
 add_dependencies(sweep_cli_test dlvins)
 target_compile_definitions(sweep_cli_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
@@ -209,4 +209,4 @@ dlvins_use_jemalloc(dnn_lightglue_test)
 # a one-node cluster the test starts itself (support/slurm_cluster; skipped where it cannot start).
 dlvins_test(bench_slurm_test
   SOURCES unit/bench/slurm_job_test.cpp unit/bench/slurm_engine_test.cpp support/slurm_cluster.cpp
-  DEPS dlvins::bench_slurm dlvins::config)
+  DEPS dlvins::bench dlvins::config)

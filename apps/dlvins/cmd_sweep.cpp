@@ -9,6 +9,7 @@
 #include "common.h"
 #include "dlvins/bench/process.h"
 #include "dlvins/bench/report.h"
+#include "dlvins/bench/slurm_engine.h"
 #include "dlvins/bench/sweep_plots.h"
 #include "dlvins/bench/sweep_runner.h"
 #include "dlvins/core/atomic_write.h"
@@ -54,7 +55,32 @@ void runSweepCommand(const SweepArgs& a) {
   o.rerun_failed = a.rerun_failed;
   o.dry_run = a.dry_run;
   o.cancel = &g_stop;
-  if (a.engine == "slurm") throw InputError("the Slurm engine is not built into this dlvins yet", {"", 0, "--engine"});
+  if (a.engine == "slurm") {
+    // One sbatch --array job over the runs still to do; each task is `dlvins bench sweep-task`,
+    // which writes its result file; they are ingested when the job has finished.
+    bench::SlurmOptions so;
+    so.sbatch_args = a.slurm_args;
+    so.max_parallel = a.slurm_max_parallel;
+    so.task_time_limit_s = spec.timeout_s + 120.0;  // the run's own limit, plus its evaluation
+    so.work_dir = bench::runsRoot(spec, a.db) / "slurm";
+    so.job_name = "dlvins-" + spec.name;
+    if (!bench::slurmAvailable(so))
+      throw InputError("sbatch does not run here (is Slurm installed and SLURM_CONF set?)", {"", 0, "--engine"});
+    const std::vector<std::string> task{
+        std::filesystem::absolute(a.dlvins.empty() ? bench::selfExecutable() : std::filesystem::path(a.dlvins)).string(),
+        "bench", "sweep-task", "--config", spec.file.string(), "--db", std::filesystem::absolute(a.db).string()};
+    o.remote = [so, task](const std::vector<std::size_t>& indices, std::ostream& out) {
+      const auto states = bench::runSlurmArray(indices, task, so, [&out](const bench::SlurmProgress& p) {
+        out << fmt::format("[slurm] job {}: {} pending | {} running | {} finished of {}{}\n", p.job_id, p.pending,
+                           p.running, p.finished, p.total, p.note.empty() ? "" : " (" + p.note + ")")
+            << std::flush;
+      });
+      std::size_t bad = 0;
+      for (const auto& t : states) bad += t.state == "COMPLETED" ? 0 : 1;
+      if (bad) out << fmt::format("[slurm] {} of {} tasks did not complete (logs in {})\n", bad, states.size(),
+                                  so.work_dir.string());
+    };
+  }
   // Ctrl-C / SIGTERM: running runs are stopped and not recorded; what finished stays; the same
   // command resumes.
   std::signal(SIGINT, onStop);
@@ -81,7 +107,8 @@ void runTaskCommand(const TaskArgs& a) {
       bench::executeRun(spec, runs[a.index], bench::runsRoot(spec, a.db), bench::selfExecutable(), &g_stop);
   fmt::print("run {}: {} {} {} repeat {}: {}\n", a.index, r.dataset, r.mode, r.label, r.repeat,
              r.failed ? "FAILED: " + r.failure_reason : fmt::format("ATE {:.4f} m, {:.1f} frames/s", r.ate_odom_m, r.fps));
-  if (r.failed) throw ExitStatus{3};
+  // Exit 0 once the result file is written, also for a failed run: the file says so, and the
+  // cluster's task state then means "could not produce a result".
 }
 
 void runReportCommand(const ReportArgs& a) {

@@ -108,15 +108,9 @@ dlvins_module(pipeline
 # Sweeps over front-ends x datasets x modes: runs as child processes, results in SQLite, tables.
 dlvins_module(bench
   SOURCES bench/sweep_spec.cpp bench/process.cpp bench/run_task.cpp bench/result_store.cpp bench/sweep_runner.cpp
-          bench/report.cpp bench/sweep_plots.cpp
+          bench/report.cpp bench/sweep_plots.cpp bench/capture_command.cpp bench/slurm_job.cpp bench/slurm_engine.cpp
   DEPS dlvins::pipeline dlvins::eval dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::loop
        nlohmann_json::nlohmann_json)
-target_link_libraries(dlvins_bench PRIVATE SQLite::SQLite3)
+target_link_libraries(dlvins_bench PRIVATE SQLite::SQLite3 spdlog::spdlog fmt::fmt)
 target_compile_definitions(dlvins_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
-# The Slurm engine of `dlvins bench sweep` (one sbatch --array job per sweep); to be folded into
-# dlvins_bench.
-dlvins_module(bench_slurm
-  SOURCES bench/slurm_engine.cpp bench/slurm_job.cpp bench/capture_command.cpp
-  DEPS dlvins::core dlvins::config)
-target_link_libraries(dlvins_bench_slurm PRIVATE spdlog::spdlog fmt::fmt)

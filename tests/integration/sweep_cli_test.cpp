@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "support/cli_run.h"
+#include "support/slurm_cluster.h"
 #include "support/test_paths.h"
 
 namespace dlvins {
@@ -248,6 +249,38 @@ TEST(SweepCli, BadInputStopsBeforeAnyRun) {
   EXPECT_NE(r.rc, 0);
   EXPECT_THAT(r.out, HasSubstr("schema version '7'"));
   EXPECT_FALSE(fs::exists(dir / "old_runs"));
+}
+
+TEST(SweepCli, TheSlurmEngineGivesTheRowsTheLocalPoolGives) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path dir = testing::makeTempDir("sweep_cli_slurm");
+  // Sequential runs are repeatable bit for bit: both engines must record the same ATE.
+  const fs::path sweep =
+      testing::writeFile(dir / "sweep.yaml", clipDataset("modes: [mono, stereo]\nsequential: true\n"));
+  const testing::CliRun local =
+      testing::runDlvins(fmt::format("bench sweep --config {} --db {}/local.sqlite", sweep.string(), dir.string()));
+  ASSERT_EQ(local.rc, 0) << local.out;
+  testing::SlurmCluster cluster;
+  if (!cluster.ok()) GTEST_SKIP() << "no Slurm cluster here: " << cluster.whyNot();
+  const testing::CliRun slurm = testing::runDlvins(
+      fmt::format("bench sweep --config {} --db {}/slurm.sqlite --engine slurm", sweep.string(), dir.string()));
+  ASSERT_EQ(slurm.rc, 0) << slurm.out << cluster.logTails();
+  EXPECT_THAT(slurm.out, HasSubstr("[slurm] job "));
+  const std::vector<Row> a = readRows(dir / "local.sqlite"), b = readRows(dir / "slurm.sqlite");
+  ASSERT_EQ(a.size(), 2u);
+  ASSERT_EQ(b.size(), 2u) << slurm.out;
+  std::map<std::string, double> by_mode;
+  for (const Row& r : a) by_mode[r.mode] = r.ate;
+  for (const Row& r : b) {
+    EXPECT_EQ(r.failed, 0) << r.failure_reason;
+    EXPECT_EQ(r.ate, by_mode[r.mode]) << r.mode;
+    EXPECT_THAT(r.out_dir, HasSubstr("slurm_runs"));
+  }
+  // Run again: nothing left to submit.
+  const testing::CliRun again = testing::runDlvins(
+      fmt::format("bench sweep --config {} --db {}/slurm.sqlite --engine slurm", sweep.string(), dir.string()));
+  ASSERT_EQ(again.rc, 0) << again.out;
+  EXPECT_THAT(again.out, HasSubstr("2 already in"));
 }
 
 }  // namespace

@@ -8,8 +8,6 @@
 
 #include <chrono>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
@@ -126,28 +124,6 @@ ProcessResult runProcess(const std::vector<std::string>& argv, const std::filesy
   }
   close(fd);
   return wait(pid, timeout_s, cancel);
-}
-
-ProcessResult captureProcess(const std::vector<std::string>& argv, std::string& output, double timeout_s) {
-  char name[] = "/tmp/dlvins-capture-XXXXXX";
-  const int fd = mkstemp(name);
-  if (fd < 0) throw InputError(fmt::format("cannot create a temporary file: {}", std::strerror(errno)), {name, 0, ""});
-  ProcessResult r;
-  try {
-    const pid_t pid = spawn(argv, fd);
-    r = wait(pid, timeout_s, nullptr);
-  } catch (...) {
-    close(fd);
-    unlink(name);
-    throw;
-  }
-  close(fd);
-  std::ifstream in(name);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  output = ss.str();
-  unlink(name);
-  return r;
 }
 
 std::filesystem::path selfExecutable() { return std::filesystem::read_symlink("/proc/self/exe"); }

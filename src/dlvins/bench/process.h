@@ -1,6 +1,7 @@
 #pragma once
 /// \file
-/// Running a child process with a time limit, its output into a log file, for sweep runs.
+/// Running a child process with a time limit, its output into a log file, for sweep runs (short
+/// queries whose output is read: capture_command.h).
 
 #include <atomic>
 #include <filesystem>
@@ -27,9 +28,6 @@ struct ProcessResult {
 /// when the program cannot be started or the log not written.
 ProcessResult runProcess(const std::vector<std::string>& argv, const std::filesystem::path& log, double timeout_s,
                          const std::atomic<bool>* cancel = nullptr);
-
-/// Runs `argv` and returns its stdout (stderr appended); for short queries (sbatch, squeue, git).
-ProcessResult captureProcess(const std::vector<std::string>& argv, std::string& output, double timeout_s = 60.0);
 
 /// The path of the running executable (/proc/self/exe).
 std::filesystem::path selfExecutable();

@@ -10,6 +10,7 @@
 
 #include <fmt/format.h>
 
+#include "dlvins/bench/capture_command.h"
 #include "dlvins/bench/process.h"
 #include "dlvins/config/option_registry.h"
 #include "dlvins/core/atomic_write.h"
@@ -320,14 +321,11 @@ RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, const fs::path& 
 
 std::string softwareVersion() {
   static const std::string version = [] {
-    std::string out;
-    try {
-      const ProcessResult p =
-          captureProcess({"git", "-C", DLVINS_SOURCE_DIR, "describe", "--always", "--dirty", "--abbrev=12"}, out, 10.0);
-      while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-      if (p.ok() && !out.empty() && out.find('\n') == std::string::npos) return "dlvins 0.1.0 (" + out + ")";
-    } catch (const std::exception&) {
-    }
+    const CommandOutput git =
+        captureCommand({"git", "-C", DLVINS_SOURCE_DIR, "describe", "--always", "--dirty", "--abbrev=12"}, 10.0);
+    std::string out = git.out;
+    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+    if (git.exit_code == 0 && !out.empty() && out.find('\n') == std::string::npos) return "dlvins 0.1.0 (" + out + ")";
     return std::string("dlvins 0.1.0");
   }();
   return version;
