@@ -4,7 +4,7 @@ JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 CTEST_FLAGS ?=
 
-.PHONY: all deps configure build demo test bench clean format
+.PHONY: all deps configure build demo test bench paper clean format
 
 all: build
 
@@ -24,6 +24,12 @@ demo: build
 # Everything the test suite needs, then all tests.
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_FLAGS)
+
+# The paper's tables and figures in one go: sweeps over every front-end x mode x sequence (the
+# real clip and six simulated ones) and the keypoint-cap ablation, then reports and plots into
+# build/paper (tools/paper.sh: PAPER_JOBS, PAPER_DATASETS, PAPER_FLAGS, PAPER_ENGINE). Resumable.
+paper: build
+	tools/paper.sh $(BUILD_DIR) build/paper
 
 # Benchmarks print figures; targets live here, not in unit tests.
 bench: build

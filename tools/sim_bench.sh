@@ -11,24 +11,14 @@ O=${2:-build/bench/sim}
 S=../shared/data
 mkdir -p "$O"
 if [ ! -d "$S" ]; then echo "sim_bench: $S not found (the real motion profiles live there); skipping"; exit 0; fi
-# name | simulate arguments
-PROFILES=(
-  "mh01|--profile $S/euroc_gt_tum/MH_01_easy.txt --start 30"
-  "v101|--profile $S/euroc_gt_tum/V1_01_easy.txt --start 30"
-  "tumvi_room1|--profile $S/motion_profiles/tum_vi/dataset-room1_512_16.txt --start 10"
-  "kaist_circle|--profile $S/motion_profiles/kaist_vio/circle.txt --start 10"
-  "udel_gore|--profile $S/motion_profiles/openvins_sim/udel_gore.txt --start 10 --world hall"
-  "handheld_preset|--preset handheld"
-)
+# shellcheck source=tools/sim_sequences.sh
+. "$(dirname "$0")/sim_sequences.sh"
+simulate_sequences "$B" "$O" "${SEED:-1}"
 printf "%-16s %-6s %9s %8s %8s %7s %6s %7s\n" sequence mode ATE_m path_m ATE_% resets fps init_s
-for entry in "${PROFILES[@]}"; do
-  name=${entry%%|*}; args=${entry#*|}
+for entry in "${SIM_SEQUENCES[@]}"; do
+  name=${entry%%|*}
   seq="$O/$name"
-  if [ ! -d "$seq/mav0" ]; then
-    # shellcheck disable=SC2086
-    "$B" simulate --out "$seq" --duration 60 --seed "${SEED:-1}" $args > "$O/simulate_$name.log" 2>&1 ||
-      { echo "$name: simulate failed, see $O/simulate_$name.log"; continue; }
-  fi
+  [ -d "$seq/mav0" ] || continue
   for mode in ${MODES:-stereo mono}; do
     out="$O/run_${name}_$mode"
     # shellcheck disable=SC2086

@@ -21,8 +21,44 @@ namespace {
 std::atomic<bool> g_stop{false};
 extern "C" void onStop(int) { g_stop.store(true); }
 
+/// Overrides of the sweep file's lists from the command line (a quick first pass; the same
+/// overrides go to every cluster task, so that run indices agree).
+struct Overrides {
+  std::vector<std::string> frontends, modes, loops;
+  int repeats = 0;
+  void add(CLI::App& cmd) {
+    cmd.add_option("--frontends", frontends, "only these front-ends (instead of the file's)")->delimiter(',');
+    cmd.add_option("--modes", modes, "only these modes")->delimiter(',');
+    cmd.add_option("--loops", loops, "only these loop closers")->delimiter(',');
+    cmd.add_option("--repeats", repeats, "this many repeats (instead of the file's)");
+  }
+  void apply(bench::SweepSpec& s) const {
+    if (!frontends.empty()) s.frontends = frontends;
+    if (!modes.empty()) s.modes = modes;
+    if (!loops.empty()) s.loops = loops;
+    if (repeats < 0 || repeats > 1000) throw InputError("must be in [1, 1000]", {"", 0, "--repeats"});
+    if (repeats > 0) s.repeats = repeats;
+    for (const auto& m : s.modes)
+      if (m != "mono" && m != "stereo") throw InputError(fmt::format("'{}': a mode is mono or stereo", m), {"", 0, "--modes"});
+  }
+  void forward(std::vector<std::string>& argv) const {
+    const auto list = [&argv](const char* flag, const std::vector<std::string>& v) {
+      if (v.empty()) return;
+      std::string joined;
+      for (const auto& x : v) joined += (joined.empty() ? "" : ",") + x;
+      argv.insert(argv.end(), {flag, joined});
+    };
+    list("--frontends", frontends);
+    list("--modes", modes);
+    list("--loops", loops);
+    if (repeats > 0) argv.insert(argv.end(), {"--repeats", std::to_string(repeats)});
+  }
+};
+
 struct SweepArgs {
+  Overrides overrides;
   std::string config, db, engine = "local", dlvins;
+  std::vector<std::string> add_datasets;
   int jobs = 1;
   bool rerun_failed = false, dry_run = false;
   std::vector<std::string> slurm_args;
@@ -30,7 +66,9 @@ struct SweepArgs {
 };
 
 struct TaskArgs {
+  Overrides overrides;
   std::string config, db;
+  std::vector<std::string> add_datasets;
   std::size_t index = 0;
 };
 
@@ -45,7 +83,9 @@ struct ReportArgs {
 };
 
 void runSweepCommand(const SweepArgs& a) {
-  const bench::SweepSpec spec = bench::readSweep(a.config);
+  bench::SweepSpec spec =
+      bench::readSweep(a.config, std::vector<std::filesystem::path>(a.add_datasets.begin(), a.add_datasets.end()));
+  a.overrides.apply(spec);
   if (a.jobs < 1) throw InputError("must be at least 1", {"", 0, "--jobs"});
   if (a.engine != "local" && a.engine != "slurm") throw InputError("must be local or slurm", {"", 0, "--engine"});
   bench::SweepOptions o;
@@ -66,9 +106,14 @@ void runSweepCommand(const SweepArgs& a) {
     so.job_name = "dlvins-" + spec.name;
     if (!bench::slurmAvailable(so))
       throw InputError("sbatch does not run here (is Slurm installed and SLURM_CONF set?)", {"", 0, "--engine"});
-    const std::vector<std::string> task{
+    std::vector<std::string> task{
         std::filesystem::absolute(a.dlvins.empty() ? bench::selfExecutable() : std::filesystem::path(a.dlvins)).string(),
         "bench", "sweep-task", "--config", spec.file.string(), "--db", std::filesystem::absolute(a.db).string()};
+    for (const auto& f : a.add_datasets) {
+      task.push_back("--add-datasets");
+      task.push_back(std::filesystem::absolute(f).string());
+    }
+    a.overrides.forward(task);
     o.remote = [so, task](const std::vector<std::size_t>& indices, std::ostream& out) {
       const auto states = bench::runSlurmArray(indices, task, so, [&out](const bench::SlurmProgress& p) {
         out << fmt::format("[slurm] job {}: {} pending | {} running | {} finished of {}{}\n", p.job_id, p.pending,
@@ -97,7 +142,9 @@ void runSweepCommand(const SweepArgs& a) {
 }
 
 void runTaskCommand(const TaskArgs& a) {
-  const bench::SweepSpec spec = bench::readSweep(a.config);
+  bench::SweepSpec spec =
+      bench::readSweep(a.config, std::vector<std::filesystem::path>(a.add_datasets.begin(), a.add_datasets.end()));
+  a.overrides.apply(spec);
   const std::vector<bench::RunSpec> runs = bench::expandSweep(spec);
   if (a.index >= runs.size())
     throw InputError(fmt::format("the sweep has {} runs (indices 0..{})", runs.size(), runs.size() - 1),
@@ -144,6 +191,8 @@ void registerBenchSweep(CLI::App& bench) {
       "checked before the first run starts. See docs/benchmarks.md for the sweep file.");
   sweep->add_option("--config", s->config, "the sweep file (YAML)")->required();
   sweep->add_option("--db", s->db, "results database (SQLite; created when missing)")->required();
+  sweep->add_option("--add-datasets", s->add_datasets,
+                    "a YAML file with a `datasets:` list (entries as in the sweep file) added to the sweep (repeatable)");
   sweep->add_option("--jobs", s->jobs, "local engine: runs at once (each run uses up to 2 threads)")->capture_default_str();
   sweep->add_option("--engine", s->engine, "local (a process pool) or slurm (one sbatch --array job)")
       ->capture_default_str();
@@ -152,6 +201,7 @@ void registerBenchSweep(CLI::App& bench) {
   sweep->add_flag("--dry-run", s->dry_run, "check the sweep and list the runs still to do; run nothing");
   sweep->add_option("--slurm-arg", s->slurm_args, "slurm engine: an extra sbatch argument (repeatable)");
   sweep->add_option("--slurm-max-parallel", s->slurm_max_parallel, "slurm engine: array throttle (%N), 0 = none");
+  s->overrides.add(*sweep);
   sweep->callback([s] { runSweepCommand(*s); });
 
   auto t = std::make_shared<TaskArgs>();
@@ -159,7 +209,9 @@ void registerBenchSweep(CLI::App& bench) {
       "sweep-task", "Run one run of a sweep (by index) and write its result.json: what a Slurm array task runs");
   task->add_option("--config", t->config, "the sweep file")->required();
   task->add_option("--db", t->db, "the sweep's database (locates the run folders; not written)")->required();
+  task->add_option("--add-datasets", t->add_datasets, "as for sweep (repeatable)");
   task->add_option("--index", t->index, "run index (0-based, in `dlvins bench sweep --dry-run`'s order)")->required();
+  t->overrides.add(*task);
   task->callback([t] { runTaskCommand(*t); });
 
   auto p = std::make_shared<PlotArgs>();

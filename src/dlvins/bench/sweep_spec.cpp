@@ -181,27 +181,52 @@ std::string RunSpec::configurationLabel() const {
   return label;
 }
 
-SweepSpec readSweep(const fs::path& file) {
+SweepSpec readSweep(const fs::path& file, const std::vector<fs::path>& extra_datasets) {
   const config::YamlFile y(file);
   const YAML::Node& root = y.root();
   if (!root.IsMap()) throw InputError("a sweep file is a map (datasets, frontends, modes, ...)", {file.string(), 1, ""});
   checkKeys(y, root,
-            {"name", "datasets", "frontends", "modes", "loops", "repeats", "axes", "config", "set", "sequential",
-             "timeout_s", "rpe", "configs_dir", "out"},
+            {"name", "datasets", "dataset_files", "frontends", "modes", "loops", "repeats", "axes", "config", "set",
+             "sequential", "timeout_s", "rpe", "configs_dir", "out"},
             "the sweep file");
   SweepSpec s;
   s.file = fs::absolute(file).lexically_normal();
   const fs::path base = s.file.parent_path();
   s.name = y.has(root, "name") ? y.text(root, "name") : s.file.stem().string();
-  const YAML::Node datasets = y.require(root, "datasets");
-  if (!datasets.IsSequence() || datasets.size() == 0)
-    throw InputError("must be a non-empty list of datasets", y.at(datasets, "datasets"));
   std::set<std::string> names;
-  for (const auto& d : datasets) {
-    s.datasets.push_back(readDataset(y, d, base));
-    if (!names.insert(s.datasets.back().name).second)
-      throw InputError(fmt::format("two datasets are named '{}'", s.datasets.back().name), y.at(d["name"], "name"));
+  if (y.has(root, "datasets")) {
+    const YAML::Node datasets = root["datasets"];
+    if (!datasets.IsSequence()) throw InputError("must be a list of datasets", y.at(datasets, "datasets"));
+    for (const auto& d : datasets) {
+      s.datasets.push_back(readDataset(y, d, base));
+      if (!names.insert(s.datasets.back().name).second)
+        throw InputError(fmt::format("two datasets are named '{}'", s.datasets.back().name), y.at(d["name"], "name"));
+    }
   }
+  // dataset_files (beside the sweep file), then --add-datasets.
+  std::vector<fs::path> files;
+  if (y.has(root, "dataset_files"))
+    for (const auto& f : textList(y, root, "dataset_files")) {
+      files.push_back(resolve(base, f));
+      if (!fs::is_regular_file(files.back()))
+        throw InputError(fmt::format("no such file: {}", files.back().string()), y.at(root["dataset_files"], "dataset_files"));
+    }
+  files.insert(files.end(), extra_datasets.begin(), extra_datasets.end());
+  for (const auto& extra : files) {
+    const config::YamlFile e(extra);
+    checkKeys(e, e.root(), {"datasets"}, "a datasets file");
+    const YAML::Node list = e.require(e.root(), "datasets");
+    if (!list.IsSequence() || list.size() == 0)
+      throw InputError("must be a non-empty list of datasets", e.at(list, "datasets"));
+    for (const auto& d : list) {
+      s.datasets.push_back(readDataset(e, d, fs::absolute(extra).parent_path()));
+      if (!names.insert(s.datasets.back().name).second)
+        throw InputError(fmt::format("a dataset named '{}' is already in the sweep", s.datasets.back().name),
+                         e.at(d["name"], "name"));
+    }
+  }
+  if (s.datasets.empty())
+    throw InputError("no datasets (give `datasets:`, `dataset_files:` or --add-datasets)", {s.file.string(), 1, "datasets"});
   if (y.has(root, "frontends")) s.frontends = textList(y, root, "frontends");
   checkUnique(y, root["frontends"], s.frontends, "frontends");
   for (const auto& f : s.frontends)

@@ -72,7 +72,9 @@ struct RunSpec {
 };
 
 /// Parses and checks `file` (paths relative to the file's folder). InputError on any problem.
-SweepSpec readSweep(const std::filesystem::path& file);
+/// `dataset_files:` in the sweep file and `extra_datasets`: further files with a `datasets:` list (the same entries, paths relative to
+/// each file), appended, e.g. a user's own sequences added to `make paper`'s sweep.
+SweepSpec readSweep(const std::filesystem::path& file, const std::vector<std::filesystem::path>& extra_datasets = {});
 
 /// The runs in order: repeat, dataset, mode, front-end, loop, axis values (last axis fastest), so
 /// that the first pass over every configuration finishes before the second repeat starts.
