@@ -122,5 +122,31 @@ TEST(SweepSpec, BadValuesAreRefused) {
   EXPECT_THROW(readSweep(twice), InputError);
 }
 
+TEST(SweepSpec, DatasetFilesAndAddedDatasetsAreAppendedWithTheirOwnRelativePaths) {
+  Fixture f;
+  // A datasets file in another folder: its paths resolve beside it.
+  const fs::path other = f.dir / "other";
+  fs::create_directories(other);
+  testing::writeFile(other / "more.yaml", "datasets:\n  - {name: again, path: ../seq, ground_truth: ../gt.txt}\n");
+  testing::writeFile(other / "extra.yaml", "datasets:\n  - {name: extra, group: mine, path: ../seq, ground_truth: ../gt.txt}\n");
+  const fs::path sweep = testing::writeFile(f.dir / "files.yaml", "dataset_files: [other/more.yaml]\nmodes: [mono]\n");
+  const SweepSpec s = readSweep(sweep, {other / "extra.yaml"});
+  ASSERT_EQ(s.datasets.size(), 2u);
+  EXPECT_EQ(s.datasets[0].name, "again");
+  EXPECT_EQ(s.datasets[0].path, f.dataset);
+  EXPECT_EQ(s.datasets[1].group, "mine");
+  EXPECT_EQ(expandSweep(s).size(), 2u);
+  // A name already in the sweep, and a sweep without any dataset, are refused.
+  EXPECT_THROW(readSweep(sweep, {other / "more.yaml"}), InputError);
+  const fs::path none = testing::writeFile(f.dir / "none.yaml", "modes: [mono]\n");
+  try {
+    readSweep(none);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("no datasets"));
+  }
+  EXPECT_THROW(readSweep(testing::writeFile(f.dir / "missing.yaml", "dataset_files: [nope.yaml]\n")), InputError);
+}
+
 }  // namespace
 }  // namespace dlvins::bench
