@@ -1,11 +1,14 @@
 // dlvins run
 #include <algorithm>
+#include <atomic>
+#include <csignal>
 #include <cstdlib>
 #include <memory>
 
 #include <fmt/format.h>
 
 #include "common.h"
+#include "run_output.h"
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/frontend/tracker.h"
@@ -13,6 +16,9 @@
 
 namespace dlvins::app {
 namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void onStopSignal(int) { g_stop.store(true); }
 
 struct RunArgs {
   std::string dataset;
@@ -64,11 +70,36 @@ void runRun(RunArgs a) {
   }
   if (a.dataset.empty()) throw InputError("is required", {"", 0, "--dataset"});
   if (a.out.empty()) throw InputError("is required", {"", 0, "--out"});
-  const pipeline::RunResult r = pipeline::runPipeline(a.dataset, a.options);
+  // Before any work: the folder writable and ours alone; then the previous run's results go.
+  RunOutput output(a.out);
+  output.begin();
+  // Ctrl-C / SIGTERM: the source is read no further, what was estimated is written (interrupted).
+  g_stop = false;
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+  pipeline::RunHooks hooks;
+  hooks.stop = &g_stop;
+  hooks.on_pose = [&output](Timestamp t, const SE3& T) { output.pose(t, T); };
+  pipeline::RunResult r;
+  try {
+    r = pipeline::runPipeline(a.dataset, a.options, hooks);
+  } catch (...) {
+    output.end(true);  // odometry.tum.part keeps the poses estimated before the error
+    throw;
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
   pipeline::writeRunOutputs(r, a.out);
-  fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, initialized after {:.2f} s, {} resets; wrote {}\n",
+  output.end(false);
+  fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, initialized after {:.2f} s, {} resets; wrote {}{}\n",
              r.frames_in, r.wall_s, static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),
-             r.init_time_s, r.failures, a.out);
+             r.init_time_s, r.failures, a.out, r.interrupted ? " (interrupted: the poses until then)" : "");
+  if (r.interrupted) throw ExitStatus{130};
+  if (r.odometry.empty()) {
+    fmt::print(stderr, "error: no pose estimated ({}): no odometry.tum written\n",
+               r.reset_reasons.empty() ? "the estimator never initialized" : "last reset: " + r.reset_reasons.back());
+    throw ExitStatus{4};
+  }
 }
 
 }  // namespace

@@ -168,6 +168,12 @@ Trajectory readTrajectory(const std::filesystem::path& path, const TrajectoryRea
   return traj;
 }
 
+std::string tumLine(Timestamp t, const SE3& T) {
+  const auto& p = T.translation();
+  const auto& q = T.quaternion();
+  return fmt::format("{} {} {} {} {} {} {} {}\n", formatSeconds(t), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
+}
+
 void writeTrajectory(const Trajectory& traj, const std::filesystem::path& path, TrajectoryFormat format) {
   fmt::memory_buffer out;
   auto it = std::back_inserter(out);
@@ -187,10 +193,7 @@ void writeTrajectory(const Trajectory& traj, const std::filesystem::path& path, 
     const auto& p = T.translation();
     const auto& q = T.quaternion();
     switch (format) {
-      case TrajectoryFormat::Tum:
-        fmt::format_to(it, "{} {} {} {} {} {} {} {}\n", formatSeconds(traj.stamps[i]), p.x(), p.y(), p.z(), q.x(),
-                       q.y(), q.z(), q.w());
-        break;
+      case TrajectoryFormat::Tum: fmt::format_to(it, "{}", tumLine(traj.stamps[i], T)); break;
       case TrajectoryFormat::TumXyz:
         fmt::format_to(it, "{} {} {} {}\n", formatSeconds(traj.stamps[i]), p.x(), p.y(), p.z());
         break;

@@ -37,6 +37,8 @@ struct TrajectoryReadOptions {
 Trajectory readTrajectory(const std::filesystem::path& path, const TrajectoryReadOptions& options);
 Trajectory readTrajectory(const std::filesystem::path& path, TrajectoryFormat format = TrajectoryFormat::Auto);
 
+/// One pose as a TUM line ("t tx ty tz qx qy qz qw\n"), as writeTrajectory writes it.
+std::string tumLine(Timestamp t, const SE3& T);
 /// Writes in the given format (Auto means TUM). The file is written to a temporary name and
 /// renamed, so an existing file is never left half-written.
 void writeTrajectory(const Trajectory& trajectory, const std::filesystem::path& path,

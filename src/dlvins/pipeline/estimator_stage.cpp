@@ -77,6 +77,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
     r_.odometry.stamps.push_back(state->t_ns);
     // The estimator works in the IMU frame; the data's ground truth is of its body frame.
     r_.odometry.poses.push_back(rig_.bodyPose(state->T_odom_B));
+    if (on_pose_) on_pose_(state->t_ns, r_.odometry.poses.back());
     if (r_.init_time_s < 0.0) r_.init_time_s = toSeconds(features.t_ns - first_);
   }
   r_.frames.push_back(log);

@@ -37,6 +37,8 @@ class EstimatorStage {
   estimator::Estimator& estimator() { return estimator_; }
   /// Where keyframes go (the loop closer's sink); false from it stops handing them on.
   void setKeyframeSink(std::function<bool(loop::Keyframe&&)> sink) { to_loop_ = std::move(sink); }
+  /// Called with every pose as it is estimated (body frame).
+  void setPoseSink(std::function<void(Timestamp, const SE3&)> sink) { on_pose_ = std::move(sink); }
 
   void consume(FrontendEvent& e);
   /// Frames still waiting when the IMU ended first; then the final extrinsics and time offset.
@@ -54,6 +56,7 @@ class EstimatorStage {
   std::deque<FrontendEvent> waiting_;
   Timestamp first_ = -1;
   std::function<bool(loop::Keyframe&&)> to_loop_;
+  std::function<void(Timestamp, const SE3&)> on_pose_;
   std::map<std::uint64_t, std::vector<LazyImage>> window_images_;  ///< by seq, the estimator's window frames
 };
 

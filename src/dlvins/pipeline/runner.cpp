@@ -58,7 +58,7 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
 namespace {
 
 /// A run of options already validated.
-RunResult run(io::SensorSource& source, const RunOptions& o) {
+RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hooks) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool mono = o.mode == "mono";
   const io::Rig& rig = source.rig();
@@ -91,10 +91,18 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
   r.odometry.source = "dlvins";
   TimingRecorder timing;
   EstimatorStage estimation(rig, cameras, noise, estimator_options, closer != nullptr, timing, r);
+  if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
-  Pull<io::Measurement> measurements = [&source]() { return source.next(); };
+  std::atomic<bool> interrupted{false};
+  Pull<io::Measurement> measurements = [&source, &hooks, &interrupted]() -> std::optional<io::Measurement> {
+    if (hooks.stop && hooks.stop->load()) {
+      interrupted = true;
+      return std::nullopt;
+    }
+    return source.next();
+  };
   // Decode-ahead: a frame's images are decoded on a thread of their own, then queued with the IMU
   // samples around it (about 16 measurements per frame in EuRoC). A decoding error is left for
   // the front-end to raise again at that frame, in order.
@@ -175,6 +183,7 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
   r.timing = timing.allStats();
   for (const auto& [stage, stats] : r.loop.timing) r.timing[stage] = stats;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.interrupted = interrupted.load();
   r.source_name = source.name();
   r.source_counters = source.counters();
   return r;
@@ -182,19 +191,19 @@ RunResult run(io::SensorSource& source, const RunOptions& o) {
 
 }  // namespace
 
-RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o) {
+RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& o, const RunHooks& hooks) {
   config::validateOptions("", o);  // before the source reads anything
   io::SourceOptions source_options = o.reader;
   // The mode decides which cameras the source delivers: cam0 alone in mono.
   if (o.mode == "mono") source_options.max_cameras = 1;
   io::bag::registerBagSources();
   const auto source = io::openSource(o.source, dataset, source_options);
-  return run(*source, o);
+  return run(*source, o, hooks);
 }
 
-RunResult runPipeline(io::SensorSource& source, const RunOptions& o) {
+RunResult runPipeline(io::SensorSource& source, const RunOptions& o, const RunHooks& hooks) {
   config::validateOptions("", o);
-  return run(source, o);
+  return run(source, o, hooks);
 }
 
 void registerRunOptions(RunOptions& o, config::OptionRegistry& r) { r.describe("", o); }
@@ -310,6 +319,7 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["failure_reasons"] = r.reset_reasons;
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
+  j["interrupted"] = r.interrupted;
   j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};
   if (!r.loop_closer.empty()) {
     const auto& l = r.loop;

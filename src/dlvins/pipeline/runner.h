@@ -6,7 +6,9 @@
 /// the estimator on threads of their own joined by bounded queues. Both give the same result: the
 /// estimator sees the same events in the same order.
 
+#include <atomic>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -78,6 +80,7 @@ struct RunResult {
   double time_offset_s = 0.0;                 ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
   std::string source_name;                    ///< the source that read the data
+  bool interrupted = false;                   ///< stopped through RunHooks::stop before the data ended
   std::map<std::string, double> source_counters;  ///< what it counted (SensorSource::counters)
 };
 
@@ -93,11 +96,20 @@ void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
 void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,
                        const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments);
 
+/// Ways to watch and stop a run from outside (`dlvins run`: Ctrl-C, the streamed odometry).
+struct RunHooks {
+  /// Once set (e.g. by a signal handler) the source is read no further: the frames already read
+  /// are processed and the run returns what it estimated, with RunResult::interrupted set.
+  const std::atomic<bool>* stop = nullptr;
+  /// Called on the estimator's thread with every pose as it is estimated (body frame, T_W_B).
+  std::function<void(Timestamp, const SE3&)> on_pose;
+};
+
 /// Opens the dataset with the source `options.source` and runs it. InputError for an unknown part
 /// or mode.
-RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options);
+RunResult runPipeline(const std::filesystem::path& dataset, const RunOptions& options, const RunHooks& hooks = {});
 /// Runs a source that is already open (its rig must have the cameras the mode needs).
-RunResult runPipeline(io::SensorSource& source, const RunOptions& options);
+RunResult runPipeline(io::SensorSource& source, const RunOptions& options, const RunHooks& hooks = {});
 
 /// The registered parts, one line each (`dlvins run --list-parts`).
 std::string describeParts();
