@@ -98,6 +98,12 @@ dlvins_test(estimator_test
           unit/estimator/gauge_factor_test.cpp unit/estimator/estimator_events_test.cpp
   DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
 
+# Covariance weighting (issue 20): propagation through every camera model, whitened factors, and
+# the ablation on a feature-level simulation with known anisotropic keypoint noise.
+dlvins_test(covariance_weighting_test
+  SOURCES unit/estimator/covariance_weighting_test.cpp support/feature_sim.cpp
+  DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
+
 dlvins_test(frontend_test
   SOURCES unit/frontend/lk_tracker_test.cpp unit/frontend/sift_extractor_test.cpp
           unit/frontend/magsac_verifier_test.cpp unit/frontend/stereo_gate_test.cpp

@@ -60,6 +60,7 @@ dlvins_module(estimator
           estimator/marginalization/marginalization.cpp estimator/feature_manager.cpp
           estimator/estimator.cpp estimator/estimator_solve.cpp estimator/estimator_options.cpp
           estimator/estimator_events.cpp estimator/estimator_failure.cpp
+          estimator/covariance_weighting.cpp estimator/online_gain.cpp
   DEPS dlvins::core dlvins::config dlvins::imu dlvins::init dlvins::frontend dlvins::camera Ceres::ceres)
 
 dlvins_module(init

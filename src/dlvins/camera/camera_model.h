@@ -40,6 +40,12 @@ class CameraModel {
   /// when the iteration does not converge or the pixel is outside the model's domain.
   virtual bool unproject(const Eigen::Vector2d& uv, Eigen::Vector3d& bearing) const = 0;
 
+  /// Back-projects a pixel onto the normalized plane (z = 1): `xy` = bearing.xy / bearing.z. With
+  /// `J`, also writes d(xy)/d(uv) [1/px], the inverse of the projection's Jacobian d(uv)/d(xy)
+  /// at that point (exact by the inverse function theorem, for every model). False where
+  /// unproject fails, the bearing does not point forward (z <= 1e-6) or the projection is singular.
+  bool unprojectToPlane(const Eigen::Vector2d& uv, Eigen::Vector2d& xy, Eigen::Matrix2d* J = nullptr) const;
+
   /// Whether `uv` lies inside the image, `border` pixels away from its edges.
   bool inImage(const Eigen::Vector2d& uv, double border = 0.0) const;
 

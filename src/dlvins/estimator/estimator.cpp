@@ -32,7 +32,12 @@ ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
 
 Estimator::Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise,
                      const EstimatorOptions& options)
-    : cameras_(std::move(cameras)), options_(options), features_(options.features), td_(options.td) {
+    : cameras_(std::move(cameras)),
+      options_(options),
+      features_(options.features),
+      td_(options.td),
+      covariance_gain_(options.covariance),
+      solve_gain_(options.covariance.covariance_gain) {
   if (cameras_.empty()) throw InputError("the estimator needs at least one camera", {"", 0, "mode"});
   // The same checks as a run's start-up validation, for library users (InputError naming the key).
   config::validateOptions("estimator", options_);
@@ -194,7 +199,8 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
   const int index = static_cast<int>(window_.size()) - 1;
   // The observations carry the td their frame was integrated with: the factors move them by
   // -(td - td_frame) * velocity only (first order, fine for changes of tens of milliseconds).
-  bool keyframe = features_.addFrame(index, ff, window_.back()->td);
+  bool keyframe =
+      features_.addFrame(index, ff, window_.back()->td, normalizedCovariances(cameras_, ff, options_.covariance));
   // Without parallax (hovering, standing still) the dropped frames' IMU intervals would merge
   // into one ever longer preintegration; a keyframe every max_keyframe_interval_s bounds it.
   // Not while the extrinsics are estimated: at rest their translation is unobservable and the

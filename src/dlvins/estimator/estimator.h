@@ -22,6 +22,7 @@
 #include "dlvins/estimator/estimator_failure.h"
 #include "dlvins/estimator/feature_manager.h"
 #include "dlvins/estimator/marginalization/marginalization.h"
+#include "dlvins/estimator/online_gain.h"
 #include "dlvins/frontend/feature_frame.h"
 #include "dlvins/imu/preintegration.h"
 #include "dlvins/init/mono_sfm.h"
@@ -81,6 +82,8 @@ struct EstimatorOptions {
   int min_tracked_landmarks = 5;        ///< landmarks with depth seen in the newest frame
   /// Queue events (estimator_events.h) for takeEvents(). Off: none are built, no cost.
   bool emit_events = false;
+  /// Keypoint covariance weighting of the visual factors (keys estimator.covariance_*).
+  CovarianceWeightingOptions covariance;
 };
 
 /// What the estimator did with one frame (estimator_metrics.csv).
@@ -99,6 +102,7 @@ struct EstimatorMetrics {
   double speed_mps = 0.0;
   Eigen::Vector3d ba = Eigen::Vector3d::Zero(), bg = Eigen::Vector3d::Zero();
   double td_s = 0.0;             ///< time offset estimate after this frame's solve [s]
+  double covariance_gain = 0.0;  ///< lambda the next solve uses (0 when covariance weighting is off)
 };
 
 class Estimator {
@@ -173,6 +177,8 @@ class Estimator {
   bool pnp(Frame& frame);
   std::vector<SE3> cameraPoses() const;
   void removeOutliers();
+  /// Online covariance gain: the window's variance-component statistic after a solve (online_gain.h).
+  void updateCovarianceGain();
   /// Why the newest state is not trustworthy, or kind None (stateFailureReason, jumps, too few tracks).
   Failure failureReason() const;
   /// Non-finite or diverged window states, biases out of range; kind None when fine.
@@ -201,6 +207,8 @@ class Estimator {
   int resets_ = 0;
   Failure last_failure_;
   EstimatorMetrics metrics_;
+  OnlineGain covariance_gain_;
+  double solve_gain_ = 1.0;  ///< the gain of the last solve, which marginalization re-evaluates with
   struct WindowState {
     SE3 T_W_B;
     Eigen::Vector3d v_W;

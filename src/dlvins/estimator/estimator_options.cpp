@@ -63,6 +63,28 @@ void describeOptions(config::OptionScope& s, FeatureManagerOptions& o) {
   s.check("max_depth_m", [&o] { return o.max_depth_m > o.min_depth_m ? "" : "must be greater than min_depth_m"; });
 }
 
+void describeOptions(config::OptionScope& s, CovarianceWeightingOptions& o) {
+  s.add("covariance_weighting", o.covariance_weighting,
+        "weight visual residuals by the keypoints' pixel covariances (when the front-end gives them)");
+  s.add("covariance_gain", o.covariance_gain, "lambda in Sigma_eff^-1 = lambda Sigma_n^-1 (online: its start value)")
+      .greaterThan(0.0);
+  s.add("covariance_gain_mode", o.covariance_gain_mode,
+        "fixed: lambda = covariance_gain; online: lambda by variance-component estimation over the window")
+      .oneOf({"fixed", "online"});
+  s.add("covariance_min_eigenvalue_px2", o.covariance_min_eigenvalue_px2,
+        "smaller eigenvalues of a pixel covariance are raised to this [px^2]")
+      .greaterThan(0.0);
+  s.add("covariance_floor_px2", o.covariance_floor_px2, "isotropic term added to every pixel covariance [px^2]")
+      .atLeast(0.0);
+  s.add("covariance_gain_smoothing", o.covariance_gain_smoothing,
+        "online: weight of one solve's estimate in the running log-average of lambda")
+      .greaterThan(0.0)
+      .atMost(1.0);
+  s.add("covariance_gain_max_ratio", o.covariance_gain_max_ratio,
+        "online: lambda stays within covariance_gain / ratio .. covariance_gain * ratio")
+      .atLeast(1.0);
+}
+
 void describeOptions(config::OptionScope& s, EstimatorOptions& o) {
   s.add("window_size", o.window_size, "keyframes in the window besides the newest frame").atLeast(1);
   s.add("pixel_sigma", o.pixel_sigma, "reprojection noise [px on the virtual focal]").greaterThan(0.0);
@@ -108,6 +130,7 @@ void describeOptions(config::OptionScope& s, EstimatorOptions& o) {
       .greaterThan(0.0);
   s.add("min_tracked_landmarks", o.min_tracked_landmarks, "reset below this many tracked landmarks").atLeast(0);
   s.internal("emit_events", "set by the run when a consumer of keyframe events (a loop closer) is attached");
+  s.nested("", o.covariance);
   s.check("gravity", [&o] { return o.gravity.norm() > 1.0 ? "" : "must have a magnitude above 1 m/s^2"; });
 }
 

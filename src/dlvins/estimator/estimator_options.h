@@ -2,7 +2,7 @@
 /// \file
 /// The option descriptions (config/option_registry.h) of the estimator and of the structs it holds:
 /// keys `estimator.*`, `estimator.imu.*`, `estimator.features.*`, `estimator.sfm.*`,
-/// `estimator.alignment.*`; and of ImuNoise (the run's `imu.*` overrides).
+/// `estimator.alignment.*`, `estimator.covariance_*`; and of ImuNoise (the run's `imu.*` overrides).
 
 #include "dlvins/core/imu_params.h"
 #include "dlvins/estimator/estimator.h"
@@ -23,5 +23,6 @@ void describeOptions(config::OptionScope& scope, AlignmentOptions& options);
 }  // namespace dlvins::init
 namespace dlvins::estimator {
 void describeOptions(config::OptionScope& scope, FeatureManagerOptions& options);
+void describeOptions(config::OptionScope& scope, CovarianceWeightingOptions& options);
 void describeOptions(config::OptionScope& scope, EstimatorOptions& options);
 }  // namespace dlvins::estimator

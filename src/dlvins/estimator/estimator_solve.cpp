@@ -9,6 +9,8 @@
 #include "dlvins/estimator/factors/gauge_factor.h"
 #include "dlvins/estimator/factors/imu_factor.h"
 #include "dlvins/estimator/factors/projection_factor.h"
+#include "dlvins/estimator/covariance_weighting.h"
+#include "dlvins/estimator/online_gain.h"
 #include "dlvins/estimator/pose_manifold.h"
 
 namespace dlvins::estimator {
@@ -35,8 +37,19 @@ bool inOptimization(const Landmark& l, int min_observations) {
 
 namespace detail_terms {
 
+/// How the visual factors are weighted: isotropically, or by each observed point's covariance.
+struct VisualWeights {
+  double isotropic;   ///< kVirtualFocalPx / pixel_sigma
+  double gain = 1.0;  ///< lambda; only with covariances
+  Eigen::Matrix2d of(const PlaneObservation& observed) const {
+    return sqrtInformation(observed.covariance, gain, isotropic);
+  }
+};
+
+/// The residuals of one landmark; each is whitened by the covariance of the observation it
+/// compares with (the anchor is the landmark's ray, as in VINS-Fusion).
 std::vector<VisualTerm> visualTerms(Landmark& l, std::deque<std::unique_ptr<Estimator::Frame>>& window, double (&ex)[2][7],
-                                    double* td, double sqrt_info) {
+                                    double* td, const VisualWeights& w) {
   std::vector<VisualTerm> terms;
   const int i = l.start_frame;
   const auto& anchor = l.observations.front().cam0;
@@ -45,16 +58,16 @@ std::vector<VisualTerm> visualTerms(Landmark& l, std::deque<std::unique_ptr<Esti
     const auto& obs = l.observations[k];
     double* pose_j = window[static_cast<std::size_t>(i) + k]->pose;
     if (k > 0)
-      terms.push_back({std::make_shared<ProjectionFactor>(anchor, obs.cam0, sqrt_info),
+      terms.push_back({std::make_shared<ProjectionFactor>(anchor, obs.cam0, w.of(obs.cam0)),
                        {pose_i, pose_j, ex[0], &l.inverse_depth, td},
                        {0, 3}});
     if (!obs.stereo) continue;
     if (k == 0) {
-      terms.push_back({std::make_shared<SameFrameStereoFactor>(anchor, obs.cam1, sqrt_info),
+      terms.push_back({std::make_shared<SameFrameStereoFactor>(anchor, obs.cam1, w.of(obs.cam1)),
                        {ex[0], ex[1], &l.inverse_depth, td},
                        {2}});
     } else {
-      terms.push_back({std::make_shared<StereoProjectionFactor>(anchor, obs.cam1, sqrt_info),
+      terms.push_back({std::make_shared<StereoProjectionFactor>(anchor, obs.cam1, w.of(obs.cam1)),
                        {pose_i, pose_j, ex[0], ex[1], &l.inverse_depth, td},
                        {0, 4}});
     }
@@ -113,12 +126,12 @@ void Estimator::optimize() {
                              window_[k]->sb);
   }
   ceres::LossFunction* loss = robustLoss(options_).release();  // owned by the problem
-  const double sqrt_info = kVirtualFocalPx / options_.pixel_sigma;
+  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, covariance_gain_.value()};
   double speed_sum = 0.0;  // of the cam0 observations on the normalized plane [1/s]
   std::size_t speed_count = 0;
   for (auto& [id, l] : features_.landmarks()) {
     if (!inOptimization(l, options_.min_track_observations)) continue;
-    for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info)) {
+    for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, weights)) {
       keep.push_back(t.cost);
       problem.AddResidualBlock(t.cost.get(), loss, t.blocks);
     }
@@ -149,6 +162,46 @@ void Estimator::optimize() {
   metrics_.initial_cost = summary.initial_cost;
   metrics_.final_cost = summary.final_cost;
   metrics_.solve_ms = 1e3 * summary.total_time_in_seconds;
+  solve_gain_ = weights.gain;
+  metrics_.covariance_gain = options_.covariance.covariance_weighting ? weights.gain : 0.0;
+  if (options_.covariance.covariance_weighting && options_.covariance.online()) updateCovarianceGain();
+}
+
+void Estimator::updateCovarianceGain() {
+  const std::vector<SE3> T_W_B = [&] {
+    std::vector<SE3> out;
+    for (const auto& f : window_) out.push_back(poseOf(*f));
+    return out;
+  }();
+  const SE3 T_B_C[2] = {extrinsics(0), extrinsics(stereo() ? 1 : 0)};
+  double chi2 = 0.0, redundancy = 0.0;
+  const double gain = covariance_gain_.value();
+  for (const auto& [id, l] : features_.landmarks()) {
+    if (!inOptimization(l, options_.min_track_observations)) continue;
+    PointObservations obs;
+    for (std::size_t k = 0; k < l.observations.size(); ++k) {
+      const auto& o = l.observations[k];
+      const SE3& T = T_W_B[static_cast<std::size_t>(l.start_frame) + k];
+      for (int c = 0; c < (o.stereo && stereo() ? 2 : 1); ++c) {
+        const PlaneObservation& p = c == 0 ? o.cam0 : o.cam1;
+        if (!p.covariance) continue;
+        obs.T_W_C.push_back(T * T_B_C[c]);
+        obs.xy.push_back(p.point.head<2>());
+        obs.sigma_n.push_back(*p.covariance);
+      }
+    }
+    if (obs.xy.size() < 3) continue;
+    Eigen::Vector3d p_W = T_W_B[static_cast<std::size_t>(l.start_frame)] *
+                          (T_B_C[0] * (l.observations.front().cam0.point / l.inverse_depth));
+    const auto c2 = pointChi2(obs, p_W);
+    if (!c2) continue;
+    const double dof = 2.0 * static_cast<double>(obs.xy.size()) - 3.0;
+    // Outliers (by the current gain, 4 sigma on average) would bias the estimate down.
+    if (gain * *c2 > 16.0 * dof) continue;
+    chi2 += *c2;
+    redundancy += dof;
+  }
+  covariance_gain_.update(chi2, redundancy);
 }
 
 void Estimator::removeOutliers() {
@@ -176,7 +229,8 @@ void Estimator::removeOutliers() {
 
 void Estimator::marginalizeAndSlide(bool keyframe) {
   const std::shared_ptr<ceres::LossFunction> loss = robustLoss(options_);
-  const double sqrt_info = kVirtualFocalPx / options_.pixel_sigma;
+  // The same weights as the solve that just ran (the gain is updated after it).
+  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, solve_gain_};
   if (keyframe) {
     Frame& f0 = *window_[0];
     Frame& f1 = *window_[1];
@@ -195,7 +249,7 @@ void Estimator::marginalizeAndSlide(bool keyframe) {
       marg->add({std::make_shared<ImuFactor>(f1.pre.get(), options_.gravity), nullptr, {f0.pose, f0.sb, f1.pose, f1.sb}, {0, 1}});
     for (auto& [id, l] : features_.landmarks()) {
       if (l.start_frame != 0 || !inOptimization(l, options_.min_track_observations)) continue;
-      for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, sqrt_info))
+      for (auto& t : detail_terms::visualTerms(l, window_, ex_, &td_, weights))
         marg->add({t.cost, loss, t.blocks, t.anchor_blocks});
     }
     if (marg->marginalize()) prior_ = marg;

@@ -5,7 +5,11 @@
 
 namespace dlvins::estimator {
 
-bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, double td) {
+bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, double td,
+                              const std::vector<std::vector<std::optional<Eigen::Matrix2d>>>& covariances) {
+  const auto covarianceOf = [&](std::size_t c, std::size_t k) -> std::optional<Eigen::Matrix2d> {
+    return c < covariances.size() && k < covariances[c].size() ? covariances[c][k] : std::nullopt;
+  };
   std::map<std::uint64_t, std::size_t> right;  // id -> index in cam1
   if (f.cameras.size() > 1)
     for (std::size_t k = 0; k < f.cameras[1].size(); ++k) right[f.cameras[1].ids[k]] = k;
@@ -16,6 +20,7 @@ bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, 
     obs.cam0.point = Eigen::Vector3d(c0.normalized[k].x(), c0.normalized[k].y(), 1.0);
     obs.cam0.velocity = c0.velocities[k];
     obs.cam0.td = td;
+    obs.cam0.covariance = covarianceOf(0, k);
     const auto r = right.find(c0.ids[k]);
     if (r != right.end()) {
       obs.stereo = true;
@@ -23,6 +28,7 @@ bool FeatureManager::addFrame(int frame_index, const frontend::FeatureFrame& f, 
       obs.cam1.point = Eigen::Vector3d(n.x(), n.y(), 1.0);
       obs.cam1.velocity = f.cameras[1].velocities[r->second];
       obs.cam1.td = td;
+      obs.cam1.covariance = covarianceOf(1, r->second);
     }
     auto it = landmarks_.find(c0.ids[k]);
     if (it == landmarks_.end()) {

@@ -45,7 +45,10 @@ class FeatureManager {
   /// Adds the features of window frame `frame_index` (the newest). Returns whether the frame
   /// before it should stay a keyframe (true: marginalize the oldest; false: drop the
   /// second-newest), from the average parallax of tracks seen in the two frames before.
-  bool addFrame(int frame_index, const frontend::FeatureFrame& features, double td);
+  /// `covariances[c][k]`: the normalized-plane covariance of keypoint k of camera c
+  /// (normalizedCovariances()); kept with the observation, empty where absent.
+  bool addFrame(int frame_index, const frontend::FeatureFrame& features, double td,
+                const std::vector<std::vector<std::optional<Eigen::Matrix2d>>>& covariances = {});
 
   /// Triangulates every landmark without depth: stereo in its first frame when available, else
   /// from all its observations (DLT). `T_W_C0[k]` is cam0's pose in window frame k.

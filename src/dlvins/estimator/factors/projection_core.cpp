@@ -10,7 +10,7 @@ using so3::hat;
 
 Eigen::Vector2d projectLandmark(const Pose& bi, const Pose& bj, const Pose& ea, const Pose& eo, double inverse_depth,
                                 double td, const PlaneObservation& obs_i, const PlaneObservation& obs_j,
-                                double sqrt_info, ProjectionJacobians* J) {
+                                const Eigen::Matrix2d& sqrt_info, ProjectionJacobians* J) {
   const Vector3d vel_i(obs_i.velocity.x(), obs_i.velocity.y(), 0.0);
   const Vector3d vel_j(obs_j.velocity.x(), obs_j.velocity.y(), 0.0);
   const Vector3d pts_i = obs_i.point - (td - obs_i.td) * vel_i;
@@ -24,9 +24,9 @@ Eigen::Vector2d projectLandmark(const Pose& bi, const Pose& bj, const Pose& ea, 
   const Eigen::Vector2d r = sqrt_info * (p_cj.head<2>() / z - pts_j.head<2>());
   if (!J) return r;
 
-  Eigen::Matrix<double, 2, 3> reduce;
-  reduce << 1.0 / z, 0.0, -p_cj.x() / (z * z), 0.0, 1.0 / z, -p_cj.y() / (z * z);
-  reduce *= sqrt_info;
+  Eigen::Matrix<double, 2, 3> d_plane;
+  d_plane << 1.0 / z, 0.0, -p_cj.x() / (z * z), 0.0, 1.0 / z, -p_cj.y() / (z * z);
+  const Eigen::Matrix<double, 2, 3> reduce = sqrt_info * d_plane;
   const Matrix3d Ri = bi.q.toRotationMatrix(), Rj = bj.q.toRotationMatrix();
   const Matrix3d Ra = ea.q.toRotationMatrix(), Ro = eo.q.toRotationMatrix();
   const Matrix3d Ro_T_Rj_T = Ro.transpose() * Rj.transpose();

@@ -26,9 +26,11 @@ struct ProjectionJacobians {
   Eigen::Vector2d inverse_depth, td;
 };
 
-/// Residual sqrt_info * (proj(p_cj) - x_j(td)); fills `J` when non-null.
+/// Residual S * (proj(p_cj) - x_j(td)) with the square-root information S (2x2: isotropic, or
+/// from the observation's covariance); fills `J` when non-null.
 Eigen::Vector2d projectLandmark(const Pose& body_i, const Pose& body_j, const Pose& ex_anchor, const Pose& ex_observer,
                                 double inverse_depth, double td, const PlaneObservation& obs_i,
-                                const PlaneObservation& obs_j, double sqrt_info, ProjectionJacobians* J);
+                                const PlaneObservation& obs_j, const Eigen::Matrix2d& sqrt_info,
+                                ProjectionJacobians* J);
 
 }  // namespace dlvins::estimator::detail

@@ -12,6 +12,10 @@ using Eigen::Quaterniond;
 using Eigen::Vector3d;
 
 ProjectionFactor::ProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, double sqrt_information)
+    : ProjectionFactor(i, j, Eigen::Matrix2d(sqrt_information * Eigen::Matrix2d::Identity())) {}
+
+ProjectionFactor::ProjectionFactor(const PlaneObservation& i, const PlaneObservation& j,
+                                   const Eigen::Matrix2d& sqrt_information)
     : obs_i_(i), obs_j_(j), sqrt_info_(sqrt_information) {}
 
 namespace {
@@ -48,6 +52,10 @@ bool ProjectionFactor::Evaluate(double const* const* parameters, double* residua
 
 StereoProjectionFactor::StereoProjectionFactor(const PlaneObservation& i, const PlaneObservation& j,
                                                double sqrt_information)
+    : StereoProjectionFactor(i, j, Eigen::Matrix2d(sqrt_information * Eigen::Matrix2d::Identity())) {}
+
+StereoProjectionFactor::StereoProjectionFactor(const PlaneObservation& i, const PlaneObservation& j,
+                                               const Eigen::Matrix2d& sqrt_information)
     : obs_i_(i), obs_j_(j), sqrt_info_(sqrt_information) {}
 
 bool StereoProjectionFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
@@ -69,6 +77,10 @@ bool StereoProjectionFactor::Evaluate(double const* const* parameters, double* r
 
 SameFrameStereoFactor::SameFrameStereoFactor(const PlaneObservation& cam0, const PlaneObservation& cam1,
                                              double sqrt_information)
+    : SameFrameStereoFactor(cam0, cam1, Eigen::Matrix2d(sqrt_information * Eigen::Matrix2d::Identity())) {}
+
+SameFrameStereoFactor::SameFrameStereoFactor(const PlaneObservation& cam0, const PlaneObservation& cam1,
+                                             const Eigen::Matrix2d& sqrt_information)
     : obs_0_(cam0), obs_1_(cam1), sqrt_info_(sqrt_information) {}
 
 bool SameFrameStereoFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {

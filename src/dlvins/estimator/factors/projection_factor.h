@@ -8,6 +8,8 @@
 
 #include <ceres/sized_cost_function.h>
 
+#include <optional>
+
 #include <Eigen/Core>
 
 namespace dlvins::estimator {
@@ -17,6 +19,9 @@ struct PlaneObservation {
   Eigen::Vector3d point = Eigen::Vector3d::UnitZ();
   Eigen::Vector2d velocity = Eigen::Vector2d::Zero();
   double td = 0.0;  ///< time offset value the observation's feature time was computed with [s]
+  /// Covariance of `point` on the normalized plane (covariance_weighting.h), when the front-end
+  /// supplied the keypoint's pixel covariance and weighting is on; empty otherwise.
+  std::optional<Eigen::Matrix2d> covariance;
 };
 
 /// Same camera in frames i and j (VINS-Fusion's ProjectionTwoFrameOneCam).
@@ -24,11 +29,13 @@ class ProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1>
  public:
   /// `sqrt_information`: 1 / sigma on the normalized plane, e.g. focal / 1.5 px.
   ProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, double sqrt_information);
+  /// `sqrt_information` S: the residual is S * r, S^T S the information of r (sqrtInformation()).
+  ProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, const Eigen::Matrix2d& sqrt_information);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   PlaneObservation obs_i_, obs_j_;
-  double sqrt_info_;
+  Eigen::Matrix2d sqrt_info_;
 };
 
 /// Anchor camera (cam0) in frame i, another camera (cam1) in frame j. Parameter blocks: pose_i,
@@ -36,11 +43,12 @@ class ProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 1, 1>
 class StereoProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7, 7, 1, 1> {
  public:
   StereoProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, double sqrt_information);
+  StereoProjectionFactor(const PlaneObservation& i, const PlaneObservation& j, const Eigen::Matrix2d& sqrt_information);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   PlaneObservation obs_i_, obs_j_;
-  double sqrt_info_;
+  Eigen::Matrix2d sqrt_info_;
 };
 
 /// Anchor camera and the other camera in the same frame (the pose cancels). Parameter blocks:
@@ -48,11 +56,13 @@ class StereoProjectionFactor final : public ceres::SizedCostFunction<2, 7, 7, 7,
 class SameFrameStereoFactor final : public ceres::SizedCostFunction<2, 7, 7, 1, 1> {
  public:
   SameFrameStereoFactor(const PlaneObservation& cam0, const PlaneObservation& cam1, double sqrt_information);
+  SameFrameStereoFactor(const PlaneObservation& cam0, const PlaneObservation& cam1,
+                        const Eigen::Matrix2d& sqrt_information);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   PlaneObservation obs_0_, obs_1_;
-  double sqrt_info_;
+  Eigen::Matrix2d sqrt_info_;
 };
 
 }  // namespace dlvins::estimator
