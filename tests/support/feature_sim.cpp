@@ -112,11 +112,13 @@ frontend::FeatureFrame FeatureSimulation::track(Timestamp t, std::uint64_t seq) 
       cf.keypoints_px.push_back(px);
       cf.bearings.push_back(b.normalized());
       cf.normalized.push_back(n);
-      cf.velocities.push_back(before == last_[c].end() ? Eigen::Vector2d::Zero()
-                                                       : Eigen::Vector2d((n - before->second) / toSeconds(t - last_t_)));
+      cf.velocities.push_back(before == last_[c].end()
+                                  ? Eigen::Vector2d::Zero()
+                                  : Eigen::Vector2d((n - before->second) / toSeconds(t - last_t_)));
       cf.scores.push_back(1.0f);
       cf.track_lengths.push_back(1);
-      if (options_.attach_covariances) cf.covariances.push_back((options_.given_covariance_scale * sigma).cast<float>());
+      if (options_.attach_covariances)
+        cf.covariances.push_back((options_.given_covariance_scale * sigma).cast<float>());
       now[id] = n;
     }
     last_[c] = std::move(now);

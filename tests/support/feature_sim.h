@@ -32,7 +32,7 @@ struct FeatureSimOptions {
   std::uint64_t seed = 1;
   double min_sigma_px = 0.3;  ///< the major axis' sigma is log-uniform in [min, max] [px]
   double max_sigma_px = 2.5;
-  double max_aspect = 6.0;    ///< major / minor sigma, uniform in [1, max_aspect]
+  double max_aspect = 6.0;  ///< major / minor sigma, uniform in [1, max_aspect]
   /// The covariance attached to each keypoint is this times the one its noise was drawn from.
   double given_covariance_scale = 1.0;
   bool attach_covariances = true;

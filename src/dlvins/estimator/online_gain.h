@@ -36,7 +36,8 @@ std::optional<double> pointChi2(const PointObservations& obs, Eigen::Vector3d& p
 
 class OnlineGain {
  public:
-  explicit OnlineGain(const CovarianceWeightingOptions& options) : options_(options), lambda_(options.covariance_gain) {}
+  explicit OnlineGain(const CovarianceWeightingOptions& options)
+      : options_(options), lambda_(options.covariance_gain) {}
 
   /// The gain the next solve uses: covariance_gain in fixed mode, the running estimate online.
   double value() const { return options_.online() ? lambda_ : options_.covariance_gain; }

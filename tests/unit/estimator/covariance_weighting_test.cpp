@@ -8,17 +8,17 @@
 #include <cstdlib>
 #include <random>
 
+#include <gtest/gtest.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <gtest/gtest.h>
 
+#include "dlvins/core/so3.h"
 #include "dlvins/core/virtual_focal.h"
 #include "dlvins/estimator/estimator.h"
 #include "dlvins/estimator/factors/projection_factor.h"
 #include "dlvins/estimator/online_gain.h"
 #include "dlvins/estimator/pose_manifold.h"
 #include "dlvins/eval/alignment.h"
-#include "dlvins/core/so3.h"
 #include "support/factor_checks.h"
 #include "support/feature_sim.h"
 
@@ -34,13 +34,13 @@ std::vector<NamedModel> models() {
   std::vector<NamedModel> out;
   // EuRoC cam0, TUM-VI's fisheye (KB4), an omnidirectional MEI camera.
   out.push_back({"pinhole-radtan", camera::makeCameraModel("pinhole-radtan", 752, 480,
-                                                           {458.654, 457.296, 367.215, 248.375, -0.28340811,
-                                                            0.07395907, 0.00019359, 1.76187114e-05})});
+                                                           {458.654, 457.296, 367.215, 248.375, -0.28340811, 0.07395907,
+                                                            0.00019359, 1.76187114e-05})});
   out.push_back({"equidistant", camera::makeCameraModel("equidistant", 512, 512,
                                                         {190.97, 190.98, 254.93, 256.89, 0.00348239, 0.00071503,
                                                          -0.00205324, 0.00020294})});
-  out.push_back({"mei", camera::makeCameraModel("mei", 640, 480,
-                                                {0.9, 700.0, 700.0, 320.0, 240.0, -0.2, 0.05, 0.001, -0.001})});
+  out.push_back(
+      {"mei", camera::makeCameraModel("mei", 640, 480, {0.9, 700.0, 700.0, 320.0, 240.0, -0.2, 0.05, 0.001, -0.001})});
   return out;
 }
 
@@ -54,8 +54,7 @@ Eigen::Matrix2d randomCovariance(std::mt19937& rng, double major_px, double aspe
   const double angle = std::uniform_real_distribution<double>(0.0, M_PI)(rng);
   Eigen::Matrix2d R;
   R << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle);
-  return R * Eigen::Vector2d(major_px * major_px, major_px * major_px / (aspect * aspect)).asDiagonal() *
-         R.transpose();
+  return R * Eigen::Vector2d(major_px * major_px, major_px * major_px / (aspect * aspect)).asDiagonal() * R.transpose();
 }
 
 TEST(CovariancePropagation, MatchesNumericDifferentiationOfUnprojectForEveryModel) {
@@ -138,6 +137,52 @@ TEST(CovarianceWeighting, SquareRootInformationIsTheCholeskyFactorOrTheIsotropic
   EXPECT_EQ(sqrtInformation(Eigen::Matrix2d::Identity() * 1e-6, 0.0, 300.0), 300.0 * Eigen::Matrix2d::Identity());
 }
 
+TEST(OnlineGain, PointStatisticRecoversTheCovarianceScaleByMonteCarlo) {
+  // Points seen by 3-8 cameras on a 1 m arc, noise drawn from random anisotropic covariances;
+  // the statistic gets them x4 (lambda should be 4), the point starts 5 cm off.
+  std::mt19937 rng(12);
+  std::normal_distribution<double> n(0.0, 1.0);
+  double chi2 = 0.0, redundancy = 0.0;
+  for (int point = 0; point < 400; ++point) {
+    const Eigen::Vector3d p_W(0.5 * n(rng), 0.5 * n(rng), 5.0 + n(rng));
+    PointObservations obs;
+    const int views = 3 + point % 6;
+    for (int k = 0; k < views; ++k) {
+      const SE3 T_W_C(so3::expQuat(Eigen::Vector3d(0.05 * n(rng), 0.05 * n(rng), 0.05 * n(rng))),
+                      Eigen::Vector3d(0.2 * k, 0.05 * n(rng), 0.0));
+      const Eigen::Vector3d p_C = T_W_C.inverse() * p_W;
+      const Eigen::Matrix2d sigma =
+          randomCovariance(rng, 0.3 + 2.0 * std::abs(n(rng)), 1.0 + 5.0 * std::abs(n(rng))) / (460.0 * 460.0);
+      const Eigen::Matrix2d L = sigma.llt().matrixL();
+      obs.T_W_C.push_back(T_W_C);
+      obs.xy.push_back(p_C.head<2>() / p_C.z() + L * Eigen::Vector2d(n(rng), n(rng)));
+      obs.sigma_n.push_back(4.0 * sigma);
+    }
+    Eigen::Vector3d start = p_W + Eigen::Vector3d(0.05, -0.03, 0.04);
+    const auto c = pointChi2(obs, start);
+    ASSERT_TRUE(c.has_value());
+    chi2 += *c;
+    redundancy += 2.0 * views - 3.0;
+  }
+  CovarianceWeightingOptions o;
+  o.covariance_gain_mode = "online";
+  o.covariance_gain_smoothing = 1.0;
+  OnlineGain gain(o);
+  gain.update(chi2, redundancy);
+  ASSERT_TRUE(gain.lastEstimate().has_value());
+  EXPECT_NEAR(*gain.lastEstimate(), 4.0, 0.25);  // ~4300 degrees of freedom: 2 % standard error
+  EXPECT_DOUBLE_EQ(gain.value(), *gain.lastEstimate());
+  // Smoothed in the log domain: half-way (geometrically) with weight 0.5.
+  o.covariance_gain_smoothing = 0.5;
+  OnlineGain half(o);
+  half.update(1.0, 400.0);  // lambda_hat 400: exp(0.5 log 1 + 0.5 log 400) = 20
+  EXPECT_NEAR(half.value(), 20.0, 1e-9);
+  o.covariance_gain_mode = "fixed";
+  OnlineGain fixed(o);
+  fixed.update(1.0, 400.0);
+  EXPECT_DOUBLE_EQ(fixed.value(), 1.0) << "fixed mode keeps covariance_gain";
+}
+
 // --- factors -------------------------------------------------------------------------------
 
 struct Scene {
@@ -203,8 +248,8 @@ TEST(CovarianceWeighting, WhitenedFactorsMatchNumericDifferentiationAndTheirInfo
     };
     {
       const double* params[] = {pi, pj, e0, &inv_depth, &td};
-      check(ProjectionFactor(oi, oj, S), ProjectionFactor(oi, oj, 1.0), {&pose, &pose, &pose, nullptr, nullptr},
-            params, "temporal");
+      check(ProjectionFactor(oi, oj, S), ProjectionFactor(oi, oj, 1.0), {&pose, &pose, &pose, nullptr, nullptr}, params,
+            "temporal");
     }
     {
       const double* params[] = {pi, pj, e0, e1, &inv_depth, &td};
@@ -213,8 +258,8 @@ TEST(CovarianceWeighting, WhitenedFactorsMatchNumericDifferentiationAndTheirInfo
     }
     {
       const double* params[] = {e0, e1, &inv_depth, &td};
-      check(SameFrameStereoFactor(oi, o1i, S), SameFrameStereoFactor(oi, o1i, 1.0),
-            {&pose, &pose, nullptr, nullptr}, params, "same-frame stereo");
+      check(SameFrameStereoFactor(oi, o1i, S), SameFrameStereoFactor(oi, o1i, 1.0), {&pose, &pose, nullptr, nullptr},
+            params, "same-frame stereo");
     }
   }
 }
@@ -294,14 +339,45 @@ TEST(CovarianceWeightingSim, TrueCovariancesBeatIsotropicWeightingOnEverySeed) {
       EstimatorOptions g = w;
       g.covariance.covariance_gain = gain;
       const RunResult c = runSim(so, g);
-      std::printf("seed %llu: ATE gain %.2f %.4f m (%d resets)\n", static_cast<unsigned long long>(seed), gain,
-                  c.ate_m, c.resets);
+      std::printf("seed %llu: ATE gain %.2f %.4f m (%d resets)\n", static_cast<unsigned long long>(seed), gain, c.ate_m,
+                  c.resets);
     }
     EstimatorOptions on = w;
     on.covariance.covariance_gain_mode = "online";
     const RunResult c = runSim(so, on);
     std::printf("seed %llu: ATE online %.4f m (final lambda %.3f, %d resets)\n", static_cast<unsigned long long>(seed),
                 c.ate_m, c.final_gain, c.resets);
+    std::fflush(stdout);
+  }
+}
+
+// The ablation's other figures (not asserted; DLVINS_COV_ABLATION=1): mono, and the online gain
+// from covariances claimed 4x too small.
+TEST(CovarianceWeightingSim, AblationMonoAndTooSmallCovariances) {
+  if (std::getenv("DLVINS_COV_ABLATION") == nullptr) GTEST_SKIP() << "set DLVINS_COV_ABLATION=1 for the ablation";
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    auto so = simSetup(seed);
+    so.stereo = false;
+    EstimatorOptions iso = simOptions(testing::FeatureSimulation(so));
+    EstimatorOptions w = iso;
+    w.covariance.covariance_weighting = true;
+    std::printf("mono seed %llu: isotropic %.4f m", static_cast<unsigned long long>(seed), runSim(so, iso).ate_m);
+    for (double gain : {0.25, 1.0, 4.0}) {
+      w.covariance.covariance_gain = gain;
+      const RunResult r = runSim(so, w);
+      std::printf(", gain %.2f %.4f m (%d resets)", gain, r.ate_m, r.resets);
+    }
+    w.covariance.covariance_gain = 1.0;
+    w.covariance.covariance_gain_mode = "online";
+    const RunResult r = runSim(so, w);
+    std::printf(", online %.4f m (lambda %.3f, %d resets)\n", r.ate_m, r.final_gain, r.resets);
+    auto small = simSetup(seed);
+    small.given_covariance_scale = 0.25;
+    EstimatorOptions o = w;
+    const RunResult s = runSim(small, o);
+    std::printf("stereo seed %llu, covariances x0.25: online lambda %.3f (expected 0.25), ATE %.4f m\n",
+                static_cast<unsigned long long>(seed), s.final_gain, s.ate_m);
+    std::fflush(stdout);
   }
 }
 
