@@ -32,6 +32,10 @@ struct CovarianceWeightingOptions {
   /// Smallest eigenvalue a pixel covariance keeps (larger ones are kept, smaller raised) [px^2]:
   /// a near-singular covariance would otherwise give one direction an unbounded weight.
   double covariance_min_eigenvalue_px2 = 0.01;
+  /// Add the anchor observation's covariance, mapped into each residual by the reprojection's
+  /// Jacobian at the solve's start state: the landmark's ray is a noisy measurement too, and
+  /// without it a precise observation of a landmark with an imprecise anchor is overweighted.
+  bool covariance_anchor = true;
   /// Isotropic floor added to every pixel covariance (e.g. the quantization of the image) [px^2];
   /// 0 = none.
   double covariance_floor_px2 = 0.0;

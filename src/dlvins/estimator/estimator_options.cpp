@@ -74,6 +74,8 @@ void describeOptions(config::OptionScope& s, CovarianceWeightingOptions& o) {
   s.add("covariance_min_eigenvalue_px2", o.covariance_min_eigenvalue_px2,
         "smaller eigenvalues of a pixel covariance are raised to this [px^2]")
       .greaterThan(0.0);
+  s.add("covariance_anchor", o.covariance_anchor,
+        "add the anchor observation's covariance, mapped into each residual (the landmark's ray is measured too)");
   s.add("covariance_floor_px2", o.covariance_floor_px2, "isotropic term added to every pixel covariance [px^2]")
       .atLeast(0.0);
   s.add("covariance_gain_smoothing", o.covariance_gain_smoothing,

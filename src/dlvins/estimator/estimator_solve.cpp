@@ -8,6 +8,7 @@
 #include "dlvins/estimator/estimator_frame.h"
 #include "dlvins/estimator/factors/gauge_factor.h"
 #include "dlvins/estimator/factors/imu_factor.h"
+#include "dlvins/estimator/factors/projection_core.h"
 #include "dlvins/estimator/factors/projection_factor.h"
 #include "dlvins/estimator/covariance_weighting.h"
 #include "dlvins/estimator/online_gain.h"
@@ -37,12 +38,25 @@ bool inOptimization(const Landmark& l, int min_observations) {
 
 namespace detail_terms {
 
-/// How the visual factors are weighted: isotropically, or by each observed point's covariance.
+/// How the visual factors are weighted: isotropically, or by each observed point's covariance
+/// (plus, with `anchor`, its landmark's anchor observation's, mapped at the current states).
 struct VisualWeights {
-  double isotropic;   ///< kVirtualFocalPx / pixel_sigma
-  double gain = 1.0;  ///< lambda; only with covariances
-  Eigen::Matrix2d of(const PlaneObservation& observed) const {
-    return sqrtInformation(observed.covariance, gain, isotropic);
+  double isotropic;     ///< kVirtualFocalPx / pixel_sigma
+  double gain = 1.0;    ///< lambda; only with covariances
+  bool anchor = false;  ///< covariance_anchor
+  /// Null pose blocks: the identity (same-frame stereo).
+  Eigen::Matrix2d of(const PlaneObservation& anchor_obs, const PlaneObservation& observed, const double* pose_i,
+                     const double* pose_j, const double* ex_anchor, const double* ex_observer,
+                     double inverse_depth) const {
+    std::optional<Eigen::Matrix2d> sigma = observed.covariance;
+    if (sigma && anchor && anchor_obs.covariance && inverse_depth > 0.0) {
+      const detail::Pose identity{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity()};
+      const Eigen::Matrix2d A = detail::anchorJacobian(
+          pose_i ? detail::readPose(pose_i) : identity, pose_j ? detail::readPose(pose_j) : identity,
+          detail::readPose(ex_anchor), detail::readPose(ex_observer), inverse_depth, anchor_obs);
+      if (A.allFinite()) *sigma += A * *anchor_obs.covariance * A.transpose();
+    }
+    return sqrtInformation(sigma, gain, isotropic);
   }
 };
 
@@ -58,16 +72,19 @@ std::vector<VisualTerm> visualTerms(Landmark& l, std::deque<std::unique_ptr<Esti
     const auto& obs = l.observations[k];
     double* pose_j = window[static_cast<std::size_t>(i) + k]->pose;
     if (k > 0)
-      terms.push_back({std::make_shared<ProjectionFactor>(anchor, obs.cam0, w.of(obs.cam0)),
+      terms.push_back({std::make_shared<ProjectionFactor>(
+                           anchor, obs.cam0, w.of(anchor, obs.cam0, pose_i, pose_j, ex[0], ex[0], l.inverse_depth)),
                        {pose_i, pose_j, ex[0], &l.inverse_depth, td},
                        {0, 3}});
     if (!obs.stereo) continue;
     if (k == 0) {
-      terms.push_back({std::make_shared<SameFrameStereoFactor>(anchor, obs.cam1, w.of(obs.cam1)),
+      terms.push_back({std::make_shared<SameFrameStereoFactor>(
+                           anchor, obs.cam1, w.of(anchor, obs.cam1, nullptr, nullptr, ex[0], ex[1], l.inverse_depth)),
                        {ex[0], ex[1], &l.inverse_depth, td},
                        {2}});
     } else {
-      terms.push_back({std::make_shared<StereoProjectionFactor>(anchor, obs.cam1, w.of(obs.cam1)),
+      terms.push_back({std::make_shared<StereoProjectionFactor>(
+                           anchor, obs.cam1, w.of(anchor, obs.cam1, pose_i, pose_j, ex[0], ex[1], l.inverse_depth)),
                        {pose_i, pose_j, ex[0], ex[1], &l.inverse_depth, td},
                        {0, 4}});
     }
@@ -126,7 +143,8 @@ void Estimator::optimize() {
                              window_[k]->sb);
   }
   ceres::LossFunction* loss = robustLoss(options_).release();  // owned by the problem
-  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, covariance_gain_.value()};
+  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, covariance_gain_.value(),
+                                               options_.covariance.covariance_anchor};
   double speed_sum = 0.0;  // of the cam0 observations on the normalized plane [1/s]
   std::size_t speed_count = 0;
   for (auto& [id, l] : features_.landmarks()) {
@@ -230,7 +248,8 @@ void Estimator::removeOutliers() {
 void Estimator::marginalizeAndSlide(bool keyframe) {
   const std::shared_ptr<ceres::LossFunction> loss = robustLoss(options_);
   // The same weights as the solve that just ran (the gain is updated after it).
-  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, solve_gain_};
+  const detail_terms::VisualWeights weights{kVirtualFocalPx / options_.pixel_sigma, solve_gain_,
+                                               options_.covariance.covariance_anchor};
   if (keyframe) {
     Frame& f0 = *window_[0];
     Frame& f1 = *window_[1];

@@ -15,6 +15,7 @@
 #include "dlvins/core/so3.h"
 #include "dlvins/core/virtual_focal.h"
 #include "dlvins/estimator/estimator.h"
+#include "dlvins/estimator/factors/projection_core.h"
 #include "dlvins/estimator/factors/projection_factor.h"
 #include "dlvins/estimator/online_gain.h"
 #include "dlvins/estimator/pose_manifold.h"
@@ -264,6 +265,39 @@ TEST(CovarianceWeighting, WhitenedFactorsMatchNumericDifferentiationAndTheirInfo
   }
 }
 
+TEST(CovarianceWeighting, AnchorJacobianMatchesNumericDifferentiationOfTheResidual) {
+  // The anchor's noise enters every residual of its landmark through this 2x2 map.
+  std::mt19937 rng(33);
+  using testing::setPose;
+  for (int trial = 0; trial < 15; ++trial) {
+    const Scene s = randomScene(rng);
+    PlaneObservation oi = observe(s.T_W_Bi * s.T_B_C0, s.p_W, rng);
+    const PlaneObservation oj = observe(s.T_W_Bj * s.T_B_C1, s.p_W, rng);
+    oi.velocity.setZero();  // the map leaves out the time-offset shift
+    double pi[7], pj[7], e0[7], e1[7];
+    setPose(pi, s.T_W_Bi);
+    setPose(pj, s.T_W_Bj);
+    setPose(e0, s.T_B_C0);
+    setPose(e1, s.T_B_C1);
+    double inv_depth = 1.0 / ((s.T_W_Bi * s.T_B_C0).inverse() * s.p_W).z(), td = 0.0;
+    const double* params[] = {pi, pj, e0, e1, &inv_depth, &td};
+    const auto residual = [&](const Eigen::Vector2d& d) {
+      PlaneObservation moved = oi;
+      moved.point.head<2>() += d;
+      Eigen::Vector2d r;
+      EXPECT_TRUE(StereoProjectionFactor(moved, oj, 1.0).Evaluate(params, r.data(), nullptr));
+      return r;
+    };
+    Eigen::Matrix2d numeric;
+    const double h = 1e-6;
+    for (int a = 0; a < 2; ++a)
+      numeric.col(a) = (residual(h * Eigen::Vector2d::Unit(a)) - residual(-h * Eigen::Vector2d::Unit(a))) / (2 * h);
+    const Eigen::Matrix2d A = detail::anchorJacobian(detail::readPose(pi), detail::readPose(pj), detail::readPose(e0),
+                                                     detail::readPose(e1), inv_depth, oi);
+    EXPECT_LT((A - numeric).norm(), 1e-6 * numeric.norm()) << "trial " << trial;
+  }
+}
+
 // --- the feature-level simulation -------------------------------------------------------------
 
 struct RunResult {
@@ -317,39 +351,43 @@ testing::FeatureSimOptions simSetup(std::uint64_t seed) {
   return so;
 }
 
-TEST(CovarianceWeightingSim, TrueCovariancesBeatIsotropicWeightingOnEverySeed) {
+class CovarianceWeightingSeeds : public ::testing::TestWithParam<std::uint64_t> {};
+
+// One test per seed (each ~10 s here): the brief's "on every seed" is the three of them passing.
+TEST_P(CovarianceWeightingSeeds, TrueCovariancesBeatIsotropicWeighting) {
   const bool ablation = std::getenv("DLVINS_COV_ABLATION") != nullptr;
-  for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const auto so = simSetup(seed);
-    EstimatorOptions iso = simOptions(testing::FeatureSimulation(so));
-    const RunResult a = runSim(so, iso);
-    EstimatorOptions w = iso;
-    w.covariance.covariance_weighting = true;
-    const RunResult b = runSim(so, w);
-    std::printf("seed %llu: ATE isotropic %.4f m (%zu states, %d resets), weighted gain 1 %.4f m (%zu, %d)\n",
-                static_cast<unsigned long long>(seed), a.ate_m, a.states, a.resets, b.ate_m, b.states, b.resets);
-    ::testing::Test::RecordProperty("ate_iso_seed" + std::to_string(seed), std::to_string(a.ate_m));
-    ::testing::Test::RecordProperty("ate_cov_seed" + std::to_string(seed), std::to_string(b.ate_m));
-    ASSERT_GT(a.ate_m, 0.0);
-    ASSERT_GT(b.ate_m, 0.0);
-    EXPECT_EQ(b.resets, 0);
-    EXPECT_LT(b.ate_m, a.ate_m) << "seed " << seed;
-    if (!ablation) continue;
-    for (double gain : {0.25, 4.0}) {
-      EstimatorOptions g = w;
-      g.covariance.covariance_gain = gain;
-      const RunResult c = runSim(so, g);
-      std::printf("seed %llu: ATE gain %.2f %.4f m (%d resets)\n", static_cast<unsigned long long>(seed), gain, c.ate_m,
-                  c.resets);
-    }
-    EstimatorOptions on = w;
-    on.covariance.covariance_gain_mode = "online";
-    const RunResult c = runSim(so, on);
-    std::printf("seed %llu: ATE online %.4f m (final lambda %.3f, %d resets)\n", static_cast<unsigned long long>(seed),
-                c.ate_m, c.final_gain, c.resets);
-    std::fflush(stdout);
+  const std::uint64_t seed = GetParam();
+  const auto so = simSetup(seed);
+  EstimatorOptions iso = simOptions(testing::FeatureSimulation(so));
+  const RunResult a = runSim(so, iso);
+  EstimatorOptions w = iso;
+  w.covariance.covariance_weighting = true;
+  const RunResult b = runSim(so, w);
+  std::printf("seed %llu: ATE isotropic %.4f m (%zu states, %d resets), weighted gain 1 %.4f m (%zu, %d)\n",
+              static_cast<unsigned long long>(seed), a.ate_m, a.states, a.resets, b.ate_m, b.states, b.resets);
+  ::testing::Test::RecordProperty("ate_iso_seed" + std::to_string(seed), std::to_string(a.ate_m));
+  ::testing::Test::RecordProperty("ate_cov_seed" + std::to_string(seed), std::to_string(b.ate_m));
+  ASSERT_GT(a.ate_m, 0.0);
+  ASSERT_GT(b.ate_m, 0.0);
+  EXPECT_EQ(b.resets, 0);
+  EXPECT_LT(b.ate_m, a.ate_m) << "seed " << seed;
+  if (!ablation) return;
+  for (double gain : {0.25, 4.0}) {
+    EstimatorOptions g = w;
+    g.covariance.covariance_gain = gain;
+    const RunResult c = runSim(so, g);
+    std::printf("seed %llu: ATE gain %.2f %.4f m (%d resets)\n", static_cast<unsigned long long>(seed), gain, c.ate_m,
+                c.resets);
   }
+  EstimatorOptions on = w;
+  on.covariance.covariance_gain_mode = "online";
+  const RunResult c = runSim(so, on);
+  std::printf("seed %llu: ATE online %.4f m (final lambda %.3f, %d resets)\n", static_cast<unsigned long long>(seed),
+              c.ate_m, c.final_gain, c.resets);
+  std::fflush(stdout);
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, CovarianceWeightingSeeds, ::testing::Values(1u, 2u, 3u));
 
 // The ablation's other figures (not asserted; DLVINS_COV_ABLATION=1): mono, and the online gain
 // from covariances claimed 4x too small.

@@ -40,4 +40,15 @@ Eigen::Vector2d projectLandmark(const Pose& bi, const Pose& bj, const Pose& ea, 
   return r;
 }
 
+Eigen::Matrix2d anchorJacobian(const Pose& bi, const Pose& bj, const Pose& ea, const Pose& eo, double inverse_depth,
+                               const PlaneObservation& obs_i) {
+  const Vector3d p_ci = obs_i.point / inverse_depth;
+  const Vector3d p_cj = eo.q.conjugate() * (bj.q.conjugate() * (bi.q * (ea.q * p_ci + ea.p) + bi.p - bj.p) - eo.p);
+  const double z = p_cj.z();
+  Eigen::Matrix<double, 2, 3> d_plane;
+  d_plane << 1.0 / z, 0.0, -p_cj.x() / (z * z), 0.0, 1.0 / z, -p_cj.y() / (z * z);
+  const Matrix3d to_cj = (eo.q.conjugate() * bj.q.conjugate() * bi.q * ea.q).toRotationMatrix() / inverse_depth;
+  return d_plane * to_cj.leftCols<2>();
+}
+
 }  // namespace dlvins::estimator::detail

@@ -33,4 +33,9 @@ Eigen::Vector2d projectLandmark(const Pose& body_i, const Pose& body_j, const Po
                                 const PlaneObservation& obs_j, const Eigen::Matrix2d& sqrt_info,
                                 ProjectionJacobians* J);
 
+/// d(residual before weighting)/d(anchor's normalized xy), 2x2, at these states: how the anchor
+/// observation's own noise enters a residual (the time-offset shift is left out).
+Eigen::Matrix2d anchorJacobian(const Pose& body_i, const Pose& body_j, const Pose& ex_anchor, const Pose& ex_observer,
+                               double inverse_depth, const PlaneObservation& obs_i);
+
 }  // namespace dlvins::estimator::detail
