@@ -1,0 +1,193 @@
+// dlvins bench sweep | sweep-task | report
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include <fmt/format.h>
+
+#include "common.h"
+#include "dlvins/bench/process.h"
+#include "dlvins/bench/report.h"
+#include "dlvins/bench/slurm_engine.h"
+#include "dlvins/bench/sweep_plots.h"
+#include "dlvins/bench/sweep_runner.h"
+#include "dlvins/core/atomic_write.h"
+#include "dlvins/core/error.h"
+
+namespace dlvins::app {
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void onStop(int) { g_stop.store(true); }
+
+struct SweepArgs {
+  std::string config, db, engine = "local", dlvins;
+  int jobs = 1;
+  bool rerun_failed = false, dry_run = false;
+  std::vector<std::string> slurm_args;
+  int slurm_max_parallel = 0;
+};
+
+struct TaskArgs {
+  std::string config, db;
+  std::size_t index = 0;
+};
+
+struct PlotArgs {
+  std::string db, out, formats = "png,pdf";
+  bench::PlotOptions options;
+};
+
+struct ReportArgs {
+  std::string db, out;
+  bench::ReportOptions options;
+};
+
+void runSweepCommand(const SweepArgs& a) {
+  const bench::SweepSpec spec = bench::readSweep(a.config);
+  if (a.jobs < 1) throw InputError("must be at least 1", {"", 0, "--jobs"});
+  if (a.engine != "local" && a.engine != "slurm") throw InputError("must be local or slurm", {"", 0, "--engine"});
+  bench::SweepOptions o;
+  o.db = a.db;
+  o.dlvins = a.dlvins;
+  o.jobs = a.jobs;
+  o.rerun_failed = a.rerun_failed;
+  o.dry_run = a.dry_run;
+  o.cancel = &g_stop;
+  if (a.engine == "slurm") {
+    // One sbatch --array job over the runs still to do; each task is `dlvins bench sweep-task`,
+    // which writes its result file; they are ingested when the job has finished.
+    bench::SlurmOptions so;
+    so.sbatch_args = a.slurm_args;
+    so.max_parallel = a.slurm_max_parallel;
+    so.task_time_limit_s = spec.timeout_s + 120.0;  // the run's own limit, plus its evaluation
+    so.work_dir = bench::runsRoot(spec, a.db) / "slurm";
+    so.job_name = "dlvins-" + spec.name;
+    if (!bench::slurmAvailable(so))
+      throw InputError("sbatch does not run here (is Slurm installed and SLURM_CONF set?)", {"", 0, "--engine"});
+    const std::vector<std::string> task{
+        std::filesystem::absolute(a.dlvins.empty() ? bench::selfExecutable() : std::filesystem::path(a.dlvins)).string(),
+        "bench", "sweep-task", "--config", spec.file.string(), "--db", std::filesystem::absolute(a.db).string()};
+    o.remote = [so, task](const std::vector<std::size_t>& indices, std::ostream& out) {
+      const auto states = bench::runSlurmArray(indices, task, so, [&out](const bench::SlurmProgress& p) {
+        out << fmt::format("[slurm] job {}: {} pending | {} running | {} finished of {}{}\n", p.job_id, p.pending,
+                           p.running, p.finished, p.total, p.note.empty() ? "" : " (" + p.note + ")")
+            << std::flush;
+      });
+      std::size_t bad = 0;
+      for (const auto& t : states) bad += t.state == "COMPLETED" ? 0 : 1;
+      if (bad) out << fmt::format("[slurm] {} of {} tasks did not complete (logs in {})\n", bad, states.size(),
+                                  so.work_dir.string());
+    };
+  }
+  // Ctrl-C / SIGTERM: running runs are stopped and not recorded; what finished stays; the same
+  // command resumes.
+  std::signal(SIGINT, onStop);
+  std::signal(SIGTERM, onStop);
+  const bench::SweepOutcome r = bench::runSweep(spec, o, std::cerr);
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+  if (a.dry_run) return;
+  fmt::print("sweep '{}': {} runs; {} already in {}, {} ingested, {} ran ({} failed) in {}{}\n", spec.name, r.total,
+             r.already, a.db, r.ingested, r.ran, r.failed, bench::formatDuration(r.wall_s),
+             r.interrupted ? fmt::format("; interrupted with {} runs left: run the same command to resume", r.left)
+                           : "");
+  if (r.interrupted) throw ExitStatus{130};
+}
+
+void runTaskCommand(const TaskArgs& a) {
+  const bench::SweepSpec spec = bench::readSweep(a.config);
+  const std::vector<bench::RunSpec> runs = bench::expandSweep(spec);
+  if (a.index >= runs.size())
+    throw InputError(fmt::format("the sweep has {} runs (indices 0..{})", runs.size(), runs.size() - 1),
+                     {"", 0, "--index"});
+  std::signal(SIGTERM, onStop);
+  const bench::RunRecord r =
+      bench::executeRun(spec, runs[a.index], bench::runsRoot(spec, a.db), bench::selfExecutable(), &g_stop);
+  fmt::print("run {}: {} {} {} repeat {}: {}\n", a.index, r.dataset, r.mode, r.label, r.repeat,
+             r.failed ? "FAILED: " + r.failure_reason : fmt::format("ATE {:.4f} m, {:.1f} frames/s", r.ate_odom_m, r.fps));
+  // Exit 0 once the result file is written, also for a failed run: the file says so, and the
+  // cluster's task state then means "could not produce a result".
+}
+
+void runReportCommand(const ReportArgs& a) {
+  const bench::ResultStore store = bench::ResultStore::openForReading(a.db);
+  const std::vector<bench::RunRecord> rows = store.all();
+  if (rows.empty()) throw InputError("no runs in the database", {a.db, 0, "--db"});
+  const std::string text = bench::renderReport(rows, a.options);
+  if (a.out.empty())
+    fmt::print("{}", text);
+  else
+    writeFileAtomically(a.out, text);
+}
+
+void runPlotCommand(const PlotArgs& a) {
+  const bench::ResultStore store = bench::ResultStore::openForReading(a.db);
+  const std::vector<bench::RunRecord> rows = store.all();
+  if (rows.empty()) throw InputError("no runs in the database", {a.db, 0, "--db"});
+  const nlohmann::json d = bench::sweepPlotDescription(rows, a.options);
+  const std::vector<std::string> files = runSweepPlotScript(d, a.out, a.formats);
+  for (const auto& m : d["missing"]) fmt::print("left out of the trajectory grids (no trajectory): {}\n", m.get<std::string>());
+  fmt::print("wrote {} figures in {}\n", files.size(), a.out);
+}
+
+}  // namespace
+
+void registerBenchSweep(CLI::App& bench) {
+  auto s = std::make_shared<SweepArgs>();
+  CLI::App* sweep = bench.add_subcommand(
+      "sweep",
+      "Run a sweep file (datasets x front-ends x modes x loop closers x axes x repeats): each run a `dlvins run` "
+      "(its own process, time limit) + ATE / RPE, one row per run in an SQLite database. Runs already in the "
+      "database are skipped, so an interrupted sweep resumes and a second sweep adds rows. Everything is "
+      "checked before the first run starts. See docs/benchmarks.md for the sweep file.");
+  sweep->add_option("--config", s->config, "the sweep file (YAML)")->required();
+  sweep->add_option("--db", s->db, "results database (SQLite; created when missing)")->required();
+  sweep->add_option("--jobs", s->jobs, "local engine: runs at once (each run uses up to 2 threads)")->capture_default_str();
+  sweep->add_option("--engine", s->engine, "local (a process pool) or slurm (one sbatch --array job)")
+      ->capture_default_str();
+  sweep->add_option("--dlvins", s->dlvins, "the dlvins binary that runs (default: this one)");
+  sweep->add_flag("--rerun-failed", s->rerun_failed, "run again the runs recorded as failed");
+  sweep->add_flag("--dry-run", s->dry_run, "check the sweep and list the runs still to do; run nothing");
+  sweep->add_option("--slurm-arg", s->slurm_args, "slurm engine: an extra sbatch argument (repeatable)");
+  sweep->add_option("--slurm-max-parallel", s->slurm_max_parallel, "slurm engine: array throttle (%N), 0 = none");
+  sweep->callback([s] { runSweepCommand(*s); });
+
+  auto t = std::make_shared<TaskArgs>();
+  CLI::App* task = bench.add_subcommand(
+      "sweep-task", "Run one run of a sweep (by index) and write its result.json: what a Slurm array task runs");
+  task->add_option("--config", t->config, "the sweep file")->required();
+  task->add_option("--db", t->db, "the sweep's database (locates the run folders; not written)")->required();
+  task->add_option("--index", t->index, "run index (0-based, in `dlvins bench sweep --dry-run`'s order)")->required();
+  task->callback([t] { runTaskCommand(*t); });
+
+  auto p = std::make_shared<PlotArgs>();
+  CLI::App* plot = bench.add_subcommand(
+      "plot",
+      "Figures from a sweep's database (matplotlib): ATE stereo vs mono, LK vs LightGlue, runtime per stage "
+      "(stacked), one ablation curve per axis (e.g. the keypoint cap, the covariance gain), and per sequence the "
+      "aligned trajectories of every configuration against ground truth.");
+  plot->add_option("--db", p->db, "results database")->required();
+  plot->add_option("--out", p->out, "folder for the figures")->required();
+  plot->add_option("--formats", p->formats, "comma-separated: png, pdf, svg")->capture_default_str();
+  plot->add_option("--unit", p->options.unit, "ATE unit: m | cm | mm")->capture_default_str();
+  plot->add_flag("!--no-trajectories", p->options.trajectories, "skip the trajectory grids");
+  plot->callback([p] { runPlotCommand(*p); });
+
+  auto r = std::make_shared<ReportArgs>();
+  CLI::App* report = bench.add_subcommand(
+      "report",
+      "Tables from a sweep's database: ATE per sequence x configuration (stereo and mono, odometry and "
+      "loop-closed; mean ± std over repeats, × = failed, best bold, second underlined, medians per dataset "
+      "group), axes (ablation), runtime per stage, frames/s per machine, failed runs.");
+  report->add_option("--db", r->db, "results database")->required();
+  report->add_option("--format", r->options.format, "markdown | latex | csv")->capture_default_str();
+  report->add_option("--unit", r->options.unit, "ATE unit: m | cm | mm")->capture_default_str();
+  report->add_option("--precision", r->options.precision, "decimals (default: 3 for m, 2 for cm, 1 for mm)");
+  report->add_flag("--standalone", r->options.standalone, "latex: a whole document that compiles alone");
+  report->add_option("--out", r->out, "write here (default: standard output)");
+  report->callback([r] { runReportCommand(*r); });
+}
+
+}  // namespace dlvins::app
