@@ -33,8 +33,10 @@ struct CovarianceWeightingOptions {
   /// a near-singular covariance would otherwise give one direction an unbounded weight.
   double covariance_min_eigenvalue_px2 = 0.01;
   /// Add the anchor observation's covariance, mapped into each residual by the reprojection's
-  /// Jacobian at the solve's start state: the landmark's ray is a noisy measurement too, and
+  /// Jacobian at the states where the factor is built (a solve's start; marginalization's
+  /// linearization point, after the solve): the landmark's ray is a noisy measurement too, and
   /// without it a precise observation of a landmark with an imprecise anchor is overweighted.
+  /// Stereo 15 s simulations, ATE at gain 1, seeds 1-3: 2.3/2.1/2.5 mm without, 1.6/2.0/2.3 with.
   bool covariance_anchor = true;
   /// Isotropic floor added to every pixel covariance (e.g. the quantization of the image) [px^2];
   /// 0 = none.
