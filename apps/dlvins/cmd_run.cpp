@@ -91,9 +91,10 @@ void runRun(RunArgs a) {
   std::signal(SIGTERM, SIG_DFL);
   pipeline::writeRunOutputs(r, a.out);
   output.end(false);
-  fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, initialized after {:.2f} s, {} resets; wrote {}{}\n",
-             r.frames_in, r.wall_s, static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),
-             r.init_time_s, r.failures, a.out, r.interrupted ? " (interrupted: the poses until then)" : "");
+  fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, {}, {} resets; wrote {}{}\n", r.frames_in, r.wall_s,
+             static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),
+             r.init_time_s >= 0.0 ? fmt::format("initialized after {:.2f} s", r.init_time_s) : "not initialized",
+             r.failures, a.out, r.interrupted ? " (interrupted: the poses until then)" : "");
   if (r.interrupted) throw ExitStatus{130};
   if (r.odometry.empty()) {
     fmt::print(stderr, "error: no pose estimated ({}): no odometry.tum written\n",

@@ -1,10 +1,14 @@
 // Runs the dlvins binary like a user: help texts, JSON output, plots, and bad input.
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <chrono>
 #include <fstream>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -156,6 +160,83 @@ TEST(CliBadInput, EachCaseNamesFileLineAndField) {
   expectError("simulate --out " + (dir / "sim").string() + " --imu-pose 0.1,0,0,x,0,0", "field '--imu-pose'",
               "'x' is not a number");
   EXPECT_FALSE(fs::exists(dir / "sim"));
+}
+
+/// Starts `dlvins run ... --out out` in the background; returns its pid (its output into out.log).
+pid_t startRun(const fs::path& out, const std::string& duration) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const char* env = std::getenv("DLVINS_BINARY");
+    const std::string bin = env ? env : DLVINS_BINARY_PATH;
+    const std::string log = out.string() + ".log", data = (t::sharedDir() / "data/euroc_MH_01_easy_clip").string();
+    freopen(log.c_str(), "w", stdout);
+    freopen(log.c_str(), "a", stderr);
+    execl(bin.c_str(), bin.c_str(), "run", "--dataset", data.c_str(), "--out", out.c_str(), "--duration",
+          duration.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+std::size_t poseLines(const fs::path& file) {
+  std::ifstream in(file);
+  std::size_t n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+TEST(CliRunOutput, CtrlCKeepsThePosesSoFarAndASecondRunIntoTheFolderIsRefused) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path out = t::makeTempDir("run_interrupt") / "out";
+  const pid_t pid = startRun(out, "20");
+  ASSERT_GT(pid, 0);
+  // Wait for the first streamed poses, then try a second run into the same folder.
+  const auto t0 = std::chrono::steady_clock::now();
+  while (poseLines(out / "odometry.tum.part") < 20 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  ASSERT_GE(poseLines(out / "odometry.tum.part"), 20u) << "no poses streamed";
+  const CliRun second = t::runDlvins(fmt::format("run --dataset {} --out {} --duration 2",
+                                                 (t::sharedDir() / "data/euroc_MH_01_easy_clip").string(), out.string()));
+  EXPECT_NE(second.rc, 0);
+  EXPECT_THAT(second.out, HasSubstr("another dlvins run"));
+  ::kill(pid, SIGINT);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  // What was estimated until the signal: a trajectory that evaluates, a summary that says so.
+  const std::size_t poses = poseLines(out / "odometry.tum");
+  EXPECT_GE(poses, 20u);
+  EXPECT_LT(poses, 380u);
+  EXPECT_FALSE(fs::exists(out / "odometry.tum.part"));
+  std::ifstream in(out / "summary.json");
+  const auto summary = nlohmann::json::parse(in);
+  EXPECT_TRUE(summary["interrupted"].get<bool>());
+  EXPECT_EQ(summary["frames_processed"].get<std::size_t>(), poses);
+  const CliRun ate = t::runDlvins(fmt::format("eval ate --gt {} --est {} --max-diff 0.05",
+                                              (t::sharedDir() / "data/euroc_gt_tum/MH_01_easy.txt").string(),
+                                              (out / "odometry.tum").string()));
+  EXPECT_EQ(ate.rc, 0) << ate.out;
+}
+
+TEST(CliRunOutput, ARunWithoutPosesLeavesNoStaleTrajectoryAndAnUnwritableOutIsFoundFirst) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path out = t::makeTempDir("run_stale") / "out";
+  const std::string data = (t::sharedDir() / "data/euroc_MH_01_easy_clip").string();
+  CliRun r = t::runDlvins(fmt::format("run --dataset {} --out {} --duration 4", data, out.string()));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  ASSERT_GT(poseLines(out / "odometry.tum"), 10u);
+  // Half a second does not initialize: the previous trajectory must not pass for this run's.
+  r = t::runDlvins(fmt::format("run --dataset {} --out {} --duration 0.5", data, out.string()));
+  EXPECT_EQ(r.rc, 4) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("no pose estimated"));
+  EXPECT_FALSE(fs::exists(out / "odometry.tum"));
+  EXPECT_TRUE(fs::exists(out / "summary.json"));
+  // An --out that cannot be a folder: refused before the dataset is read (no frames line).
+  r = t::runDlvins(fmt::format("run --dataset {} --out /dev/null/out --duration 4", data));
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_THAT(r.out, HasSubstr("/dev/null/out"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("frames in")));
 }
 
 TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {
