@@ -1,14 +1,15 @@
 #!/bin/bash
 # `make paper`: the sweeps behind the paper's tables and figures, in one go. Simulates the six
-# sequences once (build/bench/sim), runs configs/sweeps/paper.yaml and paper_keypoint_cap.yaml
-# (each its own database: resumable, run again to continue), then writes the tables (markdown,
-# LaTeX, CSV) and the figures. Usage:
+# sequences once (build/bench/sim), runs configs/sweeps/paper.yaml, paper_loop.yaml (BoW loop
+# closure) and paper_keypoint_cap.yaml (each its own database: resumable, run again to continue),
+# then writes the tables (markdown, LaTeX, CSV) and the figures. Usage:
 #   tools/paper.sh [BUILD_DIR] [OUT_DIR]     (defaults: build/release, build/paper)
 # Environment: PAPER_JOBS (runs at once, default 1: figures of runs that share 2 cores are not
 # timings), PAPER_DATASETS (a datasets file added to both sweeps), PAPER_FLAGS (more `bench sweep`
 # flags, e.g. "--repeats 1 --frontends gftt_lk,xfeat_lk" for a first pass; the full sweep later
 # resumes from its rows), PAPER_ENGINE (local | slurm).
 set -euo pipefail
+cd "$(dirname "$0")/.."  # the repository root: the paths below are relative to it
 B=${1:-build/release}/dlvins
 O=${2:-build/paper}
 S=../shared/data
@@ -21,7 +22,7 @@ mkdir -p "$O"
 extra=()
 if [ -n "${PAPER_DATASETS:-}" ]; then extra=(--add-datasets "$PAPER_DATASETS"); fi
 start=$(date +%s)
-for sweep in paper paper_keypoint_cap; do
+for sweep in paper paper_loop paper_keypoint_cap; do
   echo "== sweep configs/sweeps/$sweep.yaml -> $O/$sweep.sqlite"
   # shellcheck disable=SC2086
   "$B" bench sweep --config "configs/sweeps/$sweep.yaml" --db "$O/$sweep.sqlite" --jobs "${PAPER_JOBS:-1}" \

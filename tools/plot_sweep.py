@@ -137,7 +137,7 @@ def main(description, out_dir, formats):
                         except ValueError:
                             flat.append((v, y))  # e.g. an "online" gain: a horizontal line
                     label = f"{base} {mode}" + ("" if other == "{}" else f" {other}")
-                    pts.sort()
+                    pts.sort(key=lambda p: p[0])
                     numeric_all += [x for x, _ in pts]
                     if pts:
                         line, = ax.plot([x for x, y in pts if y is not None], [y for x, y in pts if y is not None],

@@ -18,9 +18,15 @@ simulate_sequences() {
   for entry in "${SIM_SEQUENCES[@]}"; do
     name=${entry%%|*}; args=${entry#*|}
     if [ ! -d "$out/$name/mav0" ]; then
+      # Into a temporary folder, moved into place when complete: an interrupted simulation is not
+      # taken for a sequence next time.
+      rm -rf "${out:?}/$name.partial"
       # shellcheck disable=SC2086
-      "$bin" simulate --out "$out/$name" --duration 60 --seed "$seed" $args > "$out/simulate_$name.log" 2>&1 ||
-        { echo "$name: simulate failed, see $out/simulate_$name.log"; rm -rf "${out:?}/$name"; }
+      if "$bin" simulate --out "$out/$name.partial" --duration 60 --seed "$seed" $args > "$out/simulate_$name.log" 2>&1; then
+        rm -rf "${out:?}/$name" && mv "$out/$name.partial" "$out/$name"
+      else
+        echo "$name: simulate failed, see $out/simulate_$name.log"; rm -rf "${out:?}/$name.partial"
+      fi
     fi
   done
 }

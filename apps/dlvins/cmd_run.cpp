@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <atomic>
 #include <csignal>
+#include <filesystem>
 #include <cstdlib>
 #include <memory>
 
@@ -18,7 +19,10 @@ namespace dlvins::app {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void onStopSignal(int) { g_stop.store(true); }
+extern "C" void onStopSignal(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
 
 struct RunArgs {
   std::string dataset;
@@ -71,6 +75,8 @@ void runRun(RunArgs a) {
   if (a.dataset.empty()) throw InputError("is required", {"", 0, "--dataset"});
   if (a.out.empty()) throw InputError("is required", {"", 0, "--out"});
   // Before any work: the folder writable and ours alone; then the previous run's results go.
+  if (a.dataset.find("://") == std::string::npos && !std::filesystem::exists(a.dataset))
+    throw InputError("dataset not found (no such file or folder)", {a.dataset, 0, "--dataset"});  // before the old results go
   RunOutput output(a.out);
   output.begin();
   // Ctrl-C / SIGTERM: the source is read no further, what was estimated is written (interrupted).

@@ -2,7 +2,9 @@
 #include <csignal>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <memory>
+#include <set>
 
 #include <fmt/format.h>
 
@@ -19,7 +21,10 @@ namespace dlvins::app {
 namespace {
 
 std::atomic<bool> g_stop{false};
-extern "C" void onStop(int) { g_stop.store(true); }
+extern "C" void onStop(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
 
 /// Overrides of the sweep file's lists from the command line (a quick first pass; the same
 /// overrides go to every cluster task, so that run indices agree).
@@ -33,6 +38,14 @@ struct Overrides {
     cmd.add_option("--repeats", repeats, "this many repeats (instead of the file's)");
   }
   void apply(bench::SweepSpec& s) const {
+    for (const auto* list : {&frontends, &modes, &loops}) {
+      std::set<std::string> seen;
+      for (const auto& v : *list)
+        if (!seen.insert(v).second) throw InputError(fmt::format("'{}' is listed twice", v), {"", 0, "--frontends"});
+    }
+    for (const auto& f : frontends)
+      if (f.find('_') == std::string::npos)
+        throw InputError(fmt::format("'{}' is not <extractor>_<tracker>", f), {"", 0, "--frontends"});
     if (!frontends.empty()) s.frontends = frontends;
     if (!modes.empty()) s.modes = modes;
     if (!loops.empty()) s.loops = loops;
@@ -121,9 +134,14 @@ void runSweepCommand(const SweepArgs& a) {
             << std::flush;
       });
       std::size_t bad = 0;
-      for (const auto& t : states) bad += t.state == "COMPLETED" ? 0 : 1;
+      std::map<std::size_t, std::string> by_index;
+      for (const auto& t : states) {
+        bad += t.state == "COMPLETED" ? 0 : 1;
+        by_index[t.index] = t.state;
+      }
       if (bad) out << fmt::format("[slurm] {} of {} tasks did not complete (logs in {})\n", bad, states.size(),
                                   so.work_dir.string());
+      return by_index;
     };
   }
   // Ctrl-C / SIGTERM: running runs are stopped and not recorded; what finished stays; the same
@@ -152,6 +170,10 @@ void runTaskCommand(const TaskArgs& a) {
   std::signal(SIGTERM, onStop);
   const bench::RunRecord r =
       bench::executeRun(spec, runs[a.index], bench::runsRoot(spec, a.db), bench::selfExecutable(), &g_stop);
+  if (r.cancelled) {  // cancelled (scancel, the time limit): no result; the sweep runs it again
+    fmt::print("run {}: stopped before it finished; no result written\n", a.index);
+    throw ExitStatus{130};
+  }
   fmt::print("run {}: {} {} {} repeat {}: {}\n", a.index, r.dataset, r.mode, r.label, r.repeat,
              r.failed ? "FAILED: " + r.failure_reason : fmt::format("ATE {:.4f} m, {:.1f} frames/s", r.ate_odom_m, r.fps));
   // Exit 0 once the result file is written, also for a failed run: the file says so, and the

@@ -158,7 +158,7 @@ std::vector<std::string> runSweepPlotScript(const nlohmann::json& description, c
   while (start < output.size()) {
     const std::size_t end = output.find('\n', start);
     const std::string line = output.substr(start, end == std::string::npos ? std::string::npos : end - start);
-    if (!line.empty()) files.push_back(line);
+    if (!line.empty() && std::filesystem::is_regular_file(line)) files.push_back(line);  // not a warning line
     if (end == std::string::npos) break;
     start = end + 1;
   }

@@ -42,10 +42,10 @@ RunOutput::RunOutput(const fs::path& dir) : dir_(dir) {
 RunOutput::~RunOutput() {
   if (stream_) std::fclose(stream_);
   if (lock_fd_ >= 0) {
+    // The file stays: unlinking it would let a later run lock a new inode while an earlier
+    // waiter holds the old one.
     ::flock(lock_fd_, LOCK_UN);
     ::close(lock_fd_);
-    std::error_code ec;
-    fs::remove(dir_ / ".dlvins-run.lock", ec);
   }
 }
 

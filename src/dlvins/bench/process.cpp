@@ -79,7 +79,12 @@ ProcessResult wait(pid_t pid, double timeout_s, const std::atomic<bool>* cancel)
   for (auto sleep = std::chrono::milliseconds(1);; sleep = std::min(sleep * 2, std::chrono::milliseconds(50))) {
     const pid_t w = waitpid(pid, &status, WNOHANG);
     if (w == pid) break;
-    if (w < 0 && errno != EINTR) break;
+    if (w < 0 && errno != EINTR) {  // lost the child (reaped elsewhere?): not a success
+      r.exit_code = -1;
+      r.signal = SIGKILL;
+      r.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+      return r;
+    }
     const double elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
     if (!term_sent && ((timeout_s > 0 && elapsed > timeout_s) || (cancel && cancel->load()))) {
       r.timed_out = !(cancel && cancel->load());

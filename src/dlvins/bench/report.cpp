@@ -59,8 +59,13 @@ std::string latexEscape(const std::string& s) {
   std::string out;
   for (const char c : s) {
     if (c == '_' || c == '%' || c == '&' || c == '#' || c == '$' || c == '{' || c == '}') out += '\\';
-    if (c == '~' || c == '^' || c == '\\') {
-      out += c == '~' ? "\\textasciitilde{}" : c == '^' ? "\\textasciicircum{}" : "\\textbackslash{}";
+    if (c == '~' || c == '^' || c == '\\' || c == '<' || c == '>' || c == '|') {
+      out += c == '~'    ? "\\textasciitilde{}"
+             : c == '^'  ? "\\textasciicircum{}"
+             : c == '<'  ? "\\textless{}"
+             : c == '>'  ? "\\textgreater{}"
+             : c == '|'  ? "\\textbar{}"
+                         : "\\textbackslash{}";
       continue;
     }
     out += c;
@@ -136,14 +141,26 @@ void rank(Table& t) {
     std::map<std::string, std::vector<std::pair<double, std::size_t>>> by_group;
     for (std::size_t c = 1; c < row.size(); ++c) {
       if (row[c].failure || row[c].text == "-" || row[c].text.empty()) continue;
+      if (row[c].text.find('(') != std::string::npos) continue;  // an incomplete median is not ranked
       const double v = std::strtod(row[c].text.c_str(), nullptr);
       by_group[c < t.group_header.size() ? t.group_header[c] : ""].emplace_back(v, c);
     }
     for (auto& [g, values] : by_group) {
-      if (values.size() < 2) continue;
+      std::size_t columns = 0;  // of this group in the row (a lone survivor of several still wins)
+      for (std::size_t c = 1; c < row.size(); ++c) columns += (c < t.group_header.size() ? t.group_header[c] : "") == g;
+      if (columns < 2 || values.empty()) continue;
       std::stable_sort(values.begin(), values.end());
-      row[values[0].second].rank = 1;
-      if (values[1].first > values[0].first) row[values[1].second].rank = 2;
+      // Every value equal to the best is bold; every value equal to the next distinct one underlined.
+      const double best = values.front().first;
+      double second = NAN;
+      for (const auto& [v, c] : values) {
+        if (v == best) {
+          row[c].rank = 1;
+        } else if (std::isnan(second) || v == second) {
+          second = v;
+          row[c].rank = 2;
+        }
+      }
     }
   }
 }
@@ -228,35 +245,42 @@ Table accuracyTable(const Layout& l, bool loop, const ReportOptions& o, double s
       std::vector<Table::Entry> row{{fmt::format("median {}", g)}};
       for (const auto& [m, c] : columns) {
         std::vector<double> v;
+        std::size_t present = 0;
         for (const auto& d : groups[g]) {
           const auto it = l.cells.find({d, m, c});
-          if (it == l.cells.end() || it->second.isFailure()) continue;
+          if (it == l.cells.end()) continue;
+          ++present;
+          if (it->second.isFailure()) continue;
           const double x = loop ? it->second.ate_loop_mean : it->second.ate_mean;
           if (std::isfinite(x) && !(loop && it->second.loop_failed)) v.push_back(x);
         }
         Table::Entry e;
         e.failure = v.empty();
-        e.text = v.empty() ? "" : fmt::format("{:.{}f}", median(v) * scale, precision);
+        // Over the sequences that did not fail; "(k/N)" says when some did (and it is not ranked).
+        if (!v.empty())
+          e.text = fmt::format("{:.{}f}", median(v) * scale, precision) +
+                   (v.size() < present ? fmt::format(" ({}/{})", v.size(), present) : "");
         row.push_back(e);
       }
       t.rows.push_back(std::move(row));
     }
   }
   rank(t);
-  t.note = "Bold: best of the row within a mode; underlined: second. Medians leave failed sequences out.";
+  t.note = "Bold: best of the row within a mode; underlined: second. Medians are over the sequences that did not "
+           "fail; (k/N) marks one over k of N (not ranked).";
   return t;
 }
 
 Table runtimeTable(const std::vector<RunRecord>& rows, const Layout& l) {
   Table t;
-  t.title = "Runtime per stage [ms per frame, mean over runs] and whole-process frames/s";
+  t.title = "Runtime per stage [ms per frame, mean over the runs that did not fail] and whole-process frames/s";
   t.header = {"configuration", "mode", "extraction", "tracking / matching", "front-end", "estimator", "loop", "frames/s"};
   t.group_header.assign(t.header.size(), "");
   for (const auto& m : l.modes)
     for (const auto& c : l.configurations) {
       std::map<std::string, std::vector<double>> v;
       for (const auto& r : rows) {
-        if (r.mode != m || r.label != c) continue;
+        if (r.mode != m || r.label != c || r.failed) continue;  // a crashed or cut-short run's times are not its speed
         for (const char* s : {"extract", "track", "frontend", "estimator", "loop"})
           if (r.stages.contains(s) && r.stages[s].contains("mean") && r.stages[s]["mean"].is_number())
             v[s].push_back(r.stages[s]["mean"].get<double>());
@@ -276,7 +300,7 @@ Table runtimeTable(const std::vector<RunRecord>& rows, const Layout& l) {
 
 Table machineTable(const std::vector<RunRecord>& rows, const Layout& l) {
   Table t;
-  t.title = "Frames/s per machine (whole process, mean over runs)";
+  t.title = "Frames/s per platform (CPU, cores; whole process, mean over the runs that did not fail)";
   t.header = {"machine"};
   t.group_header = {""};
   std::vector<std::pair<std::string, std::string>> columns;
@@ -286,14 +310,20 @@ Table machineTable(const std::vector<RunRecord>& rows, const Layout& l) {
       t.header.push_back(c);
       t.group_header.push_back(m);
     }
+  // By CPU and cores, not host: the nodes of a cluster are one platform.
+  const auto platform = [](const std::string& machine) {
+    const auto bar = machine.find(" | ");
+    return bar == std::string::npos ? machine : machine.substr(bar + 3);
+  };
   std::vector<std::string> machines;
-  for (const auto& r : rows) addUnique(machines, r.machine);
+  for (const auto& r : rows) addUnique(machines, platform(r.machine));
   for (const auto& machine : machines) {
     std::vector<Table::Entry> row{{machine}};
     for (const auto& [m, c] : columns) {
       std::vector<double> v;
       for (const auto& r : rows)
-        if (r.machine == machine && r.mode == m && r.label == c && std::isfinite(r.fps)) v.push_back(r.fps);
+        if (platform(r.machine) == machine && r.mode == m && r.label == c && !r.failed && std::isfinite(r.fps))
+          v.push_back(r.fps);
       row.push_back({v.empty() ? "-" : fmt::format("{:.1f}", stats(v).mean)});
     }
     t.rows.push_back(std::move(row));
@@ -376,6 +406,25 @@ std::string csv(const std::vector<Cell>& cells, double scale) {
 
 }  // namespace
 
+std::vector<RunRecord> distinctLabels(std::vector<RunRecord> rows) {
+  std::map<std::string, std::set<std::string>> hashes;  // label (per mode) -> configuration hashes
+  std::map<std::string, std::vector<std::string>> datasets;  // name -> identities, in order
+  const auto identity = [](const RunRecord& r) {
+    return fmt::format("{}|{}|{}|{}|{}", r.dataset_path, r.ground_truth, r.gt_format, r.align, r.max_diff_s);
+  };
+  for (const auto& r : rows) {
+    hashes[r.mode + "|" + r.label].insert(r.config_hash);
+    addUnique(datasets[r.dataset], identity(r));
+  }
+  for (auto& r : rows) {
+    if (hashes[r.mode + "|" + r.label].size() > 1) r.label += " #" + r.config_hash.substr(0, 6);
+    const auto& ids = datasets[r.dataset];
+    if (ids.size() > 1)
+      r.dataset += fmt::format(" #{}", std::find(ids.begin(), ids.end(), identity(r)) - ids.begin() + 1);
+  }
+  return rows;
+}
+
 std::vector<Cell> aggregate(const std::vector<RunRecord>& rows) {
   std::vector<Cell> cells;
   std::map<std::tuple<std::string, std::string, std::string>, std::size_t> index;
@@ -428,7 +477,8 @@ std::vector<Cell> aggregate(const std::vector<RunRecord>& rows) {
   return cells;
 }
 
-std::string renderReport(const std::vector<RunRecord>& rows, const ReportOptions& o) {
+std::string renderReport(const std::vector<RunRecord>& given, const ReportOptions& o) {
+  const std::vector<RunRecord> rows = distinctLabels(given);
   const std::map<std::string, std::pair<double, int>> units{{"m", {1.0, 3}}, {"cm", {100.0, 2}}, {"mm", {1000.0, 1}}};
   const auto unit = units.find(o.unit);
   if (unit == units.end()) throw InputError("must be m, cm or mm", {"", 0, "--unit"});
@@ -459,7 +509,7 @@ std::string renderReport(const std::vector<RunRecord>& rows, const ReportOptions
   if (!f.rows.empty()) tables.push_back(std::move(f));
   std::string out;
   if (o.format == "latex" && o.standalone)
-    out += "\\documentclass{article}\n\\usepackage[utf8]{inputenc}\n\\usepackage[margin=1.5cm,landscape]{geometry}\n"
+    out += "\\documentclass{article}\n\\usepackage[T1]{fontenc}\n\\usepackage[utf8]{inputenc}\n\\usepackage[margin=1.5cm,landscape]{geometry}\n"
            "\\begin{document}\n";
   if (o.format == "markdown")
     out += fmt::format("# Sweep results: {} runs, {} configurations x {} sequences x {} modes\n\n", rows.size(),

@@ -32,10 +32,15 @@ struct Cell {
   bool isFailure() const { return failed > 0; }
 };
 
+/// The rows with labels that tell configurations apart: a label shared by runs of different
+/// configuration hashes (an option changed between two sweeps into one database) gets " #<hash>",
+/// a dataset name shared by different data or judging (path, ground truth, alignment) " #<n>".
+std::vector<RunRecord> distinctLabels(std::vector<RunRecord> rows);
+
 /// Groups rows into cells (dataset x mode x configuration), in first-appearance order.
 std::vector<Cell> aggregate(const std::vector<RunRecord>& rows);
 
-/// Renders every table. InputError for an unknown format or unit.
+/// Renders every table (labels made distinct first). InputError for an unknown format or unit.
 std::string renderReport(const std::vector<RunRecord>& rows, const ReportOptions& options);
 
 }  // namespace dlvins::bench

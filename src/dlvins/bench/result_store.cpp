@@ -176,8 +176,10 @@ std::set<std::string> ResultStore::keys() const {
   sqlite3_stmt* st = nullptr;
   if (sqlite3_prepare_v2(db_, "SELECT run_key FROM runs", -1, &st, nullptr) != SQLITE_OK)
     throw InputError(fmt::format("read: {}", sqlite3_errmsg(db_)), {file_.string(), 0, "--db"});
-  while (sqlite3_step(st) == SQLITE_ROW) out.insert(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+  int rc = 0;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) out.insert(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
   sqlite3_finalize(st);
+  if (rc != SQLITE_DONE) throw InputError(fmt::format("read: {}", sqlite3_errmsg(db_)), {file_.string(), 0, "--db"});
   return out;
 }
 
@@ -189,7 +191,8 @@ std::vector<RunRecord> ResultStore::all() const {
   if (sqlite3_prepare_v2(db_, sql.c_str(), -1, &st, nullptr) != SQLITE_OK)
     throw InputError(fmt::format("read: {}", sqlite3_errmsg(db_)), {file_.string(), 0, "--db"});
   std::vector<RunRecord> out;
-  while (sqlite3_step(st) == SQLITE_ROW) {
+  int rc = 0;
+  while ((rc = sqlite3_step(st)) == SQLITE_ROW) {
     nlohmann::json j;
     for (int i = 0; i < kColumnCount; ++i) {
       const std::string name = kColumns[i];
@@ -205,6 +208,7 @@ std::vector<RunRecord> ResultStore::all() const {
     out.push_back(RunRecord::fromJson(j));
   }
   sqlite3_finalize(st);
+  if (rc != SQLITE_DONE) throw InputError(fmt::format("read: {}", sqlite3_errmsg(db_)), {file_.string(), 0, "--db"});
   return out;
 }
 

@@ -137,10 +137,11 @@ void evaluate(const SweepSpec& spec, const SweepDataset& d, const fs::path& dir,
 
 }  // namespace
 
-std::string runKey(const std::string& config_hash, const SweepDataset& d, int repeat) {
-  // What ran (the configuration, the data) and how it was judged (ground truth, alignment, tolerance).
-  return fmt::format("{}|{}|{}|{}|{}|{}|{}", config_hash, d.name, d.path.string(), d.ground_truth.string(), d.align,
-                     d.max_diff_s, repeat);
+std::string runKey(const std::string& config_hash, const SweepSpec& spec, const SweepDataset& d, int repeat) {
+  // What ran (the configuration, the data) and how it was judged (ground truth, its format,
+  // alignment, tolerance, RPE pairs).
+  return fmt::format("{}|{}|{}|{}|{}|{}|{}|{}{}|{}", config_hash, d.name, d.path.string(), d.ground_truth.string(),
+                     d.gt_format, d.align, d.max_diff_s, spec.rpe_delta, spec.rpe_unit, repeat);
 }
 
 nlohmann::json RunRecord::toJson() const {
@@ -263,7 +264,7 @@ RunRecord describeRun(const SweepSpec& spec, const RunSpec& run) {
   r.axes = run.axesJson();
   r.label = run.configurationLabel();
   r.repeat = run.repeat;
-  r.run_key = runKey(r.config_hash, d, run.repeat);
+  r.run_key = runKey(r.config_hash, spec, d, run.repeat);
   return r;
 }
 
@@ -303,6 +304,10 @@ RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, const fs::path& 
   }
   const ProcessResult p = runProcess(argv, dir / "run.log", spec.timeout_s, cancel);
   r.exit_code = p.signal ? 128 + p.signal : p.exit_code;
+  if (p.cancelled) {  // stopped by the sweep, not a result: no result.json, the run stays to do
+    r.cancelled = true;
+    return r;
+  }
   try {
     evaluate(spec, d, dir, r);
   } catch (const std::exception& e) {

@@ -35,6 +35,7 @@ struct RunRecord {
   nlohmann::json stages = nlohmann::json::object();  ///< summary.json's timing_ms: {stage: {mean, p95, max, count}}
   int exit_code = 0;
   std::string out_dir, version, machine, started_at, finished_at;
+  bool cancelled = false;  ///< stopped by the sweep (Ctrl-C): not a result, never stored
 
   nlohmann::json toJson() const;
   static RunRecord fromJson(const nlohmann::json& j);
@@ -45,15 +46,16 @@ struct RunRecord {
 /// out of range, naming the key.
 RunRecord describeRun(const SweepSpec& spec, const RunSpec& run);
 
-/// A row's identity: the configuration hash, the dataset (name, path, ground truth, alignment,
-/// tolerance) and the repeat.
-std::string runKey(const std::string& config_hash, const SweepDataset& dataset, int repeat);
+/// A row's identity: the configuration hash, the dataset (name, path, ground truth and its format,
+/// alignment, tolerance), the RPE pairs and the repeat.
+std::string runKey(const std::string& config_hash, const SweepSpec& spec, const SweepDataset& dataset, int repeat);
 
 /// The run's folder: <out>/<dataset>/<frontend>_<mode>[_<loop>]_<hash of the run key>_r<repeat>.
 std::filesystem::path runFolder(const std::filesystem::path& out_root, const RunRecord& record);
 
 /// Runs it (the folder is emptied first), evaluates, writes result.json and returns the record.
-/// A crash, a timeout or a missing trajectory is a failed record, not an exception.
+/// A crash, a timeout or a missing trajectory is a failed record, not an exception; a run stopped
+/// through `cancel` returns cancelled = true and writes no result.json.
 RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, const std::filesystem::path& out_root,
                      const std::filesystem::path& dlvins, const std::atomic<bool>* cancel = nullptr);
 

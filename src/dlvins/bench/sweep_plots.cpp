@@ -38,7 +38,8 @@ nlohmann::json thin(const std::vector<Eigen::Vector3d>& p, std::size_t max_point
 
 }  // namespace
 
-nlohmann::json sweepPlotDescription(const std::vector<RunRecord>& rows, const PlotOptions& o) {
+nlohmann::json sweepPlotDescription(const std::vector<RunRecord>& given, const PlotOptions& o) {
+  const std::vector<RunRecord> rows = distinctLabels(given);
   const std::map<std::string, double> units{{"m", 1.0}, {"cm", 100.0}, {"mm", 1000.0}};
   if (!units.count(o.unit)) throw InputError("must be m, cm or mm", {"", 0, "--unit"});
   nlohmann::json d;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <ostream>
 #include <string>
 #include <vector>
@@ -25,9 +26,11 @@ struct SweepOptions {
   bool dry_run = false;          ///< list what would run, run nothing
   double progress_period_s = 10.0;  ///< a progress line at least this often while runs go on
   const std::atomic<bool>* cancel = nullptr;  ///< set (e.g. by SIGINT): stop running runs, record none of them
-  /// Runs the pending runs elsewhere (the Slurm engine); they leave result files, which are then
-  /// ingested. Empty: the local pool.
-  std::function<void(const std::vector<std::size_t>& indices, std::ostream& progress)> remote;
+  /// Runs the pending runs elsewhere (the Slurm engine) and returns each index's final task state;
+  /// the runs leave result files, which are then ingested (a task cancelled, preempted or lost
+  /// without one stays to do). Empty: the local pool.
+  std::function<std::map<std::size_t, std::string>(const std::vector<std::size_t>& indices, std::ostream& progress)>
+      remote;
 };
 
 struct SweepOutcome {

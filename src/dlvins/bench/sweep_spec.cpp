@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include <fmt/format.h>
@@ -25,6 +26,30 @@ void checkKeys(const config::YamlFile& y, const YAML::Node& node, const std::set
     const std::string key = kv.first.as<std::string>();
     if (!allowed.count(key))
       throw InputError(fmt::format("unknown key in {} (known: {})", where, fmt::join(allowed, ", ")), y.at(kv.first, key));
+  }
+}
+
+/// Options the sweep sets itself from its lists: `set:` or `axes:` must not change them behind
+/// the table's back (a row saying stereo for a mono run).
+void checkNotReserved(const config::YamlFile& y, const YAML::Node& node, const std::string& key,
+                      const std::string& where) {
+  static const std::map<std::string, std::string> kReserved{{"frontend", "frontends:"},
+                                                            {"mode", "modes:"},
+                                                            {"loop.name", "loops:"},
+                                                            {"sequential", "sequential:"},
+                                                            {"reader.start_s", "a dataset's start:"},
+                                                            {"reader.end_s", "a dataset's duration:"}};
+  if (const auto it = kReserved.find(key); it != kReserved.end())
+    throw InputError(fmt::format("'{}' is set by the sweep itself: use {} instead", key, it->second), y.at(node, where));
+}
+
+void checkAssignments(const config::YamlFile& y, const YAML::Node& node, const std::vector<std::string>& list,
+                      const std::string& where) {
+  for (const auto& a : list) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError(fmt::format("'{}' is not key=value", a), y.at(node, where));
+    checkNotReserved(y, node, a.substr(0, eq), where);
   }
 }
 
@@ -134,7 +159,10 @@ SweepDataset readDataset(const config::YamlFile& y, const YAML::Node& node, cons
       if (!fs::is_regular_file(d.config_files.back()))
         throw InputError(fmt::format("no such file: {}", d.config_files.back()), y.at(node["config"], "config"));
     }
-  if (y.has(node, "set")) d.assignments = textList(y, node, "set");
+  if (y.has(node, "set")) {
+    d.assignments = textList(y, node, "set");
+    checkAssignments(y, node["set"], d.assignments, "set");
+  }
   if (y.has(node, "start")) d.start_s = y.number(node, "start");
   if (y.has(node, "duration")) d.duration_s = y.number(node, "duration");
   if (y.has(node, "start") && d.start_s < 0) throw InputError("must be >= 0 [s]", y.at(node["start"], "start"));
@@ -249,6 +277,7 @@ SweepSpec readSweep(const fs::path& file, const std::vector<fs::path>& extra_dat
     for (const auto& kv : axes) {
       SweepAxis a;
       a.key = kv.first.as<std::string>();
+      checkNotReserved(y, kv.first, a.key, a.key);
       a.values = textList(y, axes, a.key);
       checkUnique(y, kv.second, a.values, a.key);
       s.axes.push_back(std::move(a));
@@ -260,7 +289,10 @@ SweepSpec readSweep(const fs::path& file, const std::vector<fs::path>& extra_dat
       if (!fs::is_regular_file(s.config_files.back()))
         throw InputError(fmt::format("no such file: {}", s.config_files.back()), y.at(root["config"], "config"));
     }
-  if (y.has(root, "set")) s.assignments = textList(y, root, "set");
+  if (y.has(root, "set")) {
+    s.assignments = textList(y, root, "set");
+    checkAssignments(y, root["set"], s.assignments, "set");
+  }
   if (y.has(root, "sequential")) {
     try {
       s.sequential = root["sequential"].as<bool>();

@@ -1,6 +1,7 @@
 #include "dlvins/frontend/track_book.h"
 
 #include <algorithm>
+#include <limits>
 
 #include <fmt/format.h>
 #include <opencv2/imgproc.hpp>
@@ -78,10 +79,11 @@ int TrackBook::addDetections(const Keypoints& kp, int width, int height, const s
     if (allowed && !(*allowed)[k]) continue;
     const Eigen::Vector2f p(static_cast<float>(kp.px[k].x()), static_cast<float>(kp.px[k].y()));
     if (!inside(p, width, height) || !cameras_[0].usable(p.x(), p.y())) continue;
-    Track t{next_id_++, p, 1, kp.scores[k], {}, 0.0f, 0.0f};
+    Track t{next_id_++, p, 1, kp.scores[k], {}, 0.0f, 0.0f, std::nullopt};
     if (kp.descriptors.cols() > 0) t.descriptor = kp.descriptors.row(static_cast<Eigen::Index>(k)).transpose();
     if (k < kp.scales.size()) t.scale = kp.scales[k];
     if (k < kp.orientations.size()) t.orientation = kp.orientations[k];
+    if (k < kp.covariances.size()) t.covariance = kp.covariances[k];
     tracks_.push_back(std::move(t));
     ++added;
   }
@@ -96,7 +98,8 @@ FeatureFrame TrackBook::beginFrame(Timestamp t_ns, std::uint64_t seq, std::size_
   return frame;
 }
 
-bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& t, const Eigen::Vector2f& px) const {
+bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& t, const Eigen::Vector2f& px,
+                               const std::optional<Eigen::Matrix2f>& covariance) const {
   Eigen::Vector3d bearing;
   if (!cameras_[c].usable(px.x(), px.y())) return false;  // outside the camera's validity mask
   if (!cameras_[c].model->unproject({px.x(), px.y()}, bearing) || bearing.z() <= 1e-3) return false;
@@ -112,6 +115,12 @@ bool TrackBook::addObservation(FeatureFrame& frame, std::size_t c, const Track& 
                                                                        : Eigen::Vector2d::Zero());
   f.scores.push_back(t.score);
   f.track_lengths.push_back(t.length);
+  // Covariances: one per observation once any is known (NaN: unknown, weighted isotropically).
+  const std::optional<Eigen::Matrix2f>& cov = c == 0 ? t.covariance : covariance;
+  if (cov || !f.covariances.empty()) {
+    f.covariances.resize(f.size() - 1, Eigen::Matrix2f::Constant(std::numeric_limits<float>::quiet_NaN()));
+    f.covariances.push_back(cov ? *cov : Eigen::Matrix2f::Constant(std::numeric_limits<float>::quiet_NaN()));
+  }
   const auto dim = static_cast<int>(t.descriptor.size());
   if (c == 0 && dim > 0 && (f.descriptor_dim == 0 || f.descriptor_dim == dim) &&
       f.descriptors.size() == static_cast<std::size_t>(dim) * (f.size() - 1)) {

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -46,6 +47,9 @@ class TrackBook {
     /// The descriptor of its latest detection (matching trackers; empty for LK).
     Eigen::VectorXf descriptor;
     float scale = 0.0f, orientation = 0.0f;  ///< SIFT: of its latest detection
+    /// The pixel covariance of this frame's observation when the extractor predicts one and the
+    /// observation is that detection (a matched or new one; not an optical-flow track).
+    std::optional<Eigen::Matrix2f> covariance;
   };
 
   TrackBook(std::vector<camera::CameraCalibration> cameras, const TrackerOptions& options);
@@ -74,7 +78,10 @@ class TrackBook {
   void addCam0(FeatureFrame& frame);
   /// Adds track `k` as seen at `px` in camera `c` (a stereo partner); false when `px` does not
   /// unproject in front of the camera.
-  bool addObservation(FeatureFrame& frame, std::size_t c, const Track& track, const Eigen::Vector2f& px) const;
+  /// `covariance`: the observation's pixel covariance (cam0: the track's own). A frame with any
+  /// covariance carries one per observation (NaN where unknown: weighted isotropically).
+  bool addObservation(FeatureFrame& frame, std::size_t c, const Track& track, const Eigen::Vector2f& px,
+                      const std::optional<Eigen::Matrix2f>& covariance = std::nullopt) const;
   /// Sets the failure when too few tracks remain and remembers the frame (velocities, stamp).
   void endFrame(FeatureFrame& frame);
 

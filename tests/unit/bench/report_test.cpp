@@ -76,10 +76,27 @@ TEST(Report, MarkdownMarksBestSecondFailuresAndMedians) {
   // V1_01: xfeat best, gftt second.
   EXPECT_THAT(md, HasSubstr("| V1_01 | <u>50.0</u> | **40.0** | 60.0 | - |"));
   // Median of euroc: gftt {12, 50, 70} -> 50; xfeat {21, 40, 80} -> 40; aliked without the failed MH_01 {60, 90} -> 75.
-  EXPECT_THAT(md, HasSubstr("| median euroc | <u>50.0</u> | **40.0** | 75.0 | 100.0 |"));
+  // aliked's median is over the 2 of 3 sequences it did not fail on: marked, not ranked.
+  EXPECT_THAT(md, HasSubstr("| median euroc | <u>50.0</u> | **40.0** | 75.0 (2/3) | 100.0 |"));
   EXPECT_THAT(md, HasSubstr("| gftt_lk | stereo | 2.0 | 3.0 | 5.0 | 10.0 | - | 40.5 |"));
   EXPECT_THAT(md, HasSubstr("| MH_01 | stereo | aliked_lk | 1 | ATE 0.9 m above 5% of the 1.0 m path |"));
   EXPECT_THAT(md, Not(HasSubstr("loop-closed")));  // no loop closer in these rows
+}
+
+TEST(Report, TiesShareTheirMarkAndAChangedConfigurationGetsItsOwnColumn) {
+  std::vector<RunRecord> r{row("A", "g", "stereo", "one", 0, 0.010), row("A", "g", "stereo", "two", 0, 0.010),
+                           row("A", "g", "stereo", "three", 0, 0.020), row("A", "g", "stereo", "four", 0, 0.030)};
+  for (auto& x : r) x.config_hash = "hash_" + x.label;
+  // The same label run again with another configuration (an option changed between sweeps).
+  RunRecord changed = row("A", "g", "stereo", "four", 1, 0.040);
+  changed.config_hash = "otherhash";
+  r.push_back(changed);
+  ReportOptions o;
+  o.unit = "mm";
+  const std::string md = renderReport(r, o);
+  EXPECT_THAT(md, HasSubstr("| A | **10.0** | **10.0** | <u>20.0</u> | 30.0 | 40.0 |"));
+  EXPECT_THAT(md, HasSubstr("stereo four #hash_f"));
+  EXPECT_THAT(md, HasSubstr("stereo four #otherh"));
 }
 
 TEST(Report, CsvHasOneRowPerCellWithItsFigures) {

@@ -116,6 +116,10 @@ TEST(SweepSpec, BadValuesAreRefused) {
   EXPECT_THROW(readSweep(f.sweep("rpe: {delta: 1, unit: km}\n")), InputError);
   EXPECT_THROW(readSweep(f.sweep("    align: affine\n")), InputError);
   EXPECT_THROW(readSweep(f.sweep("config: [missing.yaml]\n")), InputError);
+  EXPECT_THROW(readSweep(f.sweep("set: [mode=mono]\n")), InputError);  // the row would say stereo
+  EXPECT_THROW(readSweep(f.sweep("set: [estimator.window_size]\n")), InputError);
+  EXPECT_THROW(readSweep(f.sweep("axes: {frontend: [gftt_lk, xfeat_lk]}\n")), InputError);
+  EXPECT_THROW(readSweep(f.sweep("    set: [reader.start_s=3]\n")), InputError);
   const fs::path twice = testing::writeFile(
       f.dir / "twice.yaml",
       "datasets:\n  - {name: a, path: seq, ground_truth: gt.txt}\n  - {name: a, path: seq, ground_truth: gt.txt}\n");

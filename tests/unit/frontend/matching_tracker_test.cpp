@@ -4,6 +4,7 @@
 #include "dlvins/frontend/track/matching_tracker.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <map>
 #include <numeric>
@@ -70,12 +71,20 @@ class WorldExtractor final : public Extractor {
         for (Eigen::Index j = 0; j < d.size(); ++j) d(j) += noise(rng_);
         k.descriptors.row(static_cast<Eigen::Index>(i)) = d.normalized().transpose();
         truth[c].push_back(p);
+        // A covariance that tells point, camera and call apart (as RaCo's head gives one per detection).
+        if (with_covariances)
+          k.covariances.push_back((Eigen::Matrix2f() << 1.0f + 0.001f * static_cast<float>(p) + 0.01f * calls,
+                                   0.1f, 0.1f, 2.0f + static_cast<float>(c))
+                                      .finished());
       }
       out.push_back(std::move(k));
     }
+    ++calls;
     return out;
   }
   std::vector<std::vector<int>> truth;  ///< per camera of the last call: detection -> point
+  bool with_covariances = false;
+  int calls = 0;
 
  private:
   const World& world_;
@@ -114,6 +123,54 @@ World makeWorld(int n, std::uint32_t seed) {
 SE3 pose(int t) {
   return SE3(Eigen::Quaterniond(Eigen::AngleAxisd(0.01 * t, Eigen::Vector3d::UnitY())),
              Eigen::Vector3d(0.05 * t, 0.01 * t, 0.02 * t));
+}
+
+TEST(MatchingTracker, EachObservationCarriesTheCovarianceOfItsOwnDetection) {
+  const Rig rig = stereoRig();
+  World world = makeWorld(600, 5);
+  world.T_W_C.resize(2);
+  auto extractor = std::make_unique<WorldExtractor>(world, rig.cameras[0].model, 13);
+  WorldExtractor* ex = extractor.get();
+  ex->with_covariances = true;
+  TrackerOptions options;
+  options.max_features = 120;
+  options.min_distance_px = 5;
+  options.match_candidates = 200;
+  MatchingTracker tracker("nn", rig.cameras, std::move(extractor), std::make_unique<NnMatcher>(MatcherOptions{}),
+                          nullptr, options);
+  Image8U blank;
+  blank.width = kWidth;
+  blank.height = kHeight;
+  blank.pixels.assign(static_cast<std::size_t>(kWidth) * kHeight, 0);
+  int checked = 0, wrong = 0, stereo_checked = 0;
+  for (int t = 0; t < 8; ++t) {
+    world.T_W_C[0] = pose(t);
+    world.T_W_C[1] = pose(t) * rig.cameras[1].T_B_C;
+    const FeatureFrame f = tracker.track(t * 50'000'000LL, static_cast<std::uint64_t>(t), {&blank, &blank});
+    for (std::size_t c = 0; c < 2; ++c) {
+      const CameraFeatures& cf = f.cameras[c];
+      ASSERT_EQ(cf.covariances.size(), cf.size()) << "one covariance per observation, camera " << c;
+      for (std::size_t k = 0; k < cf.size(); ++k) {
+        // The detection at this pixel in this frame: its covariance, not the track's first one.
+        int p = -1;
+        for (std::size_t i = 0; i < ex->truth[c].size(); ++i) {
+          const Eigen::Vector3d pc = world.T_W_C[c].inverse() * world.points[static_cast<std::size_t>(ex->truth[c][i])];
+          Eigen::Vector2d uv;
+          rig.cameras[c].model->project(pc, uv);
+          if ((uv - cf.keypoints_px[k]).norm() < 1.5) p = ex->truth[c][i];
+        }
+        if (p < 0) continue;
+        ++checked;
+        stereo_checked += c == 1 ? 1 : 0;
+        const float expected = 1.0f + 0.001f * static_cast<float>(p) + 0.01f * static_cast<float>(t);
+        if (std::abs(cf.covariances[k](0, 0) - expected) > 1e-5f || cf.covariances[k](1, 1) != 2.0f + static_cast<float>(c))
+          ++wrong;
+      }
+    }
+  }
+  EXPECT_GT(checked, 8 * 100);
+  EXPECT_GT(stereo_checked, 8 * 40);
+  EXPECT_LE(wrong, checked / 200);
 }
 
 TEST(MatchingTracker, TrackIdsFollowOnePhysicalPointAndAreNeverReused) {

@@ -113,6 +113,7 @@ FeatureFrame LkTracker::track(Timestamp t_ns, std::uint64_t seq, const std::vect
       TrackBook::Track t = tracks[k];
       t.px = next_pts[k];
       ++t.length;
+      t.covariance.reset();  // a flow track: its detection's covariance no longer applies
       kept.push_back(t);
       kept_prev.push_back(prev_pts[k]);
     }

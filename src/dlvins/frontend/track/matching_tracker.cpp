@@ -84,6 +84,8 @@ FeatureFrame MatchingTracker::track(Timestamp t_ns, std::uint64_t seq, const std
       if (static_cast<std::size_t>(m.j) < det.scales.size()) t.scale = det.scales[static_cast<std::size_t>(m.j)];
       if (static_cast<std::size_t>(m.j) < det.orientations.size())
         t.orientation = det.orientations[static_cast<std::size_t>(m.j)];
+      t.covariance.reset();
+      if (static_cast<std::size_t>(m.j) < det.covariances.size()) t.covariance = det.covariances[static_cast<std::size_t>(m.j)];
       kept.push_back(std::move(t));
       rows.push_back(m.j);
       a.push_back(ba);
@@ -148,7 +150,12 @@ FeatureFrame MatchingTracker::track(Timestamp t_ns, std::uint64_t seq, const std
       const Eigen::Vector2d& px1 = right.px[static_cast<std::size_t>(r->second)];
       switch (gate_->check(t.px.cast<double>(), px1)) {
         case StereoVerdict::Kept:
-          if (!book_.addObservation(frame, 1, t, px1.cast<float>())) ++stats.stereo_reprojection;
+          if (!book_.addObservation(frame, 1, t, px1.cast<float>(),
+                                    static_cast<std::size_t>(r->second) < detections[1].covariances.size()
+                                        ? std::optional<Eigen::Matrix2f>(
+                                              detections[1].covariances[static_cast<std::size_t>(r->second)])
+                                        : std::nullopt))
+            ++stats.stereo_reprojection;
           break;
         case StereoVerdict::NoDisparity: ++stats.stereo_no_disparity; break;
         case StereoVerdict::Depth: ++stats.stereo_depth; break;
