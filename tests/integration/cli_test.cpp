@@ -239,6 +239,63 @@ TEST(CliRunOutput, ARunWithoutPosesLeavesNoStaleTrajectoryAndAnUnwritableOutIsFo
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("frames in")));
 }
 
+/// The clip's first `frames` stereo frames as a folder of links, with cam0's frame `broken`
+/// replaced by a file that is not an image.
+fs::path clipWithABrokenFrame(const std::string& tag, int frames, int broken) {
+  const fs::path src = t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0";
+  const fs::path dst = t::makeTempDir(tag) / "seq/mav0";
+  for (const char* cam : {"cam0", "cam1"}) {
+    fs::create_directories(dst / cam / "data");
+    fs::copy_file(src / cam / "sensor.yaml", dst / cam / "sensor.yaml");
+    std::ifstream in(src / cam / "data.csv");
+    std::ofstream out(dst / cam / "data.csv");
+    std::string line;
+    int row = 0;
+    while (std::getline(in, line)) {
+      if (line.empty() || line[0] == '#') {
+        out << line << "\n";
+        continue;
+      }
+      if (row >= frames) break;
+      const std::string file = line.substr(line.find(',') + 1);
+      if (std::string(cam) == "cam0" && row == broken)
+        t::writeFile(dst / cam / "data" / file, "not a PNG: a file damaged on its way\n");
+      else
+        fs::create_symlink(src / cam / "data" / file, dst / cam / "data" / file);
+      out << line << "\n";
+      ++row;
+    }
+  }
+  fs::create_directories(dst / "imu0");
+  fs::copy_file(src / "imu0/data.csv", dst / "imu0/data.csv");
+  fs::copy_file(src / "imu0/sensor.yaml", dst / "imu0/sensor.yaml");
+  return dst.parent_path();
+}
+
+TEST(CliBadInput, AnUndecodableFrameIsACountedSkipNamingItsFileUpToTheLimit) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path seq = clipWithABrokenFrame("bad_frame", 100, 60);
+  const fs::path out = seq.parent_path() / "out";
+  CliRun r = t::runDlvins(fmt::format("run --dataset {} --out {}", seq.string(), out.string()));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  std::ifstream in(out / "summary.json");
+  const auto summary = nlohmann::json::parse(in);
+  EXPECT_EQ(summary["bad_frames"].get<int>(), 1);
+  ASSERT_EQ(summary["bad_frame_list"].size(), 1u);
+  EXPECT_THAT(summary["bad_frame_list"][0].get<std::string>(), HasSubstr("cam0/data/"));
+  EXPECT_EQ(summary["frames_in"].get<int>() + summary["bad_frames"].get<int>(), 100);  // the frames tracked + skipped
+  // The skipped frame has no pose; the others do once initialized.
+  std::ifstream tum(out / "odometry.tum");
+  int poses = 0;
+  for (std::string line; std::getline(tum, line);) poses += !line.empty() && line[0] != '#';
+  EXPECT_GT(poses, 50);
+  EXPECT_LE(poses, 99);
+  // With no skips allowed the same frame stops the run, naming the file.
+  r = t::runDlvins(fmt::format("run --dataset {} --out {} --set max_bad_frames=0", seq.string(), out.string()));
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_THAT(r.out, HasSubstr("cam0/data/"));
+}
+
 TEST(CliBadInput, EmptyOverlapStillWritesTheFailedJson) {
   const auto dir = t::makeTempDir("cli");
   const auto a = t::writeFile(dir / "a.tum", "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n");

@@ -53,6 +53,9 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("estimate_every", o.estimate_every,
         "the estimator takes every n-th tracked frame (VINS-Fusion's default: 2), the front-end tracks all")
       .atLeast(1);
+  s.add("max_bad_frames", o.max_bad_frames,
+        "undecodable frames skipped in a row (each counted in summary.json) before the run stops, 0 = stop at the first")
+      .atLeast(0);
 }
 
 namespace {
@@ -94,6 +97,7 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
   if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
+  int bad_in_a_row = 0;     // undecodable frames since the last good one (the front-end's thread)
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
   std::atomic<bool> interrupted{false};
   Pull<io::Measurement> measurements = [&source, &hooks, &interrupted]() -> std::optional<io::Measurement> {
@@ -127,7 +131,18 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
         ScopedTimer ft(timing, "frontend");
         FrontendEvent e;
         std::vector<const Image8U*> images;
-        for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c) images.push_back(&frame.images[c].get());
+        try {
+          for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c)
+            images.push_back(&frame.images[c].get());
+        } catch (const InputError& error) {
+          // A broken image is a counted skip (the IMU goes on), up to max_bad_frames in a row.
+          if (++bad_in_a_row > o.max_bad_frames) throw;
+          r.bad_frames.push_back(fmt::format("{}: {}", formatSeconds(frame.t_ns), error.what()));
+          spdlog::warn("skipping frame {} ({} in a row, at most {}): {}", formatSeconds(frame.t_ns), bad_in_a_row,
+                       o.max_bad_frames, error.what());
+          return;
+        }
+        bad_in_a_row = 0;
         e.features = tracker->track(frame.t_ns, frame.seq, images);
         e.frontend_ms = ft.stop();
         // The runtime table's split: extraction, and the rest of the front-end (tracking or matching).
@@ -320,6 +335,8 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
   j["interrupted"] = r.interrupted;
+  j["bad_frames"] = r.bad_frames.size();
+  j["bad_frame_list"] = r.bad_frames;
   j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};
   if (!r.loop_closer.empty()) {
     const auto& l = r.loop;

@@ -47,6 +47,9 @@ struct RunOptions {
   /// The estimator takes every n-th tracked frame (the front-end tracks all of them): VINS-Fusion's
   /// default runs its back-end on every second frame.
   int estimate_every = 1;
+  /// Undecodable frames (a broken image file) skipped in a row, each counted and logged, before
+  /// the run stops with that frame's error; 0 = stop at the first.
+  int max_bad_frames = 3;
 };
 void describeOptions(config::OptionScope& scope, RunOptions& options);
 
@@ -81,6 +84,7 @@ struct RunResult {
   std::map<std::string, TimingStats> timing;  ///< per stage
   std::string source_name;                    ///< the source that read the data
   bool interrupted = false;                   ///< stopped through RunHooks::stop before the data ended
+  std::vector<std::string> bad_frames;        ///< "<stamp>: <error>" per skipped undecodable frame
   std::map<std::string, double> source_counters;  ///< what it counted (SensorSource::counters)
 };
 
