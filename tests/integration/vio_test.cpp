@@ -211,7 +211,7 @@ TEST(MonoVio, SimulatedHandheldInitializesWithScaleAndGravityThenStaysWithinOneP
 
 // A corrupt image mid-sequence: the run stops with an InputError naming the file, whether the
 // images are decoded by the front-end, by the decode-ahead thread, or on one thread.
-TEST(StereoVio, ACorruptImageIsAnErrorNamingItsFileOnEveryThreadLayout) {
+TEST(StereoVio, ACorruptImageIsASkipOrAnErrorNamingItsFileOnEveryThreadLayout) {
   const fs::path dir = t::makeTempDir("vio_corrupt");
   sim::SimulationOptions so;
   so.motion.preset = "handheld";
@@ -225,15 +225,23 @@ TEST(StereoVio, ACorruptImageIsAnErrorNamingItsFileOnEveryThreadLayout) {
   const fs::path bad = files[20];
   std::ofstream(bad, std::ios::binary | std::ios::trunc) << "not a png";
   for (const auto& [sequential, decode_ahead] : {std::pair{false, 4}, std::pair{false, 0}, std::pair{true, 4}}) {
+    // With no skips allowed: an error naming the file.
     RunOptions o;
     o.sequential = sequential;
     o.decode_ahead = decode_ahead;
+    o.max_bad_frames = 0;
     try {
       runPipeline(dir / "seq", o);
       ADD_FAILURE() << "no error (sequential " << sequential << ", decode_ahead " << decode_ahead << ")";
     } catch (const InputError& e) {
       EXPECT_NE(std::string(e.what()).find(bad.filename().string()), std::string::npos) << e.what();
     }
+    // By default: that frame skipped, counted and named; the run goes on.
+    o.max_bad_frames = 3;
+    const RunResult r = runPipeline(dir / "seq", o);
+    ASSERT_EQ(r.bad_frames.size(), 1u) << "sequential " << sequential << ", decode_ahead " << decode_ahead;
+    EXPECT_NE(r.bad_frames[0].find(bad.filename().string()), std::string::npos) << r.bad_frames[0];
+    EXPECT_FALSE(r.odometry.empty());
   }
   RunOptions negative;
   negative.decode_ahead = -1;
