@@ -1,10 +1,9 @@
 // dlvins run
 #include <algorithm>
-#include <atomic>
-#include <csignal>
 #include <filesystem>
 #include <cstdlib>
 #include <memory>
+#include <optional>
 
 #include <fmt/format.h>
 
@@ -17,12 +16,6 @@
 
 namespace dlvins::app {
 namespace {
-
-std::atomic<bool> g_stop{false};
-extern "C" void onStopSignal(int sig) {
-  g_stop.store(true);
-  std::signal(sig, SIG_DFL);  // a second Ctrl-C ends the process at once
-}
 
 struct RunArgs {
   std::string dataset;
@@ -80,11 +73,9 @@ void runRun(RunArgs a) {
   RunOutput output(a.out);
   output.begin();
   // Ctrl-C / SIGTERM: the source is read no further, what was estimated is written (interrupted).
-  g_stop = false;
-  std::signal(SIGINT, onStopSignal);
-  std::signal(SIGTERM, onStopSignal);
+  std::optional<StopOnSignals> signals(std::in_place);
   pipeline::RunHooks hooks;
-  hooks.stop = &g_stop;
+  hooks.stop = signals->flag();
   hooks.on_pose = [&output](Timestamp t, const SE3& T) { output.pose(t, T); };
   pipeline::RunResult r;
   try {
@@ -93,8 +84,7 @@ void runRun(RunArgs a) {
     output.end(true);  // odometry.tum.part keeps the poses estimated before the error
     throw;
   }
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
+  signals.reset();
   pipeline::writeRunOutputs(r, a.out);
   output.end(false);
   fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, {}, {} resets; wrote {}{}\n", r.frames_in, r.wall_s,

@@ -1,5 +1,4 @@
 // dlvins bench sweep | sweep-task | report
-#include <csignal>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -20,11 +19,6 @@
 namespace dlvins::app {
 namespace {
 
-std::atomic<bool> g_stop{false};
-extern "C" void onStop(int sig) {
-  g_stop.store(true);
-  std::signal(sig, SIG_DFL);  // a second Ctrl-C ends the process at once
-}
 
 /// Overrides of the sweep file's lists from the command line (a quick first pass; the same
 /// overrides go to every cluster task, so that run indices agree).
@@ -107,7 +101,10 @@ void runSweepCommand(const SweepArgs& a) {
   o.jobs = a.jobs;
   o.rerun_failed = a.rerun_failed;
   o.dry_run = a.dry_run;
-  o.cancel = &g_stop;
+  // Ctrl-C / SIGTERM: running runs are stopped and not recorded; what finished stays; the same
+  // command resumes.
+  const StopOnSignals signals;
+  o.cancel = signals.flag();
   if (a.engine == "slurm") {
     // One sbatch --array job over the runs still to do; each task is `dlvins bench sweep-task`,
     // which writes its result file; they are ingested when the job has finished.
@@ -144,13 +141,7 @@ void runSweepCommand(const SweepArgs& a) {
       return by_index;
     };
   }
-  // Ctrl-C / SIGTERM: running runs are stopped and not recorded; what finished stays; the same
-  // command resumes.
-  std::signal(SIGINT, onStop);
-  std::signal(SIGTERM, onStop);
   const bench::SweepOutcome r = bench::runSweep(spec, o, std::cerr);
-  std::signal(SIGINT, SIG_DFL);
-  std::signal(SIGTERM, SIG_DFL);
   if (a.dry_run) return;
   fmt::print("sweep '{}': {} runs; {} already in {}, {} ingested, {} ran ({} failed) in {}{}\n", spec.name, r.total,
              r.already, a.db, r.ingested, r.ran, r.failed, bench::formatDuration(r.wall_s),
@@ -167,9 +158,9 @@ void runTaskCommand(const TaskArgs& a) {
   if (a.index >= runs.size())
     throw InputError(fmt::format("the sweep has {} runs (indices 0..{})", runs.size(), runs.size() - 1),
                      {"", 0, "--index"});
-  std::signal(SIGTERM, onStop);
-  const bench::RunRecord r =
-      bench::executeRun(spec, runs[a.index], bench::runsRoot(spec, a.db), bench::selfExecutable(), &g_stop);
+  const StopOnSignals signals;
+  const bench::RunRecord r = bench::executeRun(spec, runs[a.index], bench::describeRun(spec, runs[a.index]),
+                                               bench::runsRoot(spec, a.db), bench::selfExecutable(), signals.flag());
   if (r.cancelled) {  // cancelled (scancel, the time limit): no result; the sweep runs it again
     fmt::print("run {}: stopped before it finished; no result written\n", a.index);
     throw ExitStatus{130};
@@ -180,10 +171,15 @@ void runTaskCommand(const TaskArgs& a) {
   // cluster's task state then means "could not produce a result".
 }
 
+/// Every row of a results database; InputError when it has none.
+std::vector<bench::RunRecord> readRows(const std::string& db) {
+  std::vector<bench::RunRecord> rows = bench::ResultStore::openForReading(db).all();
+  if (rows.empty()) throw InputError("no runs in the database", {db, 0, "--db"});
+  return rows;
+}
+
 void runReportCommand(const ReportArgs& a) {
-  const bench::ResultStore store = bench::ResultStore::openForReading(a.db);
-  const std::vector<bench::RunRecord> rows = store.all();
-  if (rows.empty()) throw InputError("no runs in the database", {a.db, 0, "--db"});
+  const std::vector<bench::RunRecord> rows = readRows(a.db);
   const std::string text = bench::renderReport(rows, a.options);
   if (a.out.empty())
     fmt::print("{}", text);
@@ -192,9 +188,7 @@ void runReportCommand(const ReportArgs& a) {
 }
 
 void runPlotCommand(const PlotArgs& a) {
-  const bench::ResultStore store = bench::ResultStore::openForReading(a.db);
-  const std::vector<bench::RunRecord> rows = store.all();
-  if (rows.empty()) throw InputError("no runs in the database", {a.db, 0, "--db"});
+  const std::vector<bench::RunRecord> rows = readRows(a.db);
   const nlohmann::json d = bench::sweepPlotDescription(rows, a.options);
   const std::vector<std::string> files = runSweepPlotScript(d, a.out, a.formats);
   for (const auto& m : d["missing"]) fmt::print("left out of the trajectory grids (no trajectory): {}\n", m.get<std::string>());

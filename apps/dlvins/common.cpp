@@ -1,5 +1,6 @@
 #include "common.h"
 
+#include <csignal>
 #include <cstdlib>
 #include <fstream>
 
@@ -11,6 +12,27 @@
 #include "plot_script.h"
 
 namespace dlvins::app {
+
+namespace {
+std::atomic<bool> g_stop{false};
+extern "C" void onStopSignal(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);  // a second signal ends the process at once
+}
+}  // namespace
+
+StopOnSignals::StopOnSignals() {
+  g_stop = false;
+  std::signal(SIGINT, onStopSignal);
+  std::signal(SIGTERM, onStopSignal);
+}
+
+StopOnSignals::~StopOnSignals() {
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+}
+
+const std::atomic<bool>* StopOnSignals::flag() const { return &g_stop; }
 
 void addCompareOptions(CLI::App& cmd, CompareArgs& args, const std::string& default_align) {
   args.align = default_align;

@@ -2,6 +2,7 @@
 /// \file
 /// Pieces shared by the subcommands.
 
+#include <atomic>
 #include <filesystem>
 #include <string>
 
@@ -47,6 +48,17 @@ void writeJson(const nlohmann::json& json, const std::filesystem::path& path);
 /// the command has said why).
 struct ExitStatus {
   int code = 1;
+};
+
+/// SIGINT / SIGTERM set the returned flag while a StopOnSignals lives (a second signal gets the
+/// default action: it ends the process at once); the default handlers come back after it.
+class StopOnSignals {
+ public:
+  StopOnSignals();
+  ~StopOnSignals();
+  StopOnSignals(const StopOnSignals&) = delete;
+  StopOnSignals& operator=(const StopOnSignals&) = delete;
+  const std::atomic<bool>* flag() const;
 };
 
 /// Where configs/ lives: `given`, else $DLVINS_CONFIG_DIR, else the source tree's.

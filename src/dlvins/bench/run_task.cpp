@@ -275,9 +275,9 @@ fs::path runFolder(const fs::path& out_root, const RunRecord& r) {
   return out_root / sanitize(r.dataset) / sanitize(fmt::format("{}_{}_r{}", name, hex64(fnv1a(r.run_key)).substr(0, 10), r.repeat));
 }
 
-RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, const fs::path& out_root, const fs::path& dlvins,
-                     const std::atomic<bool>* cancel) {
-  RunRecord r = describeRun(spec, run);
+RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, RunRecord described, const fs::path& out_root,
+                     const fs::path& dlvins, const std::atomic<bool>* cancel) {
+  RunRecord r = std::move(described);
   const SweepDataset& d = spec.datasets.at(run.dataset);
   const fs::path dir = runFolder(out_root, r);
   std::error_code ec;

@@ -56,8 +56,10 @@ std::filesystem::path runFolder(const std::filesystem::path& out_root, const Run
 /// Runs it (the folder is emptied first), evaluates, writes result.json and returns the record.
 /// A crash, a timeout or a missing trajectory is a failed record, not an exception; a run stopped
 /// through `cancel` returns cancelled = true and writes no result.json.
-RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, const std::filesystem::path& out_root,
-                     const std::filesystem::path& dlvins, const std::atomic<bool>* cancel = nullptr);
+/// `described` is describeRun's (or describeSweep's) record of `run`.
+RunRecord executeRun(const SweepSpec& spec, const RunSpec& run, RunRecord described,
+                     const std::filesystem::path& out_root, const std::filesystem::path& dlvins,
+                     const std::atomic<bool>* cancel = nullptr);
 
 /// "dlvins <git revision>" of the running binary's source tree, or its version.
 std::string softwareVersion();

@@ -226,7 +226,7 @@ SweepOutcome runSweep(const SweepSpec& spec, const SweepOptions& o, std::ostream
       RunRecord r;
       std::string error;
       try {
-        r = executeRun(spec, runs[i], root, dlvins, &stop_all);
+        r = executeRun(spec, runs[i], described[i], root, dlvins, &stop_all);
       } catch (const std::exception& e) {
         error = e.what();  // the run could not be started or recorded: not a result of the run
       }
