@@ -109,6 +109,12 @@ dlvins_test(estimator_test
           unit/estimator/gauge_factor_test.cpp unit/estimator/estimator_events_test.cpp
   DEPS dlvins::estimator dlvins::sim dlvins::eval dlvins_factor_checks)
 
+# Bounded memory (issue 21): the estimator's heap and containers over an 800-frame feature-level
+# simulation (about 30 s here); glibc's allocator, whose mallinfo2 counts the bytes in use.
+dlvins_test(estimator_memory_test
+  SOURCES unit/estimator/estimator_memory_test.cpp support/feature_sim.cpp
+  DEPS dlvins::estimator dlvins::sim)
+
 # Covariance weighting (issue 20): propagation through every camera model, whitened factors, and
 # the ablation on a feature-level simulation with known anisotropic keypoint noise.
 dlvins_test(covariance_weighting_test

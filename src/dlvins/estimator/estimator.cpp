@@ -56,6 +56,22 @@ SE3 Estimator::extrinsics(int c) const {
   return SE3(Eigen::Map<const Eigen::Quaterniond>(e + 3), Eigen::Map<const Eigen::Vector3d>(e));
 }
 
+EstimatorFootprint Estimator::footprint() const {
+  EstimatorFootprint f;
+  f.window_frames = window_.size();
+  f.landmarks = features_.landmarks().size();
+  for (const auto& [id, l] : features_.landmarks()) f.observations += l.observations.size();
+  f.imu_buffered = imu_buffer_.size();
+  for (const auto& frame : window_)
+    if (frame->pre) f.preintegrated_samples += frame->pre->samples().size();
+  if (prior_) {
+    f.prior_blocks = prior_->keptBlocks().size();
+    f.prior_terms = prior_->pendingTerms();
+  }
+  f.events = events_.size();
+  return f;
+}
+
 void Estimator::addImu(const ImuSample& sample) { imu_buffer_.push_back(sample); }
 
 bool Estimator::imuReaches(Timestamp image_t_ns) const {

@@ -8,6 +8,7 @@
 /// Stereo (cam0 + cam1) or mono (cam0 only: initialization by monocular SfM and visual-inertial
 /// alignment with scale).
 
+#include <cstddef>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -105,6 +106,19 @@ struct EstimatorMetrics {
   double covariance_gain = 0.0;  ///< lambda the next solve uses (0 when covariance weighting is off)
 };
 
+/// What the estimator holds at the moment (Estimator::footprint()): every count is bounded by the
+/// window and the IMU rate, not by the length of the run.
+struct EstimatorFootprint {
+  std::size_t window_frames = 0;
+  std::size_t landmarks = 0;              ///< in the feature manager, triangulated or not
+  std::size_t observations = 0;           ///< over all landmarks
+  std::size_t imu_buffered = 0;           ///< samples waiting for the next frame
+  std::size_t preintegrated_samples = 0;  ///< held by the window's preintegrations
+  std::size_t prior_blocks = 0;           ///< parameter blocks the marginalization prior constrains
+  std::size_t prior_terms = 0;            ///< residual terms the prior still holds (released: 0)
+  std::size_t events = 0;                 ///< queued for takeEvents()
+};
+
 class Estimator {
  public:
   Estimator(std::vector<camera::CameraCalibration> cameras, const ImuNoise& noise, const EstimatorOptions& options = {});
@@ -155,6 +169,8 @@ class Estimator {
   SE3 driftCorrection() const;
   /// Metrics of the last addFrame.
   const EstimatorMetrics& lastMetrics() const { return metrics_; }
+  /// Sizes of the window, landmarks, buffers and prior (for memory checks and diagnostics).
+  EstimatorFootprint footprint() const;
 
   /// A window frame (defined in estimator_frame.h; internal to the estimator module).
   struct Frame;

@@ -2,6 +2,7 @@
 // marginal information exactly; on poses its Jacobians pass the GradientChecker.
 #include "dlvins/estimator/marginalization/marginalization.h"
 
+#include <memory>
 #include <random>
 
 #include <ceres/autodiff_cost_function.h>
@@ -258,6 +259,52 @@ TEST(Marginalization, GaugeFreedomGivesARankDeficientPriorWithoutLoss) {
   Eigen::VectorXd shift(6);
   shift << 1, 2, 3, 1, 2, 3;
   EXPECT_LT((marg->jacobian() * shift).norm(), 1e-9 * marg->jacobian().norm());
+}
+
+// A prior keeps J, r0 and x0 only: the terms it was built from, the previous prior among them, are
+// released, so the priors of a sliding window do not chain up (O(frames) memory, issue 21). The
+// prior built on a released one is still exact: on a linear chain it equals marginalizing both
+// states at once.
+TEST(Marginalization, ReleasesItsTermsAndThePreviousPrior) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const auto mat = [&] {
+    Eigen::Matrix3d A;
+    for (int i = 0; i < 9; ++i) A(i / 3, i % 3) = n(rng);
+    return Eigen::Matrix3d(A + 3.0 * Eigen::Matrix3d::Identity());
+  };
+  const auto vec = [&] { return Eigen::Vector3d(n(rng), n(rng), n(rng)); };
+  const auto prior0 = unary({mat(), vec()});
+  const auto f01 = between({mat(), vec()});
+  const auto f12 = between({mat(), vec()});
+  double x[3][3] = {{0.1, 0.2, -0.3}, {1, -1, 0.5}, {2, 0, 1}};
+
+  auto first = std::make_shared<Marginalization>();
+  first->add({prior0, nullptr, {x[0]}, {0}});
+  first->add({f01, nullptr, {x[0], x[1]}, {0}});
+  EXPECT_EQ(first->pendingTerms(), 2u);
+  ASSERT_TRUE(first->marginalize());
+  EXPECT_EQ(first->pendingTerms(), 0u);
+  EXPECT_EQ(f01.use_count(), 1) << "the first prior still holds its term";
+
+  auto second = std::make_shared<Marginalization>();
+  second->add({std::make_shared<MarginalizationFactor>(first), nullptr, first->keptBlocks(), {0}});
+  second->add({f12, nullptr, {x[1], x[2]}, {0}});
+  ASSERT_TRUE(second->marginalize());
+  EXPECT_EQ(second->pendingTerms(), 0u);
+  const std::weak_ptr<Marginalization> first_seen = first;
+  first.reset();
+  EXPECT_TRUE(first_seen.expired()) << "the second prior keeps the first alive";
+
+  Marginalization both;
+  both.add({prior0, nullptr, {x[0]}, {0}});
+  both.add({f01, nullptr, {x[0], x[1]}, {0, 1}});
+  both.add({f12, nullptr, {x[1], x[2]}, {0}});
+  ASSERT_TRUE(both.marginalize());
+  ASSERT_EQ(second->keptBlocks().size(), 1u);
+  EXPECT_EQ(second->keptBlocks()[0], x[2]);
+  EXPECT_TRUE(second->information().isApprox(both.information(), 1e-9))
+      << second->information() << "\nvs\n" << both.information();
 }
 
 TEST(MarginalizationFactor, JacobiansOnPosesMatchNumericDifferentiation) {

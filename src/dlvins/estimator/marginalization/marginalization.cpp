@@ -34,6 +34,11 @@ Eigen::VectorXd minus(const double* x, const std::vector<double>& x0, int size) 
 void Marginalization::add(MarginalizationTerm term) { terms_.push_back(std::move(term)); }
 
 bool Marginalization::marginalize() {
+  // The terms are needed only here: released on every return (see the header).
+  struct Release {
+    std::vector<MarginalizationTerm>& terms;
+    ~Release() { std::vector<MarginalizationTerm>().swap(terms); }
+  } release{terms_};
   // Order the blocks: dropped scalars that share no term with another dropped scalar (landmark
   // inverse depths: their block of H is diagonal), the other dropped blocks, then the kept ones,
   // each in first-seen order.

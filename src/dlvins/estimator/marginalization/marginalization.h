@@ -6,6 +6,7 @@
 /// a factor r(x) = r0 + J (x [-] x0) on the kept states.
 /// Blocks of size 7 are poses (PoseManifold, tangent size 6); others are Euclidean.
 
+#include <cstddef>
 #include <memory>
 #include <vector>
 
@@ -29,8 +30,15 @@ class Marginalization {
   void add(MarginalizationTerm term);
 
   /// Linearizes every term at the current parameter values and eliminates the dropped blocks.
-  /// Returns false when nothing is left to keep.
+  /// Returns false when nothing is left to keep. Either way the terms are released afterwards
+  /// (their costs, losses and parameter pointers): the prior is J, r0 and x0 alone. A kept term
+  /// would pin what it refers to for as long as this prior lives, and a term that is itself the
+  /// previous prior (MarginalizationFactor) would chain every prior of a run together, each with
+  /// its J and its visual terms: 0.3-0.7 MB per frame (peak RSS 4.5 GB on a 6,000-frame stereo
+  /// simulation), O(frames) in all.
   bool marginalize();
+  /// Terms added and not yet consumed by marginalize() (0 after it).
+  std::size_t pendingTerms() const { return terms_.size(); }
 
   /// Blocks the prior constrains, in the order of its parameter blocks.
   const std::vector<double*>& keptBlocks() const { return kept_; }
