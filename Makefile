@@ -72,6 +72,8 @@ bench: build
 	  $(BUILD_DIR)/bench/rosbag2_bench speed ../shared/data/euroc_MH_01_easy_clip/mav0 /var/tmp/dlvins_bench_bags; \
 	  rm -rf /var/tmp/dlvins_bench_bags; \
 	else echo "== skipping the bag benchmarks: ../shared/data/euroc_MH_01_easy_clip not found"; fi
+	@echo "== memory: peak RSS of sequential stereo runs on the clip and on simulated 600- and 6,000-frame sequences (target: ratio <= 1.10)"
+	tools/memory_bench.sh $(BUILD_DIR) build/bench/memory
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
