@@ -51,6 +51,19 @@ bind() {  # bind SRC DEST [ro]
   if [ "${3:-}" = ro ]; then $SUDO mount -o remount,bind,ro "$2"; fi
 }
 
+# A check that was killed (session stopped, SIGKILL) never ran cleanup: its mounts are still there.
+# Detach every mount under the root, deepest first, before emptying it.
+stale_mounts() { awk -v r="$ROOT" '$2 == r || index($2, r "/") == 1 { print $2 }' /proc/self/mounts | sort -r; }
+for m in $(stale_mounts); do
+  echo "fresh-machine-check: detaching a mount left by an earlier check: $m"
+  $SUDO umount -l "$m" 2>/dev/null || true
+done
+if [ -n "$(stale_mounts)" ]; then
+  echo "fresh-machine-check: mounts under $ROOT could not be detached; not emptying it:" >&2
+  stale_mounts >&2
+  exit 1
+fi
+
 echo "fresh-machine-check: debootstrap bookworm (minbase) from $MIRROR into $ROOT"
 $SUDO rm -rf --one-file-system "$ROOT"
 t0=$(date +%s)

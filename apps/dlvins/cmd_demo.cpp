@@ -33,7 +33,8 @@ void runDemo(const DemoArgs& a) {
 
   // 2. Run the estimator on it, exactly as `dlvins run` does.
   fmt::print("[2/4] running stereo VIO (gftt_lk) on it\n");
-  const pipeline::RunResult run = pipeline::runPipeline(seq, {});
+  const pipeline::RunOptions options;  // the built-in defaults
+  const pipeline::RunResult run = pipeline::runPipeline(seq, options);
   pipeline::writeRunOutputs(run, out / "run");
   fmt::print("      {} frames in {:.1f} s ({:.1f} frames/s), {} poses, {} resets\n", run.frames_in, run.wall_s,
              static_cast<double>(run.frames_in) / std::max(1e-9, run.wall_s), run.odometry.size(), run.failures);

@@ -91,7 +91,18 @@ void runRun(RunArgs a) {
              static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),
              r.init_time_s >= 0.0 ? fmt::format("initialized after {:.2f} s", r.init_time_s) : "not initialized",
              r.failures, a.out, r.interrupted ? " (interrupted: the poses until then)" : "");
+  int faults = 0;
+  for (const auto& [kind, n] : r.fault_counts) faults += n;
+  if (faults > 0 && r.stopped_by_fault.empty())
+    fmt::print("{} faults in the data, handled by their policies (faults.*): see summary.json\n", faults);
   if (r.interrupted) throw ExitStatus{130};
+  if (!r.stopped_by_fault.empty()) {
+    fmt::print(stderr,
+               "error: stopped by a fault in the data at {}\n  the poses until then are in odometry.tum; see "
+               "summary.json (faults) and the faults.* options (dlvins run --list-options)\n",
+               r.stopped_by_fault);
+    throw ExitStatus{5};
+  }
   if (r.odometry.empty()) {
     fmt::print(stderr, "error: no pose estimated ({}): no odometry.tum written\n",
                r.reset_reasons.empty() ? "the estimator never initialized" : "last reset: " + r.reset_reasons.back());

@@ -20,6 +20,9 @@ namespace dlvins::estimator {
 
 namespace {
 
+/// Dead reckoning across a reset integrates position over this much of the gap at most [s].
+constexpr double kDeadReckoningHorizonS = 2.0;
+
 ImuSample interpolate(const ImuSample& a, const ImuSample& b, Timestamp t) {
   const double alpha = b.t_ns == a.t_ns ? 0.0 : static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
   ImuSample s;
@@ -105,6 +108,18 @@ void Estimator::reset(Failure why, Timestamp t_ns) {
   td_ = options_.td;  // as VINS-Fusion: a failure may come from a wrong estimate
 }
 
+void Estimator::restartAfterDataFault(Timestamp t_ns, const std::string& why, bool bridge_with_imu) {
+  const int resets = resets_;
+  reset({FailureKind::DataFault, why}, t_ns);
+  resets_ = resets;  // the data's fault, not the estimator's
+  if (bridge_with_imu) return;
+  imu_buffer_.clear();
+  // Position held where it was last published (the motion across the fault is unknown); the
+  // attitude goes on with the gyro samples after it.
+  dead_reckoning_.v.setZero();
+  dead_reckoning_.dt = kDeadReckoningHorizonS;
+}
+
 Failure Estimator::stateFailureReason() const {
   // Also checked on the frame of an initialization, which has no previous output to compare with.
   for (const auto& f : window_) {
@@ -158,7 +173,7 @@ std::optional<StateEstimate> Estimator::addFrame(const frontend::FeatureFrame& f
       const double dt = toSeconds(imu[k].t_ns - imu[k - 1].t_ns);
       const Eigen::Quaterniond q0 = d.q;
       d.q = (d.q * so3::expQuat((0.5 * (imu[k].gyr + imu[k - 1].gyr) - last_published_->bg) * dt)).normalized();
-      if (d.dt >= 2.0) continue;  // position held beyond 2 s: the double integral drifts quadratically
+      if (d.dt >= kDeadReckoningHorizonS) continue;  // held beyond: the double integral drifts quadratically
       const Eigen::Vector3d a = 0.5 * (q0 * (imu[k - 1].acc - last_published_->ba) + d.q * (imu[k].acc - last_published_->ba)) +
                                 options_.gravity;
       d.p += d.v * dt + 0.5 * a * dt * dt;

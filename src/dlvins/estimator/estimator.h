@@ -122,6 +122,14 @@ class Estimator {
   /// takes the td that this amounts to).
   std::optional<StateEstimate> addFrame(const frontend::FeatureFrame& features);
 
+  /// A fault in the data (not the estimator's): the window is cleared for a new initialization
+  /// as by a reset, but not counted in resets(). `bridge_with_imu` false (an IMU gap, a clock
+  /// jump): the IMU buffered so far is dropped and nothing is dead-reckoned across the fault, so
+  /// the next estimate is placed at the last published pose (held: attitude, position; yaw and
+  /// translation re-anchored there). true (a camera gap, the IMU intact): placed by dead reckoning
+  /// over the IMU across it, as after a reset. `t_ns`: the stamp of the fault.
+  void restartAfterDataFault(Timestamp t_ns, const std::string& why, bool bridge_with_imu);
+
   bool initialized() const { return initialized_; }
   /// Cameras the estimator uses (1 mono, 2 stereo).
   std::size_t cameraCount() const { return cameras_.size(); }

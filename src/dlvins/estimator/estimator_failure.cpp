@@ -24,6 +24,8 @@ const char* name(FailureKind kind) {
       return "attitude_jump";
     case FailureKind::FrontendFailure:
       return "frontend_failure";
+    case FailureKind::DataFault:
+      return "data_fault";
   }
   return "unknown";
 }

@@ -20,6 +20,9 @@ enum class FailureKind {
   AttitudeJump,     ///< newest attitude changed by more than max_rotation_jump_deg
   /// Not a reset: the FeatureFrame of a tracked frame carried a front-end failure text.
   FrontendFailure,
+  /// Not an estimator failure: a restart the run asked for after a fault in the data (an IMU gap,
+  /// a clock jump, a camera gap; Estimator::restartAfterDataFault). Not counted in resets().
+  DataFault,
 };
 
 /// snake_case name of a kind ("none", "no_imu", "non_finite_state", ...), for logs and JSON.

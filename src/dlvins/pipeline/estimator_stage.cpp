@@ -1,12 +1,22 @@
 #include "dlvins/pipeline/estimator_stage.h"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 namespace dlvins::pipeline {
 
+namespace {
+
+/// A frame the front-end did not track (a bad frame, a skipped or stopping stereo frame).
+bool untracked(const FrontendEvent& e) {
+  return e.fault && (e.fault->action == FaultAction::Skipped || e.fault->action == FaultAction::Stopped);
+}
+
+}  // namespace
+
 EstimatorStage::EstimatorStage(const io::Rig& rig, std::vector<camera::CameraCalibration> cameras,
-                               const ImuNoise& noise, estimator::EstimatorOptions options, bool with_events,
-                               TimingRecorder& timing, RunResult& result)
+                               const ImuNoise& noise, estimator::EstimatorOptions options, FaultOptions faults,
+                               bool with_events, TimingRecorder& timing, RunResult& result, std::atomic<bool>& stop)
     : rig_(rig),
       estimator_(std::move(cameras), noise,
                  [&] {
@@ -15,22 +25,169 @@ EstimatorStage::EstimatorStage(const io::Rig& rig, std::vector<camera::CameraCal
                  }()),
       with_events_(with_events),
       timing_(timing),
-      r_(result) {}
+      r_(result),
+      faults_(faults),
+      guard_(std::move(faults)),
+      stop_(stop) {}
+
+Timestamp EstimatorStage::imuTime(const FrontendEvent& e) const {
+  return e.features.t_ns + fromSeconds(estimator_.timeOffset());
+}
+
+void EstimatorStage::record(DataFault fault) {
+  const int n = ++r_.fault_counts[name(fault.kind)];
+  // The first few of a kind in the log, every one counted; a stop always.
+  if (n <= 3 || fault.action == FaultAction::Stopped) {
+    spdlog::warn("data fault at {}{}", fault.describe(),
+                 n == 3 ? fmt::format(" (further {} faults: summary.json)", name(fault.kind)) : "");
+  }
+  if (fault.action == FaultAction::Stopped) {
+    stopped_ = true;
+    stop_ = true;
+    r_.stopped_by_fault = fault.describe();
+  }
+  if (n <= RunResult::kListedFaults) r_.faults.push_back(std::move(fault));
+}
+
+void EstimatorStage::skip(const FrontendEvent& e, FaultKind kind) {
+  FrameLog log;
+  log.t_ns = e.features.t_ns;
+  log.frontend_ms = e.frontend_ms;
+  log.features_cam0 = e.features.cameras.empty() ? 0 : e.features.cameras[0].size();
+  log.features_cam1 = e.features.cameras.size() > 1 ? e.features.cameras[1].size() : 0;
+  log.stats = e.features.stats;
+  log.estimated = false;
+  log.fault = name(kind);
+  if (!untracked(e)) ++r_.frames_in;  // tracked, not estimated
+  r_.frames.push_back(std::move(log));
+  last_frame_ = e.features.t_ns;  // a frame the camera delivered: no camera gap
+}
 
 void EstimatorStage::consume(FrontendEvent& e) {
+  if (stopped_) return;  // a fault stopped the run: what is still in flight is not used
   if (e.imu) {
-    estimator_.addImu(*e.imu);
+    consumeImu(*e.imu);
   } else {
     waiting_.push_back(std::move(e));
   }
-  while (!waiting_.empty() && estimator_.imuReaches(waiting_.front().features.t_ns)) {
-    estimate(waiting_.front());
+  while (!stopped_ && !waiting_.empty()) {
+    FrontendEvent& front = waiting_.front();
+    if (!untracked(front) && !estimator_.imuReaches(front.features.t_ns)) break;
+    handle(front);
+    waiting_.pop_front();
+  }
+  // Frames far beyond the last IMU sample lie in an IMU gap (the source is in time order): kept
+  // as log rows only, until the IMU resumes (a gap) or the data ends (the IMU ended).
+  const auto last = guard_.last();
+  const Timestamp horizon = fromSeconds(faults_.imu_max_gap_s + 0.5);
+  while (!stopped_ && last && waiting_.size() > 1 && imuTime(waiting_.back()) > *last + horizon) {
+    FrontendEvent& front = waiting_.front();
+    if (untracked(front)) {
+      handle(front);
+    } else {
+      skip(front, FaultKind::ImuGap);  // the kind is settled when the gap ends
+      beyond_imu_.push_back(r_.frames.size() - 1);
+    }
     waiting_.pop_front();
   }
 }
 
+void EstimatorStage::handle(FrontendEvent& e) {
+  // Every frame the camera delivered counts for camera gaps, estimated or not.
+  if (last_frame_ && toSeconds(e.features.t_ns - *last_frame_) > faults_.camera_max_gap_s) {
+    DataFault gap{e.features.t_ns, FaultKind::CameraGap, FaultAction::Restarted,
+                  fmt::format("{:.3f} s without image frames (limit {:g} s)", toSeconds(e.features.t_ns - *last_frame_),
+                              faults_.camera_max_gap_s)};
+    if (faults_.camera_gap == "stop") gap.action = FaultAction::Stopped;
+    if (faults_.camera_gap == "continue") gap.action = FaultAction::Continued;
+    if (gap.action == FaultAction::Restarted) estimator_.restartAfterDataFault(gap.t_ns, gap.detail, true);
+    record(gap);
+    if (stopped_) return;
+  }
+  last_frame_ = e.features.t_ns;
+  if (untracked(e)) {
+    if (e.fault->kind == FaultKind::BadFrame)
+      r_.bad_frames.push_back(fmt::format("{}: {}", formatSeconds(e.fault->t_ns), e.fault->detail));
+    record(*e.fault);
+    skip(e, e.fault->kind);
+    return;
+  }
+  if (e.fault) record(*e.fault);  // tracked despite it (a stereo frame with cam0 alone)
+  if (imu_resumed_ && imuTime(e) < *imu_resumed_) {
+    skip(e, restart_kind_);  // before the IMU's new time line (a clock jump restarted)
+    return;
+  }
+  estimate(e);
+}
+
+void EstimatorStage::consumeImu(const ImuSample& s) {
+  switch (guard_.check(s)) {
+    case ImuGuard::Verdict::Accept:
+      estimator_.addImu(s);
+      return;
+    case ImuGuard::Verdict::Drop:
+      record(guard_.fault());
+      return;
+    case ImuGuard::Verdict::Stop:
+    case ImuGuard::Verdict::Restart:
+      break;
+  }
+  // An IMU gap or clock jump before this sample: the frames found beyond the IMU were in it.
+  DataFault fault = guard_.fault();
+  for (const std::size_t row : beyond_imu_) r_.frames[row].fault = name(fault.kind);
+  std::size_t in_gap = beyond_imu_.size();
+  beyond_imu_.clear();
+  if (fault.action == FaultAction::Stopped) {
+    record(std::move(fault));
+    return;
+  }
+  // Restart: the frames waiting in it cannot be estimated either, and the estimator starts again
+  // from this sample, with nothing dead-reckoned across the fault.
+  while (!waiting_.empty() && (untracked(waiting_.front()) || imuTime(waiting_.front()) < s.t_ns)) {
+    FrontendEvent& front = waiting_.front();
+    if (untracked(front)) {
+      handle(front);
+    } else {
+      skip(front, fault.kind);
+      ++in_gap;
+    }
+    waiting_.pop_front();
+  }
+  fault.detail += fmt::format("; {} frames in it not estimated", in_gap);
+  estimator_.restartAfterDataFault(s.t_ns, fault.detail, false);
+  record(std::move(fault));
+  imu_resumed_ = s.t_ns;
+  restart_kind_ = guard_.fault().kind;
+  estimator_.addImu(s);
+}
+
 void EstimatorStage::finish() {
-  for (auto& e : waiting_) estimate(e);  // the IMU ended first
+  if (!stopped_) {
+    // Frames after the IMU's last sample: within imu_max_gap_s estimated (the estimator ends
+    // their interval at the last sample), beyond it not estimable.
+    const auto last = guard_.last();
+    std::size_t beyond = beyond_imu_.size();
+    std::optional<Timestamp> first_beyond;
+    if (!beyond_imu_.empty()) first_beyond = r_.frames[beyond_imu_.front()].t_ns;
+    for (auto& e : waiting_) {
+      if (untracked(e) || (last && imuTime(e) <= *last + fromSeconds(faults_.imu_max_gap_s))) {
+        handle(e);
+        if (stopped_) break;
+        continue;
+      }
+      if (!first_beyond) first_beyond = e.features.t_ns;
+      skip(e, FaultKind::ImuEnded);
+      ++beyond;
+    }
+    for (const std::size_t row : beyond_imu_) r_.frames[row].fault = name(FaultKind::ImuEnded);
+    beyond_imu_.clear();
+    if (beyond > 0 && !stopped_) {
+      record({*first_beyond, FaultKind::ImuEnded,
+              faults_.imu_ended == "stop" ? FaultAction::Stopped : FaultAction::Skipped,
+              fmt::format("the IMU stream ended at {}; {} frames after it not estimated",
+                          last ? formatSeconds(*last) : std::string("its start"), beyond)});
+    }
+  }
   waiting_.clear();
   for (std::size_t c = 0; c < estimator_.cameraCount(); ++c) {
     const SE3 T_I_C = estimator_.extrinsics(static_cast<int>(c));
@@ -50,6 +207,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
   log.features_cam1 = features.cameras.size() > 1 ? features.cameras[1].size() : 0;
   log.failure = features.failure;
   log.stats = features.stats;
+  if (e.fault) log.fault = name(e.fault->kind);
   if (!e.estimate) {
     log.estimated = false;
     r_.frames.push_back(log);

@@ -56,6 +56,7 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("max_bad_frames", o.max_bad_frames,
         "undecodable frames skipped in a row (each counted in summary.json) before the run stops, 0 = stop at the first")
       .atLeast(0);
+  s.nested("faults", o.faults);
 }
 
 namespace {
@@ -93,18 +94,20 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
   RunResult r;
   r.odometry.source = "dlvins";
   TimingRecorder timing;
-  EstimatorStage estimation(rig, cameras, noise, estimator_options, closer != nullptr, timing, r);
+  std::atomic<bool> fault_stop{false};  // a data fault's policy stopped the run
+  EstimatorStage estimation(rig, cameras, noise, estimator_options, o.faults, closer != nullptr, timing, r, fault_stop);
   if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   int bad_in_a_row = 0;     // undecodable frames since the last good one (the front-end's thread)
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
   std::atomic<bool> interrupted{false};
-  Pull<io::Measurement> measurements = [&source, &hooks, &interrupted]() -> std::optional<io::Measurement> {
+  Pull<io::Measurement> measurements = [&source, &hooks, &interrupted, &fault_stop]() -> std::optional<io::Measurement> {
     if (hooks.stop && hooks.stop->load()) {
       interrupted = true;
       return std::nullopt;
     }
+    if (fault_stop.load()) return std::nullopt;
     return source.next();
   };
   // Decode-ahead: a frame's images are decoded on a thread of their own, then queued with the IMU
@@ -124,23 +127,37 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
       "frontend", measurements,
       [&](io::Measurement& m, const Emit<FrontendEvent>& emit) {
         if (const auto* imu = std::get_if<ImuSample>(&m)) {
-          emit(FrontendEvent{*imu, {}, {}, 0.0});
+          FrontendEvent e;
+          e.imu = *imu;
+          emit(std::move(e));
           return;
         }
         const auto& frame = std::get<ImageFrame>(m);
         ScopedTimer ft(timing, "frontend");
         FrontendEvent e;
+        e.features.t_ns = frame.t_ns;
+        e.features.seq = frame.seq;
+        // A frame the front-end does not track: logged by the estimator's stage, in order.
+        const auto untracked = [&](FaultKind kind, FaultAction action, std::string detail) {
+          e.fault = DataFault{frame.t_ns, kind, action, std::move(detail)};
+          emit(std::move(e));
+        };
+        std::size_t usable = std::min(n_cameras, frame.images.size());
+        if (usable < n_cameras) {
+          // A stereo frame without its cam1 image (the source found no partner within its sync tolerance).
+          const std::string detail = "no cam1 image within the sync tolerance";
+          if (o.faults.stereo_partner == "skip") return untracked(FaultKind::StereoPartnerMissing, FaultAction::Skipped, detail);
+          if (o.faults.stereo_partner == "stop") return untracked(FaultKind::StereoPartnerMissing, FaultAction::Stopped, detail);
+          e.fault = DataFault{frame.t_ns, FaultKind::StereoPartnerMissing, FaultAction::Mono, detail};
+        }
         std::vector<const Image8U*> images;
         try {
-          for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c)
-            images.push_back(&frame.images[c].get());
+          for (std::size_t c = 0; c < usable; ++c) images.push_back(&frame.images[c].get());
         } catch (const InputError& error) {
           // A broken image is a counted skip (the IMU goes on), up to max_bad_frames in a row.
           if (++bad_in_a_row > o.max_bad_frames) throw;
-          r.bad_frames.push_back(fmt::format("{}: {}", formatSeconds(frame.t_ns), error.what()));
-          spdlog::warn("skipping frame {} ({} in a row, at most {}): {}", formatSeconds(frame.t_ns), bad_in_a_row,
-                       o.max_bad_frames, error.what());
-          return;
+          return untracked(FaultKind::BadFrame, FaultAction::Skipped,
+                           fmt::format("{} (skipped: {} in a row, at most {})", error.what(), bad_in_a_row, o.max_bad_frames));
         }
         bad_in_a_row = 0;
         e.features = tracker->track(frame.t_ns, frame.seq, images);
@@ -298,13 +315,13 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   fmt::format_to(std::back_inserter(csv),
                  "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,detected,temporal_matches,"
                  "temporal_rejected,new_tracks,stereo_matches,stereo_no_disparity,stereo_depth,stereo_reprojection,"
-                 "stereo_epipolar,failure\n");
+                 "stereo_epipolar,failure,fault\n");
   for (const auto& f : r.frames) {
     const auto& s = f.stats;
-    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{},{},{},{},{},{},{},{},{},{}\n", f.t_ns,
+    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{},{},{},{},{},{},{},{},{},{},{}\n", f.t_ns,
                    f.features_cam0, f.features_cam1, f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, s.detected,
                    s.temporal_matches, s.temporal_rejected, s.new_tracks, s.stereo_matches, s.stereo_no_disparity,
-                   s.stereo_depth, s.stereo_reprojection, s.stereo_epipolar, f.failure);
+                   s.stereo_depth, s.stereo_reprojection, s.stereo_epipolar, f.failure, f.fault);
   }
   writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
   fmt::memory_buffer m;
@@ -338,6 +355,13 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["bad_frames"] = r.bad_frames.size();
   j["bad_frame_list"] = r.bad_frames;
   j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};
+  // Faults in the data: counted per kind, listed with their time (the first kListedFaults of a kind).
+  nlohmann::json faults = nlohmann::json::array();
+  for (const auto& f : r.faults)
+    faults.push_back({{"t_ns", f.t_ns}, {"kind", name(f.kind)}, {"action", name(f.action)}, {"detail", f.detail}});
+  int total = 0;
+  for (const auto& [kind, n] : r.fault_counts) total += n;
+  j["faults"] = {{"count", total}, {"by_kind", r.fault_counts}, {"list", faults}, {"stopped_by", r.stopped_by_fault}};
   if (!r.loop_closer.empty()) {
     const auto& l = r.loop;
     j["loop"] = {{"closer", r.loop_closer},          {"database_keyframes", l.keyframes},

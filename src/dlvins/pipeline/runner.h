@@ -20,6 +20,7 @@
 #include "dlvins/io/source.h"
 #include "dlvins/io/trajectory.h"
 #include "dlvins/loop/loop_closer.h"
+#include "dlvins/pipeline/data_faults.h"
 
 namespace dlvins::pipeline {
 
@@ -50,6 +51,7 @@ struct RunOptions {
   /// Undecodable frames (a broken image file) skipped in a row, each counted and logged, before
   /// the run stops with that frame's error; 0 = stop at the first.
   int max_bad_frames = 3;
+  FaultOptions faults;  ///< faults.*: what is done about faults in the data (data_faults.h)
 };
 void describeOptions(config::OptionScope& scope, RunOptions& options);
 
@@ -61,6 +63,7 @@ struct FrameLog {
   bool initialized = false;
   bool estimated = true;  ///< given to the estimator (see RunOptions::estimate_every)
   std::string failure;
+  std::string fault;  ///< the data fault at this frame (name(FaultKind)), "" = none
   estimator::EstimatorMetrics metrics;
 };
 
@@ -86,6 +89,11 @@ struct RunResult {
   bool interrupted = false;                   ///< stopped through RunHooks::stop before the data ended
   std::vector<std::string> bad_frames;        ///< "<stamp>: <error>" per skipped undecodable frame
   std::map<std::string, double> source_counters;  ///< what it counted (SensorSource::counters)
+  /// Faults in the data, in time order (at most kListedFaults of each kind; counts are complete).
+  std::vector<DataFault> faults;
+  std::map<std::string, int> fault_counts;  ///< per kind (name(FaultKind)), every one counted
+  std::string stopped_by_fault;             ///< the fault whose policy stopped the run ("" = none)
+  static constexpr int kListedFaults = 100;
 };
 
 /// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...),

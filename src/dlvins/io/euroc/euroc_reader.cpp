@@ -34,7 +34,7 @@ EurocImageList readEurocImageList(const fs::path& cam_dir) {
   return list;
 }
 
-std::vector<ImuSample> readEurocImuCsv(const fs::path& csv) {
+std::vector<ImuSample> readEurocImuCsv(const fs::path& csv, bool file_order) {
   const TextTable table = readTextTable(csv, Delimiter::Comma);
   if (table.rows.empty()) throw InputError("no IMU samples", {table.file, 0, ""});
   std::vector<Timestamp> stamps;
@@ -49,7 +49,7 @@ std::vector<ImuSample> readEurocImuCsv(const fs::path& csv) {
     stamps.push_back(s.t_ns);
     samples.push_back(s);
   }
-  requireIncreasing(table, stamps, "timestamp");
+  if (!file_order) requireIncreasing(table, stamps, "timestamp");
   return samples;
 }
 
@@ -126,13 +126,12 @@ void EurocReader::readCameras(const EurocReaderOptions& options) {
         frame.paths.push_back(lists[c].files[best]);
       }
     }
-    if (complete) {
-      frames_.push_back(std::move(frame));
-    } else {
-      ++unsynced_;
-    }
+    // A frame without a partner keeps the cameras found before the missing one (cam0 at least):
+    // the run decides what to do with it (faults.stereo_partner), counted in unsynced_frames.
+    if (!complete) ++unsynced_;
+    frames_.push_back(std::move(frame));
   }
-  if (frames_.empty())
+  if (unsynced_ == frames_.size() && lists.size() > 1)
     throw InputError("no image stamps of cam0 have partners in all cameras within the sync tolerance",
                      {mav0_.string(), 0, ""});
 }
@@ -148,7 +147,9 @@ void EurocReader::readImu(bool calibration_required) {
                      "calibration folder with --set reader.calibration=DIR",
                      {yaml.string(), 0, ""});
   }
-  imu_ = readEurocImuCsv(dir / "data.csv");
+  // In the file's order: duplicated, reordered or jumping stamps are faults in the data, which
+  // the run counts and handles by its policies (faults.*), not errors in the file.
+  imu_ = readEurocImuCsv(dir / "data.csv", true);
 }
 
 void EurocReader::selectWindow(const EurocReaderOptions& options) {
@@ -165,13 +166,15 @@ void EurocReader::selectWindow(const EurocReaderOptions& options) {
     throw InputError(fmt::format("no image frames between start_s {} and end_s {}", options.start_s, options.end_s),
                      {mav0_.string(), 0, "start_s"});
   frames_ = std::move(kept);
-  const auto cmp = [](const ImuSample& s, Timestamp t) { return s.t_ns < t; };
-  auto first = std::lower_bound(imu_.begin(), imu_.end(), frames_.front().t_ns, cmp);
-  auto last = std::lower_bound(imu_.begin(), imu_.end(), frames_.back().t_ns, cmp);
-  if (first != imu_.begin()) --first;
-  if (last != imu_.end()) ++last;
-  imu_begin_ = static_cast<std::size_t>(first - imu_.begin());
-  imu_end_ = static_cast<std::size_t>(last - imu_.begin());
+  // The samples from the last one before the first frame to the first one at or after the last
+  // frame, in file order (scanned: the stamps need not increase).
+  std::size_t first = 0;
+  while (first < imu_.size() && imu_[first].t_ns < frames_.front().t_ns) ++first;
+  if (first > 0) --first;
+  std::size_t last = first;
+  while (last < imu_.size() && imu_[last].t_ns < frames_.back().t_ns) ++last;
+  imu_begin_ = first;
+  imu_end_ = std::min(imu_.size(), last + 1);
   rewind();
 }
 
@@ -214,6 +217,9 @@ class EurocSource final : public SensorSource {
   const Rig& rig() const override { return rig_; }
   std::optional<Measurement> next() override { return reader_.next(); }
   std::size_t frameCount() const override { return reader_.frameCount(); }
+  std::map<std::string, double> counters() const override {
+    return {{"unsynced_frames", static_cast<double>(reader_.unsyncedFrames())}};
+  }
   std::optional<Trajectory> groundTruth() const override { return reader_.groundTruth(); }
 
  private:

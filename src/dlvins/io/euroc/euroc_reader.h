@@ -32,7 +32,8 @@ class EurocReader {
 
   /// Number of image frames that will be emitted (after window, stride and sync).
   std::size_t frameCount() const { return frames_.size(); }
-  /// cam0 frames dropped because another camera had no image within the sync tolerance.
+  /// cam0 frames without an image of another camera within the sync tolerance (emitted with
+  /// the cameras before the missing one).
   std::size_t unsyncedFrames() const { return unsynced_; }
   Timestamp firstFrameStamp() const;
   Timestamp lastFrameStamp() const;
@@ -72,7 +73,9 @@ struct EurocImageList {
 };
 EurocImageList readEurocImageList(const std::filesystem::path& cam_dir);
 /// imu0/data.csv: samples with increasing stamps; errors name the file, line and field.
-std::vector<ImuSample> readEurocImuCsv(const std::filesystem::path& csv);
+/// `file_order`: the samples as the file has them, stamps not checked to increase (the run's
+/// source: its faults.* policies handle them); else InputError at the first that does not.
+std::vector<ImuSample> readEurocImuCsv(const std::filesystem::path& csv, bool file_order = false);
 /// Writes imu0/data.csv in EuRoC's layout, every value the shortest text that reads back exactly.
 void writeEurocImuCsv(const std::vector<ImuSample>& samples, const std::filesystem::path& path);
 
