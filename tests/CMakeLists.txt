@@ -148,6 +148,14 @@ dlvins_test(vio_test
   DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(vio_test)
 
+# Faults in the data (issue 21) injected into copies of the real clip, and the IMU guard.
+dlvins_test(data_fault_test
+  SOURCES integration/data_fault_test.cpp unit/pipeline/data_faults_test.cpp
+  DEPS dlvins::pipeline dlvins::io dlvins::eval nlohmann_json::nlohmann_json)
+dlvins_use_jemalloc(data_fault_test)
+add_dependencies(data_fault_test dlvins)
+target_compile_definitions(data_fault_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
+
 dlvins_test(pipeline_parts_test
   SOURCES integration/pipeline_parts_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval)

@@ -67,9 +67,9 @@ void describeOptions(config::OptionScope& s, FaultOptions& o) {
         "frames after the IMU stream ended: stop (non-zero exit) or skip (counted, exit 0); neither estimates them")
       .oneOf({"stop", "skip"});
   s.add("camera_gap", o.camera_gap,
-        "a camera gap: restart (re-initialize, placed by IMU dead reckoning across it), continue (one IMU interval "
-        "across it), or stop")
-      .oneOf({"restart", "continue", "stop"});
+        "a camera gap: continue (counted; one IMU interval across it), restart (re-initialize, placed by IMU dead "
+        "reckoning across it), or stop")
+      .oneOf({"continue", "restart", "stop"});
   s.add("stereo_partner", o.stereo_partner,
         "a stereo frame without its cam1 image: mono (track it with cam0 alone), skip it, or stop")
       .oneOf({"mono", "skip", "stop"});

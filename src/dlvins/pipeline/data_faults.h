@@ -69,7 +69,9 @@ struct FaultOptions {
   std::string imu_out_of_order = "drop";    ///< drop | stop (duplicated and reordered samples)
   std::string imu_out_of_range = "drop";    ///< drop | stop
   std::string imu_ended = "stop";           ///< stop | skip (the frames after the IMU's end)
-  std::string camera_gap = "restart";       ///< restart | continue | stop
+  /// continue | restart | stop. Continue: on the clip, a 1.5 s gap costs nothing (ATE 3.6 mm vs
+  /// 3.8 fault-free); restart re-places the new window by 1.5 s of dead reckoning (64 mm).
+  std::string camera_gap = "continue";
   std::string stereo_partner = "mono";      ///< mono | skip | stop
 };
 void describeOptions(config::OptionScope& scope, FaultOptions& options);

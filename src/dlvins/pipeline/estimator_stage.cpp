@@ -169,8 +169,10 @@ void EstimatorStage::finish() {
     std::size_t beyond = beyond_imu_.size();
     std::optional<Timestamp> first_beyond;
     if (!beyond_imu_.empty()) first_beyond = r_.frames[beyond_imu_.front()].t_ns;
+    // Once frames were found far beyond the IMU, the ones after them are beyond it too.
+    const bool ended = !beyond_imu_.empty();
     for (auto& e : waiting_) {
-      if (untracked(e) || (last && imuTime(e) <= *last + fromSeconds(faults_.imu_max_gap_s))) {
+      if (untracked(e) || (!ended && last && imuTime(e) <= *last + fromSeconds(faults_.imu_max_gap_s))) {
         handle(e);
         if (stopped_) break;
         continue;
