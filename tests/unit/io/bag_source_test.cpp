@@ -206,13 +206,18 @@ TEST(BagSource, PairsByStampCountsUnpairedAndBackwardsAndGaps) {
                                             }),
                                     bagOptions(0));
   std::vector<Timestamp> frames;
+  std::vector<std::size_t> images;
   std::size_t imu = 0;
   while (auto m = source->next()) {
-    if (const auto* f = std::get_if<ImageFrame>(&*m)) frames.push_back(f->t_ns);
-    else ++imu;
+    if (const auto* f = std::get_if<ImageFrame>(&*m)) {
+      frames.push_back(f->t_ns);
+      images.push_back(f->images.size());
+    } else {
+      ++imu;
+    }
   }
   const auto* stats = bagSourceStats(*source);
-  EXPECT_EQ(frames.size(), 29u);
+  EXPECT_EQ(frames.size(), 30u);
   EXPECT_EQ(stats->unpaired, 1u);  // cam0 of the 5th frame
   EXPECT_EQ(stats->imu_gaps, 1u);
   EXPECT_NEAR(toSeconds(stats->longest_imu_gap_ns), 11 * 0.005, 1e-4);
@@ -220,8 +225,10 @@ TEST(BagSource, PairsByStampCountsUnpairedAndBackwardsAndGaps) {
   std::vector<Timestamp> cam0;
   for (const auto& m : want)
     if (const auto* f = std::get_if<ImageFrame>(&m)) cam0.push_back(f->t_ns);
-  EXPECT_EQ(std::find(frames.begin(), frames.end(), cam0[4]), frames.end());  // the frame without its cam1
-  EXPECT_NE(std::find(frames.begin(), frames.end(), cam0[5]), frames.end());
+  // The frame without its cam1 comes with cam0 alone (the run's faults.stereo_partner decides).
+  ASSERT_EQ(frames[4], cam0[4]);
+  EXPECT_EQ(images[4], 1u);
+  EXPECT_EQ(std::count(images.begin(), images.end(), 2u), 29);
   const auto counters = source->counters();
   EXPECT_EQ(counters.at("unpaired_images"), 1.0);
   EXPECT_EQ(counters.at("imu_gaps"), 1.0);

@@ -1,5 +1,6 @@
 #include "dlvins/io/euroc/euroc_reader.h"
 
+#include <algorithm>
 #include <fstream>
 
 #include <gmock/gmock.h>
@@ -209,6 +210,39 @@ TEST(EurocReaderBadInput, InvalidOptions) {
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("no image frames"));
   }
+}
+
+// A cam0 frame whose cam1 image is missing comes with cam0 alone and is counted (issue 21: such
+// frames were dropped without a word); the IMU comes in the file's order (the run's guard judges it).
+TEST(EurocReader, AFrameWithoutItsStereoPartnerComesWithCam0AloneAndTheImuInFileOrder) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path mav0 = makeSmallDataset("euroc_partner", 4);
+  {
+    std::ifstream in(mav0 / "cam1/data.csv");
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(in, line);) lines.push_back(line);
+    in.close();
+    std::ofstream out(mav0 / "cam1/data.csv");
+    for (std::size_t i = 0; i + 1 < lines.size(); ++i) out << lines[i] << "\n";  // the last frame's cam1 gone
+  }
+  std::vector<ImuSample> imu = readEurocImuCsv(mav0 / "imu0/data.csv");
+  const Timestamp first_frame = readEurocImageList(mav0 / "cam0").stamps.front();
+  const auto k = static_cast<std::size_t>(
+      std::find_if(imu.begin(), imu.end(), [&](const ImuSample& s) { return s.t_ns > first_frame; }) - imu.begin());
+  std::swap(imu[k + 1], imu[k + 2]);  // two samples between the first frames
+  writeEurocImuCsv(imu, mav0 / "imu0/data.csv");
+  EXPECT_THROW(readEurocImuCsv(mav0 / "imu0/data.csv"), InputError);  // a strict reader refuses it
+  EurocReader reader(mav0);
+  EXPECT_EQ(reader.frameCount(), 4u);
+  EXPECT_EQ(reader.unsyncedFrames(), 1u);
+  std::vector<std::size_t> images;
+  std::vector<Timestamp> stamps;
+  while (auto m = reader.next()) {
+    if (const auto* f = std::get_if<ImageFrame>(&*m)) images.push_back(f->images.size());
+    else stamps.push_back(std::get<ImuSample>(*m).t_ns);
+  }
+  EXPECT_EQ(images, (std::vector<std::size_t>{2, 2, 2, 1}));
+  EXPECT_FALSE(std::is_sorted(stamps.begin(), stamps.end())) << "the swapped samples come as the file has them";
 }
 
 }  // namespace

@@ -333,13 +333,13 @@ class BagSource final : public SensorSource {
         for (auto it = pending1_.begin(); it != pending1_.end() && it->t_ns <= left.t_ns + tol; ++it)
           if (best == pending1_.end() || std::llabs(it->t_ns - left.t_ns) < std::llabs(best->t_ns - left.t_ns)) best = it;
         if (best == pending1_.end()) {
+          // Emitted with cam0 alone: the run decides what to do with it (faults.stereo_partner).
           ++stats_.unpaired;
-          pending0_.pop_front();
-          continue;
+        } else {
+          frame.images.push_back(lazyImage(1, *best));
+          stats_.unpaired += static_cast<std::uint64_t>(best - pending1_.begin());  // skipped over
+          pending1_.erase(pending1_.begin(), best + 1);
         }
-        frame.images.push_back(lazyImage(1, *best));
-        stats_.unpaired += static_cast<std::uint64_t>(best - pending1_.begin());  // skipped over
-        pending1_.erase(pending1_.begin(), best + 1);
       }
       pending0_.pop_front();
       if (frames_seen_++ % static_cast<std::uint64_t>(options_.stride) == 0) {
