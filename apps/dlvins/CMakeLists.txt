@@ -5,7 +5,7 @@ configure_file(plot_script.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp @O
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tools/plot_trajectories.py
                                                                 ${PROJECT_SOURCE_DIR}/tools/plot_sweep.py)
 
-add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp cmd_models.cpp cmd_extract.cpp cmd_match.cpp cmd_vocab.cpp cmd_bag.cpp cmd_sweep.cpp common.cpp run_output.cpp
+add_executable(dlvins main.cpp cmd_eval.cpp cmd_plot.cpp cmd_demo.cpp cmd_simulate.cpp cmd_run.cpp cmd_models.cpp cmd_extract.cpp cmd_match.cpp cmd_vocab.cpp cmd_bag.cpp cmd_sweep.cpp common.cpp run_output.cpp progress_line.cpp
                       ${CMAKE_CURRENT_BINARY_DIR}/plot_script.cpp)
 target_include_directories(dlvins PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(dlvins PRIVATE DLVINS_DEFAULT_CONFIG_DIR="${PROJECT_SOURCE_DIR}/configs")

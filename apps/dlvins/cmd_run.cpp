@@ -1,6 +1,8 @@
 // dlvins run
 #include <algorithm>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <cstdlib>
 #include <memory>
 #include <optional>
@@ -8,7 +10,9 @@
 #include <fmt/format.h>
 
 #include "common.h"
+#include "progress_line.h"
 #include "run_output.h"
+#include "dlvins/bench/run_task.h"
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/frontend/tracker.h"
@@ -27,9 +31,27 @@ struct RunArgs {
   std::vector<std::string> assignments;
   bool list_options = false, list_parts = false;
   std::string frontend, mode, source, extractor, tracker, loop;
-  bool sequential_flag = false;
+  bool sequential_flag = false, quiet = false;
   double start_s = -1.0, duration_s = -1.0;
+  std::string models_dir;
 };
+
+/// The command line of this process, arguments quoted where they need it (summary.json).
+std::string commandLine() {
+  std::ifstream in("/proc/self/cmdline", std::ios::binary);
+  std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string out;
+  std::size_t start = 0;
+  while (start < all.size()) {
+    std::size_t end = all.find('\0', start);
+    if (end == std::string::npos) end = all.size();
+    std::string arg = all.substr(start, end - start);
+    if (arg.find_first_of(" \t'\"$") != std::string::npos) arg = "'" + arg + "'";
+    out += (out.empty() ? "" : " ") + arg;
+    start = end + 1;
+  }
+  return out;
+}
 
 void runRun(RunArgs a) {
   if (a.list_parts) {
@@ -52,6 +74,10 @@ void runRun(RunArgs a) {
     if (!value.empty()) flags.push_back(key + "=" + value);
   a.assignments.insert(a.assignments.begin(), flags.begin(), flags.end());
   if (a.sequential_flag) a.assignments.push_back("sequential=true");
+  // --models-dir: where every learned part looks first (--set wins).
+  if (!a.models_dir.empty())
+    for (const char* key : {"extractor.models_dir", "matcher.models_dir", "loop.models_dir"})
+      a.assignments.insert(a.assignments.begin(), fmt::format("{}={}", key, a.models_dir));
   // --start / --duration: the reader's window (bags seek to it through their index).
   if (a.start_s >= 0.0) a.assignments.insert(a.assignments.begin(), fmt::format("reader.start_s={}", a.start_s));
   if (a.duration_s > 0.0)
@@ -77,15 +103,21 @@ void runRun(RunArgs a) {
   pipeline::RunHooks hooks;
   hooks.stop = signals->flag();
   hooks.on_pose = [&output](Timestamp t, const SE3& T) { output.pose(t, T); };
+  ProgressLine progress(!a.quiet && ProgressLine::stderrIsTerminal());
+  hooks.on_progress = [&progress](const pipeline::RunProgress& p) { progress.update(p); };
+  const pipeline::RunProvenance provenance{bench::softwareVersion(), a.dataset, commandLine(),
+                                           pipeline::composedOptionValues(a.options)};
   pipeline::RunResult r;
   try {
     r = pipeline::runPipeline(a.dataset, a.options, hooks);
   } catch (...) {
+    progress.finish();
     output.end(true);  // odometry.tum.part keeps the poses estimated before the error
     throw;
   }
+  progress.finish();
   signals.reset();
-  pipeline::writeRunOutputs(r, a.out);
+  pipeline::writeRunOutputs(r, a.out, &provenance);
   output.end(false);
   fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, {}, {} resets; wrote {}{}\n", r.frames_in, r.wall_s,
              static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),
@@ -98,9 +130,10 @@ void runRun(RunArgs a) {
   if (r.interrupted) throw ExitStatus{130};
   if (!r.stopped_by_fault.empty()) {
     fmt::print(stderr,
-               "error: stopped by a fault in the data at {}\n  the poses until then are in odometry.tum; see "
-               "summary.json (faults) and the faults.* options (dlvins run --list-options)\n",
-               r.stopped_by_fault);
+               "error: stopped by a fault in the data at {}\n  {}; see summary.json (faults) and the faults.* "
+               "options (dlvins run --list-options)\n",
+               r.stopped_by_fault,
+               r.odometry.empty() ? "no pose was estimated before it" : "the poses until then are in odometry.tum");
     throw ExitStatus{5};
   }
   if (r.odometry.empty()) {
@@ -118,7 +151,9 @@ void registerRun(CLI::App& app) {
       app.add_subcommand("run",
                          "Run visual-inertial odometry on a sequence and write odometry.tum, feature_tracker.csv, "
                          "estimator_metrics.csv and summary.json.");
-  cmd->add_option("--dataset", a->dataset, "the sequence: an EuRoC/ASL folder (holding mav0/), ...");
+  cmd->add_option("--dataset", a->dataset,
+                  "the sequence: an EuRoC/ASL folder (holding mav0/, e.g. one written by dlvins simulate), a ROS 1 "
+                  "bag (.bag) or a ROS 2 bag (folder, .db3 or .mcap); see --list-parts");
   cmd->add_option("--out", a->out, "output folder");
   cmd->add_option("--source", a->source, "input kind (see --list-parts); default auto: detected from --dataset");
   cmd->add_option("--frontend", a->frontend,
@@ -139,10 +174,22 @@ void registerRun(CLI::App& app) {
   cmd->add_flag("--list-options", a->list_options, "print every option with its composed value and exit");
   cmd->add_flag("--list-parts", a->list_parts,
                 "print the registered sources, extractors, trackers and verifiers and exit");
+  cmd->add_option("--models-dir", a->models_dir,
+                  "checkpoints, vocabularies and VLAD centres are looked for here first (sets extractor.models_dir, "
+                  "matcher.models_dir and loop.models_dir)");
+  cmd->add_flag("--quiet", a->quiet, "no progress line (there is none when stderr is not a terminal)");
   cmd->add_flag("--sequential", a->sequential_flag,
                 "run every stage on the caller's thread without the solver's time cap: the same output on every "
                 "run and machine (default: front-end and estimator on two threads, solves capped at "
                 "estimator.max_solver_time_s)");
+  cmd->footer(
+      "Outputs in --out: odometry.tum (streamed to odometry.tum.part while running), feature_tracker.csv and "
+      "estimator_metrics.csv (one row per frame), summary.json (timings, resets, faults in the data, provenance).\n"
+      "Faults in the data (IMU gaps, clock jumps, impossible samples, missing stereo partners, ...) are handled by "
+      "the faults.* options (--list-options).\n"
+      "Exit status: 0 done; 1 bad input or options (the message names the file, line or key); 4 no pose estimated; "
+      "5 stopped by a fault in the data (the poses until then are kept); 130 interrupted (Ctrl-C / SIGTERM: the "
+      "poses until then are kept).");
   cmd->callback([a] { runRun(*a); });
 }
 

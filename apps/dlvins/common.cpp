@@ -58,7 +58,9 @@ void addCompareOptions(CLI::App& cmd, CompareArgs& args, const std::string& defa
 
 namespace {
 io::Trajectory readWith(const std::string& path, const std::string& format, bool allow_duplicates) {
-  return io::readTrajectory(path, io::TrajectoryReadOptions{io::parseTrajectoryFormat(format), allow_duplicates});
+  return io::readTrajectory(path, io::TrajectoryReadOptions{io::parseTrajectoryFormat(format), allow_duplicates,
+                                                            "; evo keeps both poses: pass --allow-duplicate-stamps "
+                                                            "to do the same"});
 }
 }  // namespace
 

@@ -37,8 +37,10 @@ TEST(Cli, HelpExplainsEveryCommand) {
   for (const char* cmd : {"run", "eval", "plot", "simulate", "demo", "models", "extract", "match", "bench"}) EXPECT_THAT(top.out, HasSubstr(cmd));
   const CliRun run = dlvins("run --help");
   EXPECT_EQ(run.rc, 0);
-  for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential"})
+  for (const char* opt : {"--dataset", "--frontend", "--mode", "--config", "--set", "--sequential", "--models-dir",
+                          "--quiet", "mono", "xfeat_lk", "aliked_lk", "ROS 2 bag", "faults.*", "5 stopped by a fault"})
     EXPECT_THAT(run.out, HasSubstr(opt));
+  EXPECT_THAT(run.out, ::testing::Not(HasSubstr("not available")));
   const CliRun simulate = dlvins("simulate --help");
   EXPECT_EQ(simulate.rc, 0);
   for (const char* opt : {"--out", "--preset", "--profile", "--time-offset", "--imu-pose"})
@@ -237,6 +239,82 @@ TEST(CliRunOutput, ARunWithoutPosesLeavesNoStaleTrajectoryAndAnUnwritableOutIsFo
   EXPECT_EQ(r.rc, 1);
   EXPECT_THAT(r.out, HasSubstr("/dev/null/out"));
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("frames in")));
+}
+
+TEST(CliRunOutput, SummaryRecordsProvenanceAndAProgressLineShowsOnATerminalOnly) {
+  DLVINS_REQUIRE_SHARED();
+  const fs::path out = t::makeTempDir("run_provenance") / "out";
+  const std::string data = (t::sharedDir() / "data/euroc_MH_01_easy_clip").string();
+  CliRun r = t::runDlvins(fmt::format("run --dataset {} --out {} --duration 3 --set tracker.max_features=150", data,
+                                      out.string()));
+  ASSERT_EQ(r.rc, 0) << r.out;
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("\r"))) << "no progress line into a pipe";
+  std::ifstream in(out / "summary.json");
+  const auto p = nlohmann::json::parse(in)["provenance"];
+  EXPECT_THAT(p["version"].get<std::string>(), HasSubstr("dlvins"));
+  EXPECT_EQ(p["dataset"].get<std::string>(), data);
+  EXPECT_THAT(p["command_line"].get<std::string>(), HasSubstr("tracker.max_features=150"));
+  EXPECT_EQ(p["options"]["tracker.max_features"].get<std::string>(), "150");
+  EXPECT_EQ(p["options"]["mode"].get<std::string>(), "stereo");
+  EXPECT_EQ(p["options"]["frontend"].get<std::string>(), "gftt_lk");
+  EXPECT_EQ(p["options"]["reader.end_s"].get<std::string>(), "3");
+  // On a terminal (util-linux's script gives the run one) the line is rewritten in place.
+  if (std::system("command -v script > /dev/null 2>&1") != 0) GTEST_SKIP() << "no `script` to give the run a terminal";
+  const std::string bin = std::getenv("DLVINS_BINARY") ? std::getenv("DLVINS_BINARY") : DLVINS_BINARY_PATH;
+  const auto tty = [&](const std::string& extra) {
+    FILE* pipe = ::popen(fmt::format("script -qec \"{} run --dataset {} --out {} --duration 3{}\" /dev/null", bin, data,
+                                     out.string(), extra)
+                             .c_str(),
+                         "r");
+    std::string text;
+    char buf[4096];
+    while (pipe && std::fgets(buf, sizeof buf, pipe)) text += buf;
+    if (pipe) ::pclose(pipe);
+    return text;
+  };
+  const std::string shown = tty("");
+  EXPECT_THAT(shown, HasSubstr("\rframe "));
+  EXPECT_THAT(shown, HasSubstr("frames/s"));
+  EXPECT_THAT(shown, ::testing::ContainsRegex("frame [0-9]+/61 "));  // 3 s of the 20 Hz clip, both ends
+  EXPECT_THAT(tty(" --quiet"), ::testing::Not(HasSubstr("\rframe ")));
+}
+
+TEST(CliBadInput, HintsNameOnlyOptionsTheCommandHas) {
+  DLVINS_REQUIRE_SHARED();
+  const auto dir = t::makeTempDir("hints");
+  // eval accepts --allow-duplicate-stamps and says so ...
+  const auto dup = t::writeFile(dir / "dup.tum", "1.0 0 0 0 0 0 0 1\n1.0 0 0 0 0 0 0 1\n2.0 0 0 0 0 0 0 1\n");
+  CliRun r = dlvins(fmt::format("eval ate --gt {} --est {}", dup.string(), dup.string()));
+  EXPECT_NE(r.rc, 0);
+  EXPECT_THAT(r.out, HasSubstr("--allow-duplicate-stamps"));
+  // ... run does not: a repeated image stamp names the file and line, with no such hint.
+  const fs::path mav0 = dir / "seq/mav0";
+  const fs::path src = t::sharedDir() / "data/euroc_MH_01_easy_clip/mav0";
+  fs::create_directories(mav0);
+  for (const char* part : {"cam1", "imu0"}) fs::create_directory_symlink(src / part, mav0 / part);
+  fs::create_directories(mav0 / "cam0");
+  fs::create_directory_symlink(src / "cam0/data", mav0 / "cam0/data");
+  fs::copy_file(src / "cam0/sensor.yaml", mav0 / "cam0/sensor.yaml");
+  {
+    std::ifstream in(src / "cam0/data.csv");
+    std::ofstream out(mav0 / "cam0/data.csv");
+    std::string line;
+    for (int i = 0; i < 4 && std::getline(in, line); ++i) out << line << "\n";
+    out << line << "\n";  // the third frame again
+  }
+  r = dlvins(fmt::format("run --dataset {} --out {}", mav0.parent_path().string(), (dir / "out").string()));
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_THAT(r.out, HasSubstr("cam0/data.csv:5"));
+  EXPECT_THAT(r.out, HasSubstr("duplicate timestamp"));
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("--allow-duplicate-stamps")));
+  // A missing checkpoint (SuperPoint's official weights cannot be had offline) names --models-dir,
+  // which run has, and the folder given there is the first place looked in.
+  r = dlvins(fmt::format("run --dataset {} --out {} --frontend superpoint_lk --models-dir {}",
+                         (t::sharedDir() / "data/euroc_MH_01_easy_clip").string(), (dir / "out2").string(),
+                         (dir / "no_models").string()));
+  EXPECT_EQ(r.rc, 1);
+  EXPECT_THAT(r.out, HasSubstr("not found (looked for " + (dir / "no_models").string()));
+  EXPECT_THAT(r.out, HasSubstr("--models-dir DIR"));
 }
 
 /// The clip's first `frames` stereo frames as a folder of links, with cam0's frame `broken`

@@ -198,7 +198,7 @@ fs::path requireModelFile(const ModelInfo& model, const std::string& models_dir,
   for (const auto& root : modelRoots(models_dir))
     for (const auto& rel : model.files) looked.push_back((root / rel).string());
   throw InputError(fmt::format("checkpoint for model '{}' not found (looked for {}); download it from {} into "
-                               "models/ or pass --set {}.models_dir=DIR",
+                               "models/, or pass --models-dir DIR (or --set {}.models_dir=DIR)",
                                model.name, fmt::join(looked, ", "), model.url, options),
                    {"", 0, options == "extractor" ? "model" : options + ".checkpoint"});
 }

@@ -124,21 +124,15 @@ Timestamp TextTable::seconds(const TextRow& row, std::size_t col, std::string_vi
   return *t;
 }
 
-namespace {
-std::string duplicateHint() {
-  return "; evo keeps both poses: pass --allow-duplicate-stamps to do the same";
-}
-}  // namespace
-
 void requireIncreasing(const TextTable& table, const std::vector<Timestamp>& stamps, std::string_view field,
-                       bool allow_duplicates) {
+                       bool allow_duplicates, std::string_view duplicate_hint) {
   for (std::size_t i = 1; i < stamps.size(); ++i) {
     if (stamps[i] > stamps[i - 1] || (allow_duplicates && stamps[i] == stamps[i - 1])) continue;
     const auto& row = table.rows[i];
     const int previous = table.rows[i - 1].line;
     if (stamps[i] == stamps[i - 1])
       throw InputError(fmt::format("duplicate timestamp {} (same as line {}){}", formatSeconds(stamps[i]), previous,
-                                   duplicateHint()),
+                                   duplicate_hint),
                        table.at(row, field));
     throw InputError(fmt::format("non-monotonic timestamp {} is earlier than line {} ({})", formatSeconds(stamps[i]),
                                  previous, formatSeconds(stamps[i - 1])),

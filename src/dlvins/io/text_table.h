@@ -49,8 +49,9 @@ std::vector<std::string> splitLine(std::string_view line, Delimiter delimiter);
 TextRow firstDataRow(const std::filesystem::path& path, Delimiter delimiter);
 
 /// Checks that stamps are strictly increasing (non-decreasing with `allow_duplicates`); names the
-/// offending line and the earlier one.
+/// offending line and the earlier one. `duplicate_hint` is appended to a duplicate's message (how
+/// the caller's command accepts them, e.g. "; pass --allow-duplicate-stamps ..."; "" = nothing).
 void requireIncreasing(const TextTable& table, const std::vector<Timestamp>& stamps, std::string_view field,
-                       bool allow_duplicates = false);
+                       bool allow_duplicates = false, std::string_view duplicate_hint = "");
 
 }  // namespace dlvins::io

@@ -144,7 +144,7 @@ TrajectoryFormat detectTrajectoryFormat(const std::filesystem::path& path) {
 }
 
 Trajectory readTrajectory(const std::filesystem::path& path, TrajectoryFormat format) {
-  return readTrajectory(path, TrajectoryReadOptions{format, false});
+  return readTrajectory(path, TrajectoryReadOptions{format, false, ""});
 }
 
 Trajectory readTrajectory(const std::filesystem::path& path, const TrajectoryReadOptions& options) {
@@ -161,7 +161,7 @@ Trajectory readTrajectory(const std::filesystem::path& path, const TrajectoryRea
     case TrajectoryFormat::Kitti: traj = readKitti(table); break;
     case TrajectoryFormat::Auto: break;
   }
-  requireIncreasing(table, traj.stamps, "timestamp", options.allow_duplicate_stamps);
+  requireIncreasing(table, traj.stamps, "timestamp", options.allow_duplicate_stamps, options.duplicate_hint);
   traj.source = path.string();
   traj.lines.reserve(table.rows.size());
   for (const auto& row : table.rows) traj.lines.push_back(row.line);

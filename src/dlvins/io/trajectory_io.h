@@ -29,6 +29,8 @@ struct TrajectoryReadOptions {
   /// Keep poses that repeat the previous stamp (evo does; some estimators write them). Off by
   /// default: a repeated stamp is usually a bug in the writer and is reported as an error.
   bool allow_duplicate_stamps = false;
+  /// Appended to the error about a repeated stamp: how the caller accepts them ("" = nothing).
+  std::string duplicate_hint{};
 };
 
 /// Reads a trajectory. Every value must be finite, quaternions non-zero (they are normalized),

@@ -61,6 +61,19 @@ void EstimatorStage::skip(const FrontendEvent& e, FaultKind kind) {
   if (!untracked(e)) ++r_.frames_in;  // tracked, not estimated
   r_.frames.push_back(std::move(log));
   last_frame_ = e.features.t_ns;  // a frame the camera delivered: no camera gap
+  reportProgress();
+}
+
+void EstimatorStage::reportProgress() {
+  if (!on_progress_) return;
+  RunProgress p;
+  p.frames = r_.frames.size();
+  p.total = progress_total_;
+  p.poses = r_.odometry.size();
+  p.resets = r_.failures;
+  for (const auto& [kind, n] : r_.fault_counts) p.faults += n;
+  p.initialized = estimator_.initialized();
+  on_progress_(p);
 }
 
 void EstimatorStage::consume(FrontendEvent& e) {
@@ -213,6 +226,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
   if (!e.estimate) {
     log.estimated = false;
     r_.frames.push_back(log);
+    reportProgress();
     return;
   }
   if (with_events_) window_images_[features.seq] = std::move(e.images);
@@ -241,6 +255,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
     if (r_.init_time_s < 0.0) r_.init_time_s = toSeconds(features.t_ns - first_);
   }
   r_.frames.push_back(log);
+  reportProgress();
 }
 
 void EstimatorStage::forwardEvents() {

@@ -48,6 +48,11 @@ class EstimatorStage {
   void setKeyframeSink(std::function<bool(loop::Keyframe&&)> sink) { to_loop_ = std::move(sink); }
   /// Called with every pose as it is estimated (body frame).
   void setPoseSink(std::function<void(Timestamp, const SE3&)> sink) { on_pose_ = std::move(sink); }
+  /// Called after every frame; `total`: the frames the source will emit (0 = unknown).
+  void setProgressSink(std::size_t total, std::function<void(const RunProgress&)> sink) {
+    progress_total_ = total;
+    on_progress_ = std::move(sink);
+  }
 
   void consume(FrontendEvent& e);
   /// Frames still waiting when the IMU ended first (estimated when within faults.imu_max_gap_s of
@@ -86,6 +91,9 @@ class EstimatorStage {
   std::vector<std::size_t> beyond_imu_;
   std::function<bool(loop::Keyframe&&)> to_loop_;
   std::function<void(Timestamp, const SE3&)> on_pose_;
+  std::function<void(const RunProgress&)> on_progress_;
+  std::size_t progress_total_ = 0;
+  void reportProgress();
   std::map<std::uint64_t, std::vector<LazyImage>> window_images_;  ///< by seq, the estimator's window frames
 };
 

@@ -97,6 +97,7 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
   std::atomic<bool> fault_stop{false};  // a data fault's policy stopped the run
   EstimatorStage estimation(rig, cameras, noise, estimator_options, o.faults, closer != nullptr, timing, r, fault_stop);
   if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
+  if (hooks.on_progress) estimation.setProgressSink(source.frameCount(), hooks.on_progress);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   int bad_in_a_row = 0;     // undecodable frames since the last good one (the front-end's thread)
@@ -286,7 +287,15 @@ std::string describeParts() {
   return out;
 }
 
-void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
+std::vector<std::pair<std::string, std::string>> composedOptionValues(RunOptions options) {
+  config::OptionRegistry registry;
+  registerRunOptions(options, registry);
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& key : registry.keys()) out.emplace_back(key, registry.value(key));
+  return out;
+}
+
+void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const RunProvenance* provenance) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_final.empty()) io::writeTrajectory(r.loop_final, out / "loop_final.tum", io::TrajectoryFormat::Tum);
@@ -374,6 +383,14 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   }
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
+  if (provenance) {
+    nlohmann::ordered_json options = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : provenance->options) options[key] = value;
+    j["provenance"] = {{"version", provenance->version},
+                       {"dataset", provenance->dataset},
+                       {"command_line", provenance->command_line},
+                       {"options", nlohmann::json::parse(options.dump())}};
+  }
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");
 }
 

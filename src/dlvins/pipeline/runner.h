@@ -108,6 +108,27 @@ void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
 void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,
                        const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments);
 
+/// Where a run stands, for a progress line (RunHooks::on_progress).
+struct RunProgress {
+  std::size_t frames = 0;  ///< frames handled so far (tracked, skipped, estimated)
+  std::size_t total = 0;   ///< frames the source will emit (0 = unknown)
+  std::size_t poses = 0;   ///< poses estimated so far
+  int resets = 0;          ///< estimator resets
+  int faults = 0;          ///< faults in the data
+  bool initialized = false;
+};
+
+/// Where a run came from, written into summary.json ("provenance").
+struct RunProvenance {
+  std::string version;       ///< the software's version (git describe of its source tree where known)
+  std::string dataset;       ///< the dataset path as given
+  std::string command_line;  ///< the command that ran it
+  std::vector<std::pair<std::string, std::string>> options;  ///< every option as composed (key, value)
+};
+
+/// Every option of `options` as (key, value) strings, in registration order (provenance, sweeps).
+std::vector<std::pair<std::string, std::string>> composedOptionValues(RunOptions options);
+
 /// Ways to watch and stop a run from outside (`dlvins run`: Ctrl-C, the streamed odometry).
 struct RunHooks {
   /// Once set (e.g. by a signal handler) the source is read no further: the frames already read
@@ -115,6 +136,8 @@ struct RunHooks {
   const std::atomic<bool>* stop = nullptr;
   /// Called on the estimator's thread with every pose as it is estimated (body frame, T_W_B).
   std::function<void(Timestamp, const SE3&)> on_pose;
+  /// Called on the estimator's thread after every frame.
+  std::function<void(const RunProgress&)> on_progress;
 };
 
 /// Opens the dataset with the source `options.source` and runs it. InputError for an unknown part
@@ -127,7 +150,8 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& options, const
 std::string describeParts();
 
 /// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv,
-/// estimator_metrics.csv and summary.json into `out`.
-void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
+/// estimator_metrics.csv and summary.json (with `provenance` when given) into `out`.
+void writeRunOutputs(const RunResult& result, const std::filesystem::path& out,
+                     const RunProvenance* provenance = nullptr);
 
 }  // namespace dlvins::pipeline

@@ -185,7 +185,7 @@ TEST(TrajectoryIoBadInput, DuplicateTimestampsUnlessAllowed) {
                                                  "100,0,0,0,1,0,0,0\n"
                                                  "100,1,0,0,1,0,0,0\n");
   expectInputError(path, 3, "timestamp", "duplicate timestamp");
-  const Trajectory kept = readTrajectory(path, TrajectoryReadOptions{TrajectoryFormat::Auto, true});
+  const Trajectory kept = readTrajectory(path, TrajectoryReadOptions{TrajectoryFormat::Auto, true, ""});
   EXPECT_EQ(kept.size(), 2u);
 }
 
