@@ -16,6 +16,7 @@
 #include "dlvins/core/error.h"
 #include "dlvins/dnn/learned_extractors.h"
 #include "dlvins/frontend/tracker.h"
+#include "dlvins/pipeline/frame_log_writer.h"
 #include "dlvins/pipeline/runner.h"
 
 namespace dlvins::app {
@@ -105,6 +106,9 @@ void runRun(RunArgs a) {
   hooks.on_pose = [&output](Timestamp t, const SE3& T) { output.pose(t, T); };
   ProgressLine progress(!a.quiet && ProgressLine::stderrIsTerminal());
   hooks.on_progress = [&progress](const pipeline::RunProgress& p) { progress.update(p); };
+  // The per-frame rows stream to disk as they come (memory does not grow with the run's length).
+  pipeline::FrameLogWriter frame_logs(a.out);
+  hooks.on_frame = [&frame_logs](const pipeline::FrameLog& f) { frame_logs.append(f); };
   const pipeline::RunProvenance provenance{bench::softwareVersion(), a.dataset, commandLine(),
                                            pipeline::composedOptionValues(a.options)};
   pipeline::RunResult r;
@@ -112,12 +116,13 @@ void runRun(RunArgs a) {
     r = pipeline::runPipeline(a.dataset, a.options, hooks);
   } catch (...) {
     progress.finish();
-    output.end(true);  // odometry.tum.part keeps the poses estimated before the error
+    output.end(true);  // odometry.tum.part (and the CSVs' .part) keep what was estimated before the error
     throw;
   }
   progress.finish();
   signals.reset();
-  pipeline::writeRunOutputs(r, a.out, &provenance);
+  frame_logs.finish();
+  pipeline::writeRunOutputs(r, a.out, &provenance, false);
   output.end(false);
   fmt::print("{} frames in {:.1f} s ({:.1f} frames/s), {} poses, {}, {} resets; wrote {}{}\n", r.frames_in, r.wall_s,
              static_cast<double>(r.frames_in) / std::max(1e-9, r.wall_s), r.odometry.size(),

@@ -51,7 +51,9 @@ RunOutput::~RunOutput() {
 
 void RunOutput::begin() {
   std::error_code ec;
-  for (const char* f : {"odometry.tum", "odometry.tum.part", "loop.tum", "loop_final.tum", "loops.csv", "summary.json"})
+  for (const char* f : {"odometry.tum", "odometry.tum.part", "loop.tum", "loop_final.tum", "loops.csv", "summary.json",
+                        "feature_tracker.csv", "feature_tracker.csv.part", "estimator_metrics.csv",
+                        "estimator_metrics.csv.part"})
     fs::remove(dir_ / f, ec);
   stream_ = std::fopen(partial().c_str(), "w");
   if (!stream_)

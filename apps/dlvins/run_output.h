@@ -3,7 +3,8 @@
 /// The output folder of `dlvins run`: checked writable and locked against a second run before
 /// any work starts, the previous run's trajectories removed (a run that estimates nothing leaves
 /// none behind), the odometry streamed and flushed per pose into odometry.tum.part (what a crash
-/// or a kill leaves), which writeRunOutputs replaces by odometry.tum at the end.
+/// or a kill leaves), which writeRunOutputs replaces by odometry.tum at the end. The per-frame
+/// logs stream the same way (pipeline::FrameLogWriter: feature_tracker.csv.part, ...).
 
 #include <cstdio>
 #include <filesystem>

@@ -103,7 +103,7 @@ dlvins_module(loop
        opencv_calib3d)
 
 dlvins_module(pipeline
-  SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp pipeline/data_faults.cpp
+  SOURCES pipeline/runner.cpp pipeline/estimator_stage.cpp pipeline/data_faults.cpp pipeline/frame_log_writer.cpp
   DEPS dlvins::loop dlvins::io dlvins::bag dlvins::config dlvins::frontend dlvins::estimator dlvins::dnn nlohmann_json::nlohmann_json)
 
 # Sweeps over front-ends x datasets x modes: runs as child processes, results in SQLite, tables.

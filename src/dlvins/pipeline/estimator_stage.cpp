@@ -49,7 +49,7 @@ void EstimatorStage::record(DataFault fault) {
   if (n <= RunResult::kListedFaults) r_.faults.push_back(std::move(fault));
 }
 
-void EstimatorStage::skip(const FrontendEvent& e, FaultKind kind) {
+void EstimatorStage::skip(const FrontendEvent& e, FaultKind kind, bool hold) {
   FrameLog log;
   log.t_ns = e.features.t_ns;
   log.frontend_ms = e.frontend_ms;
@@ -59,15 +59,40 @@ void EstimatorStage::skip(const FrontendEvent& e, FaultKind kind) {
   log.estimated = false;
   log.fault = name(kind);
   if (!untracked(e)) ++r_.frames_in;  // tracked, not estimated
-  r_.frames.push_back(std::move(log));
-  last_frame_ = e.features.t_ns;  // a frame the camera delivered: no camera gap
+  last_frame_ = e.features.t_ns;       // a frame the camera delivered: no camera gap
+  emitRow(std::move(log), hold);
+}
+
+void EstimatorStage::emitRow(FrameLog log, bool hold) {
+  ++rows_;
+  if (hold) beyond_imu_.push_back(held_.size());
+  if (hold || !held_.empty()) {
+    held_.push_back(std::move(log));  // behind rows whose fault is not settled yet
+  } else if (on_frame_) {
+    on_frame_(log);
+  } else {
+    r_.frames.push_back(std::move(log));
+  }
   reportProgress();
+}
+
+void EstimatorStage::settleHeldRows(FaultKind kind) {
+  for (const std::size_t row : beyond_imu_) held_[row].fault = name(kind);
+  beyond_imu_.clear();
+  for (auto& log : held_) {
+    if (on_frame_) {
+      on_frame_(log);
+    } else {
+      r_.frames.push_back(std::move(log));
+    }
+  }
+  held_.clear();
 }
 
 void EstimatorStage::reportProgress() {
   if (!on_progress_) return;
   RunProgress p;
-  p.frames = r_.frames.size();
+  p.frames = rows_;
   p.total = progress_total_;
   p.poses = r_.odometry.size();
   p.resets = r_.failures;
@@ -98,8 +123,7 @@ void EstimatorStage::consume(FrontendEvent& e) {
     if (untracked(front)) {
       handle(front);
     } else {
-      skip(front, FaultKind::ImuGap);  // the kind is settled when the gap ends
-      beyond_imu_.push_back(r_.frames.size() - 1);
+      skip(front, FaultKind::ImuGap, true);  // the kind is settled when the gap ends
     }
     waiting_.pop_front();
   }
@@ -147,9 +171,8 @@ void EstimatorStage::consumeImu(const ImuSample& s) {
   }
   // An IMU gap or clock jump before this sample: the frames found beyond the IMU were in it.
   DataFault fault = guard_.fault();
-  for (const std::size_t row : beyond_imu_) r_.frames[row].fault = name(fault.kind);
   std::size_t in_gap = beyond_imu_.size();
-  beyond_imu_.clear();
+  settleHeldRows(fault.kind);
   if (fault.action == FaultAction::Stopped) {
     record(std::move(fault));
     return;
@@ -181,7 +204,7 @@ void EstimatorStage::finish() {
     const auto last = guard_.last();
     std::size_t beyond = beyond_imu_.size();
     std::optional<Timestamp> first_beyond;
-    if (!beyond_imu_.empty()) first_beyond = r_.frames[beyond_imu_.front()].t_ns;
+    if (!beyond_imu_.empty()) first_beyond = held_[beyond_imu_.front()].t_ns;
     // Once frames were found far beyond the IMU, the ones after them are beyond it too.
     const bool ended = !beyond_imu_.empty();
     for (auto& e : waiting_) {
@@ -194,8 +217,7 @@ void EstimatorStage::finish() {
       skip(e, FaultKind::ImuEnded);
       ++beyond;
     }
-    for (const std::size_t row : beyond_imu_) r_.frames[row].fault = name(FaultKind::ImuEnded);
-    beyond_imu_.clear();
+    settleHeldRows(FaultKind::ImuEnded);
     if (beyond > 0 && !stopped_) {
       record({*first_beyond, FaultKind::ImuEnded,
               faults_.imu_ended == "stop" ? FaultAction::Stopped : FaultAction::Skipped,
@@ -204,6 +226,7 @@ void EstimatorStage::finish() {
     }
   }
   waiting_.clear();
+  settleHeldRows(FaultKind::ImuEnded);  // stopped while frames were beyond the IMU: logged as such
   for (std::size_t c = 0; c < estimator_.cameraCount(); ++c) {
     const SE3 T_I_C = estimator_.extrinsics(static_cast<int>(c));
     r_.extrinsics.push_back(rig_.imuIsBody() ? T_I_C : rig_.imu.T_B_I * T_I_C);
@@ -225,8 +248,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
   if (e.fault) log.fault = name(e.fault->kind);
   if (!e.estimate) {
     log.estimated = false;
-    r_.frames.push_back(log);
-    reportProgress();
+    emitRow(std::move(log));
     return;
   }
   if (with_events_) window_images_[features.seq] = std::move(e.images);
@@ -254,8 +276,7 @@ void EstimatorStage::estimate(FrontendEvent& e) {
     if (on_pose_) on_pose_(state->t_ns, r_.odometry.poses.back());
     if (r_.init_time_s < 0.0) r_.init_time_s = toSeconds(features.t_ns - first_);
   }
-  r_.frames.push_back(log);
-  reportProgress();
+  emitRow(std::move(log));
 }
 
 void EstimatorStage::forwardEvents() {

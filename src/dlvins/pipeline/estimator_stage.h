@@ -49,6 +49,8 @@ class EstimatorStage {
   /// Called with every pose as it is estimated (body frame).
   void setPoseSink(std::function<void(Timestamp, const SE3&)> sink) { on_pose_ = std::move(sink); }
   /// Called after every frame; `total`: the frames the source will emit (0 = unknown).
+  /// Every frame's row goes here instead of RunResult::frames.
+  void setFrameSink(std::function<void(const FrameLog&)> sink) { on_frame_ = std::move(sink); }
   void setProgressSink(std::size_t total, std::function<void(const RunProgress&)> sink) {
     progress_total_ = total;
     on_progress_ = std::move(sink);
@@ -68,8 +70,13 @@ class EstimatorStage {
   void handle(FrontendEvent& e);
   /// Logs `fault` (summary.json, the log); a Stopped one stops the run.
   void record(DataFault fault);
-  /// A frame that is not estimated because of a fault (a row in the per-frame CSV).
-  void skip(const FrontendEvent& e, FaultKind kind);
+  /// A frame that is not estimated because of a fault (a row in the per-frame CSV); `hold`: its
+  /// fault is not settled yet (a frame beyond the IMU: a gap, or the IMU's end).
+  void skip(const FrontendEvent& e, FaultKind kind, bool hold = false);
+  /// Hands a frame's row on (RunHooks::on_frame, else RunResult::frames), in order: behind held rows.
+  void emitRow(FrameLog log, bool hold = false);
+  /// The held rows get their fault `kind` and go out.
+  void settleHeldRows(FaultKind kind);
   /// The frame's IMU time (stamp + the current time offset).
   Timestamp imuTime(const FrontendEvent& e) const;
 
@@ -87,11 +94,15 @@ class EstimatorStage {
   std::optional<Timestamp> imu_resumed_;  ///< the first IMU sample after the last IMU restart
   std::optional<Timestamp> last_frame_;   ///< stamp of the last frame handled
   FaultKind restart_kind_ = FaultKind::ImuGap;  ///< the fault of the last IMU restart
-  /// Rows (r_.frames indices) of frames found beyond the last IMU sample, their fault not settled yet.
+  /// Rows of frames found beyond the last IMU sample (their fault not settled yet), and the rows
+  /// after them; beyond_imu_ indexes held_.
+  std::vector<FrameLog> held_;
   std::vector<std::size_t> beyond_imu_;
+  std::size_t rows_ = 0;  ///< rows handed on or held
   std::function<bool(loop::Keyframe&&)> to_loop_;
   std::function<void(Timestamp, const SE3&)> on_pose_;
   std::function<void(const RunProgress&)> on_progress_;
+  std::function<void(const FrameLog&)> on_frame_;
   std::size_t progress_total_ = 0;
   void reportProgress();
   std::map<std::uint64_t, std::vector<LazyImage>> window_images_;  ///< by seq, the estimator's window frames

@@ -16,6 +16,7 @@
 #include "dlvins/io/bag/bag_source.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/estimator_stage.h"
+#include "dlvins/pipeline/frame_log_writer.h"
 #include "dlvins/pipeline/stages.h"
 
 namespace dlvins::pipeline {
@@ -98,6 +99,7 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
   EstimatorStage estimation(rig, cameras, noise, estimator_options, o.faults, closer != nullptr, timing, r, fault_stop);
   if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
   if (hooks.on_progress) estimation.setProgressSink(source.frameCount(), hooks.on_progress);
+  if (hooks.on_frame) estimation.setFrameSink(hooks.on_frame);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   int bad_in_a_row = 0;     // undecodable frames since the last good one (the front-end's thread)
@@ -295,7 +297,8 @@ std::vector<std::pair<std::string, std::string>> composedOptionValues(RunOptions
   return out;
 }
 
-void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const RunProvenance* provenance) {
+void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const RunProvenance* provenance,
+                     bool write_frame_logs) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_final.empty()) io::writeTrajectory(r.loop_final, out / "loop_final.tum", io::TrajectoryFormat::Tum);
@@ -320,36 +323,11 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const
     }
     writeFileAtomically(out / "loops.csv", std::string_view(loops.data(), loops.size()));
   }
-  fmt::memory_buffer csv;
-  fmt::format_to(std::back_inserter(csv),
-                 "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,detected,temporal_matches,"
-                 "temporal_rejected,new_tracks,stereo_matches,stereo_no_disparity,stereo_depth,stereo_reprojection,"
-                 "stereo_epipolar,failure,fault\n");
-  for (const auto& f : r.frames) {
-    const auto& s = f.stats;
-    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{},{},{},{},{},{},{},{},{},{},{}\n", f.t_ns,
-                   f.features_cam0, f.features_cam1, f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, s.detected,
-                   s.temporal_matches, s.temporal_rejected, s.new_tracks, s.stereo_matches, s.stereo_no_disparity,
-                   s.stereo_depth, s.stereo_reprojection, s.stereo_epipolar, f.failure, f.fault);
+  if (write_frame_logs) {
+    FrameLogWriter logs(out);
+    for (const auto& f : r.frames) logs.append(f);
+    logs.finish();
   }
-  writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
-  fmt::memory_buffer m;
-  fmt::format_to(
-      std::back_inserter(m),
-      "t_ns,initialized,keyframe,window_frames,landmarks,tracked_landmarks,residual_blocks,iterations,"
-      "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
-      "td_s\n");
-  for (const auto& f : r.frames) {
-    if (!f.estimated) continue;
-    const auto& e = f.metrics;
-    fmt::format_to(std::back_inserter(m),
-                   "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:."
-                   "6f},{:.6f},{:.6f}\n",
-                   e.t_ns, e.initialized ? 1 : 0, e.keyframe ? 1 : 0, e.window_frames, e.landmarks, e.tracked_landmarks,
-                   e.residual_blocks, e.iterations, e.initial_cost, e.final_cost, e.solve_ms, e.marginalization_ms,
-                   e.parallax_px, e.speed_mps, e.ba.x(), e.ba.y(), e.ba.z(), e.bg.x(), e.bg.y(), e.bg.z(), e.td_s);
-  }
-  writeFileAtomically(out / "estimator_metrics.csv", std::string_view(m.data(), m.size()));
   nlohmann::json j;
   j["frames_in"] = r.frames_in;
   j["frames_processed"] = r.odometry.size();

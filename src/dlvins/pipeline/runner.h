@@ -76,7 +76,7 @@ struct RunResult {
   std::size_t loop_keyframes = 0;  ///< keyframe events handed to the loop closer
   std::string loop_closer;         ///< its name ("" = none)
   loop::LoopReport loop;           ///< what the loop closer did (loops.csv, summary.json)
-  std::vector<FrameLog> frames;
+  std::vector<FrameLog> frames;  ///< one per frame (empty when RunHooks::on_frame took them)
   std::size_t frames_in = 0;
   double wall_s = 0.0;
   double init_time_s = -1.0;                  ///< from the first frame to the first estimate [s]
@@ -138,6 +138,9 @@ struct RunHooks {
   std::function<void(Timestamp, const SE3&)> on_pose;
   /// Called on the estimator's thread after every frame.
   std::function<void(const RunProgress&)> on_progress;
+  /// Called with every frame's log row, in time order (on the estimator's thread). When set, the
+  /// rows are not kept in RunResult::frames: a long run's memory does not grow with them.
+  std::function<void(const FrameLog&)> on_frame;
 };
 
 /// Opens the dataset with the source `options.source` and runs it. InputError for an unknown part
@@ -149,9 +152,11 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& options, const
 /// The registered parts, one line each (`dlvins run --list-parts`).
 std::string describeParts();
 
-/// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv,
-/// estimator_metrics.csv and summary.json (with `provenance` when given) into `out`.
+/// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv and
+/// estimator_metrics.csv (from RunResult::frames, unless `write_frame_logs` is false: a run that
+/// streamed them through RunHooks::on_frame and a FrameLogWriter) and summary.json (with
+/// `provenance` when given) into `out`.
 void writeRunOutputs(const RunResult& result, const std::filesystem::path& out,
-                     const RunProvenance* provenance = nullptr);
+                     const RunProvenance* provenance = nullptr, bool write_frame_logs = true);
 
 }  // namespace dlvins::pipeline
