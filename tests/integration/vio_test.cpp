@@ -152,7 +152,8 @@ TEST(StereoVio, StandingStillAfterAFlightDoesNotDrift) {
 TEST(StereoVio, RealEurocClipRunsAndTracksTheGroundTruth) {
   DLVINS_REQUIRE_SHARED();
   // Measured 0.0052 m; VINS-Fusion reaches 0.0062 m, OpenVINS 0.0052 m (issue 4's table).
-  t::expectClipTracked({}, 0.01);
+  const RunOptions defaults;
+  t::expectClipTracked(defaults, 0.01);
 }
 
 TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
@@ -161,8 +162,9 @@ TEST(StereoVio, UnknownFrontEndOrModeIsAnError) {
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
   o.frontend = "gftt";
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
-  o = {};
-  o.mode = "trinocular";
+  RunOptions trinocular;
+  trinocular.mode = "trinocular";
+  o = trinocular;
   EXPECT_THROW(runPipeline("/nonexistent", o), InputError);
 }
 
