@@ -35,6 +35,8 @@ paper: build
 bench: build
 	$(BUILD_DIR)/bench/render_bench --benchmark_min_time=0.5
 	$(BUILD_DIR)/bench/frontend_bench
+	@echo "== PNG decoding of the clip's images: OpenCV's imread vs ours (libdeflate)"
+	$(BUILD_DIR)/bench/decode_bench
 	@if [ -d ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data ]; then \
 	  echo "== XFeat keypoints on EuRoC cam0 (752x480, 400 frames, 256 keypoints, no descriptors, 1 thread as in xfeat_lk)"; \
 	  $(BUILD_DIR)/dlvins bench extract --extractor xfeat --images ../shared/data/euroc_MH_01_easy_clip/mav0/cam0/data \

@@ -16,8 +16,12 @@ target_compile_definitions(xfeat_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOUR
 add_executable(pose_graph_bench pose_graph_bench.cpp)
 target_link_libraries(pose_graph_bench PRIVATE dlvins::loop benchmark::benchmark dlvins_warnings)
 
+add_executable(decode_bench decode_bench.cpp)
+target_link_libraries(decode_bench PRIVATE dlvins::io opencv_core opencv_imgcodecs dlvins_warnings)
+target_compile_definitions(decode_bench PRIVATE DLVINS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 # The allocator the CLI runs with (page faults are expensive here: figures without it mislead).
-foreach(b render_bench frontend_bench aliked_bench xfeat_bench pose_graph_bench)
+foreach(b render_bench frontend_bench aliked_bench xfeat_bench pose_graph_bench decode_bench)
   dlvins_use_jemalloc(${b})
 endforeach()
 

@@ -26,6 +26,8 @@ PACKAGES=(
   librosbag-storage-dev libsensor-msgs-dev libroslz4-dev liblz4-dev libzstd-dev libbz2-dev
   # zlib: the CRC-32 of MCAP chunks and summaries (rosbag2)
   zlib1g-dev
+  # libdeflate: inflating 8-bit grey PNGs (io/png_decoder.cpp), about twice as fast as libpng's zlib
+  libdeflate-dev
   libjemalloc2 libjemalloc-dev
   python3 python3-matplotlib python3-numpy
   libtorch-dev

@@ -15,9 +15,10 @@ dlvins_test(camera_test
   DEPS dlvins::camera opencv_core opencv_calib3d opencv_ccalib)
 target_include_directories(camera_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+find_package(ZLIB REQUIRED)  # the PNG decoder's test inflates rows itself to see their filters
 dlvins_test(io_test
-  SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
-  DEPS dlvins::io)
+  SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp unit/io/png_decoder_test.cpp
+  DEPS dlvins::io opencv_core opencv_imgcodecs ZLIB::ZLIB)
 
 dlvins_test(bag_test
   SOURCES unit/io/bag_source_test.cpp unit/io/ros_messages_test.cpp

@@ -12,10 +12,14 @@ dlvins_module(camera
   DEPS dlvins::core dlvins::config)
 
 dlvins_module(io
-  SOURCES io/text_table.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp
+  SOURCES io/text_table.cpp io/trajectory.cpp io/trajectory_io.cpp io/image_io.cpp io/png_decoder.cpp
           io/source.cpp io/calibration_folder.cpp io/euroc/euroc_reader.cpp
   DEPS dlvins::core dlvins::config dlvins::camera opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(dlvins_io SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+# 8-bit grey PNGs (every VIO data set's) inflate through libdeflate (io/png_decoder.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(DLVINS_DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+target_link_libraries(dlvins_io PRIVATE PkgConfig::DLVINS_DEFLATE)
 
 # ROS bags without ROS (io/bag/): the common layer, then one line per container.
 dlvins_module(bag
@@ -29,7 +33,6 @@ target_include_directories(dlvins_bag SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 # rosbag2's storage files: sqlite3 (.db3) and MCAP with zstd / lz4 chunks (CRCs through zlib).
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED)
-find_package(PkgConfig REQUIRED)
 pkg_check_modules(DLVINS_ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(DLVINS_LZ4 REQUIRED IMPORTED_TARGET liblz4)
 target_link_libraries(dlvins_bag PRIVATE SQLite::SQLite3 ZLIB::ZLIB PkgConfig::DLVINS_ZSTD PkgConfig::DLVINS_LZ4

@@ -1,12 +1,19 @@
 #include "dlvins/io/image_io.h"
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <optional>
+#include <vector>
+
+#include <fmt/format.h>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "dlvins/core/error.h"
+#include "dlvins/io/png_decoder.h"
 
 namespace dlvins::io {
 
@@ -38,8 +45,32 @@ std::optional<Image8U> grayOf(const cv::Mat& raw) {
 }  // namespace
 
 Image8U readGrayImage(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw InputError("image file not found", {path.string(), 0, ""});
-  cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+  // The file in one read into a buffer kept per thread (no page faults frame after frame), then
+  // 8-bit grey PNGs through our decoder, anything else through OpenCV.
+  thread_local std::vector<std::uint8_t> bytes;
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) {
+    if (!std::filesystem::exists(path)) throw InputError("image file not found", {path.string(), 0, ""});
+    throw InputError(fmt::format("cannot be read: {}", std::strerror(errno)), {path.string(), 0, ""});
+  }
+  std::fseek(f, 0, SEEK_END);
+  const long length = std::ftell(f);
+  std::fseek(f, 0, SEEK_SET);
+  bytes.resize(length > 0 ? static_cast<std::size_t>(length) : 0);
+  const std::size_t read = bytes.empty() ? 0 : std::fread(bytes.data(), 1, bytes.size(), f);
+  std::fclose(f);
+  if (length <= 0 || read != bytes.size()) throw InputError("not a decodable image (empty or unreadable)", {path.string(), 0, ""});
+  try {
+    if (auto png = decodeGray8Png(bytes.data(), bytes.size(), "image")) return std::move(*png);
+  } catch (const InputError& e) {
+    throw InputError(e.detail(), {path.string(), 0, ""});
+  }
+  cv::Mat raw;
+  try {
+    raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8UC1, bytes.data()), cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception&) {
+    raw.release();
+  }
   if (raw.empty()) throw InputError("not a decodable image", {path.string(), 0, ""});
   std::optional<Image8U> gray = grayOf(raw);
   if (!gray) throw InputError("unsupported pixel type (expected 8- or 16-bit)", {path.string(), 0, ""});
@@ -48,6 +79,7 @@ Image8U readGrayImage(const std::filesystem::path& path) {
 
 Image8U decodeGrayImage(const std::uint8_t* data, std::size_t size, const std::string& what) {
   if (size == 0) throw InputError(what + ": empty");
+  if (auto png = decodeGray8Png(data, size, what)) return std::move(*png);
   cv::Mat raw;
   try {
     raw = cv::imdecode(cv::Mat(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data)), cv::IMREAD_UNCHANGED);
