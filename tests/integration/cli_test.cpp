@@ -250,7 +250,14 @@ TEST(CliRunOutput, SummaryRecordsProvenanceAndAProgressLineShowsOnATerminalOnly)
   ASSERT_EQ(r.rc, 0) << r.out;
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("\r"))) << "no progress line into a pipe";
   std::ifstream in(out / "summary.json");
-  const auto p = nlohmann::json::parse(in)["provenance"];
+  const auto summary = nlohmann::json::parse(in);
+  // CPU per stage thread: each busy for part of the run, none beyond one core.
+  for (const char* stage : {"decode", "frontend", "estimator"}) {
+    ASSERT_TRUE(summary["cpu"].contains(stage)) << stage;
+    EXPECT_GT(summary["cpu"][stage]["cpu_s"].get<double>(), 0.0) << stage;
+    EXPECT_LE(summary["cpu"][stage]["utilization"].get<double>(), 1.0) << stage;
+  }
+  const auto p = summary["provenance"];
   EXPECT_THAT(p["version"].get<std::string>(), HasSubstr("dlvins"));
   EXPECT_EQ(p["dataset"].get<std::string>(), data);
   EXPECT_THAT(p["command_line"].get<std::string>(), HasSubstr("tracker.max_features=150"));

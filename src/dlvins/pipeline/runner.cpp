@@ -198,9 +198,12 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
           }
         },
         64));
-  // Estimator, on the caller's thread.
+  // Estimator, on the caller's thread (and, sequential, every stage with it).
+  const double caller_cpu0 = threadCpuSeconds();
   drain<FrontendEvent>(
       group, events, [&](FrontendEvent& e) { estimation.consume(e); }, [&] { estimation.finish(); });
+  r.cpu_s = group.cpuSeconds();
+  r.cpu_s[group.schedule() == Schedule::Sequential ? "all_stages" : "estimator"] = threadCpuSeconds() - caller_cpu0;
   if (closer) {
     if (loop_stopped.empty()) {
       try {
@@ -346,6 +349,9 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
   j["interrupted"] = r.interrupted;
+  // CPU time per stage thread and its share of the wall time (1 = a core kept busy throughout).
+  for (const auto& [stage, cpu] : r.cpu_s)
+    j["cpu"][stage] = {{"cpu_s", cpu}, {"utilization", r.wall_s > 0.0 ? cpu / r.wall_s : 0.0}};
   j["bad_frames"] = r.bad_frames.size();
   j["bad_frame_list"] = r.bad_frames;
   j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};

@@ -94,6 +94,9 @@ struct RunResult {
   std::vector<SE3> extrinsics;                ///< final T_B_C per camera (estimated when enabled)
   double time_offset_s = 0.0;                 ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
+  /// CPU time per stage thread [s]: decode, frontend, estimator (the caller's thread), loop;
+  /// sequential runs: all_stages (one thread).
+  std::map<std::string, double> cpu_s;
   std::string source_name;                    ///< the source that read the data
   bool interrupted = false;                   ///< stopped through RunHooks::stop before the data ended
   std::vector<std::string> bad_frames;        ///< "<stamp>: <error>" per skipped undecodable frame

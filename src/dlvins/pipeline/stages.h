@@ -12,6 +12,7 @@
 #include <deque>
 #include <exception>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -20,6 +21,7 @@
 #include <vector>
 
 #include <pthread.h>
+#include <time.h>
 
 #include "dlvins/pipeline/bounded_queue.h"
 
@@ -38,6 +40,13 @@ enum class Schedule { Sequential, Threaded };
 inline void nameThisThread(const std::string& stage) {
   const std::string name = ("dlvins:" + stage).substr(0, 15);
   pthread_setname_np(pthread_self(), name.c_str());
+}
+
+/// CPU time the calling thread has used so far [s].
+inline double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 class StageGroup {
@@ -93,6 +102,7 @@ class StageGroup {
         fail(std::current_exception());
       }
       queue->close();
+      recordCpu(name);
     });
     return [this, queue]() -> std::optional<Out> {
       std::optional<Out> out = queue->pop();
@@ -123,6 +133,7 @@ class StageGroup {
       } catch (...) {
         fail(std::current_exception());
       }
+      recordCpu(name);
     });
     return [this, queue](In&& item) {
       if (!queue->push(std::move(item))) {
@@ -162,6 +173,13 @@ class StageGroup {
     }
     for (const auto& close : closers) close();
   }
+  /// CPU time of every stage that ran on a thread of its own, by name, once it ended [s]
+  /// (threaded schedule; sequential stages run on the consumer's thread and are not listed).
+  std::map<std::string, double> cpuSeconds() {
+    std::lock_guard lock(mutex_);
+    return cpu_s_;
+  }
+
   /// Joins every stage; rethrows the first error of any of them.
   void join() {
     for (auto& t : threads_)
@@ -181,6 +199,11 @@ class StageGroup {
     }
     stop();
   }
+  void recordCpu(const std::string& name) {
+    const double cpu = threadCpuSeconds();
+    std::lock_guard lock(mutex_);
+    cpu_s_[name] += cpu;
+  }
   void rethrowError() {
     std::exception_ptr e;
     {
@@ -195,6 +218,7 @@ class StageGroup {
   bool stopping_ = false;
   std::exception_ptr error_;
   std::vector<std::function<void()>> closers_;
+  std::map<std::string, double> cpu_s_;
   std::vector<std::jthread> threads_;
 };
 
