@@ -15,9 +15,10 @@ dlvins_test(camera_test
   DEPS dlvins::camera opencv_core opencv_calib3d opencv_ccalib)
 target_include_directories(camera_test SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
+find_package(ZLIB REQUIRED)  # the PNG decoder's test inflates rows itself to see their filters
 dlvins_test(io_test
-  SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp
-  DEPS dlvins::io)
+  SOURCES unit/io/trajectory_io_test.cpp unit/io/euroc_reader_test.cpp unit/io/png_decoder_test.cpp
+  DEPS dlvins::io opencv_core opencv_imgcodecs ZLIB::ZLIB)
 
 dlvins_test(bag_test
   SOURCES unit/io/bag_source_test.cpp unit/io/ros_messages_test.cpp
@@ -153,6 +154,14 @@ dlvins_test(vio_test
   SOURCES integration/vio_test.cpp
   DEPS dlvins::pipeline dlvins::sim dlvins::eval dlvins_clip_checks)
 dlvins_use_jemalloc(vio_test)
+
+# Faults in the data (issue 21) injected into copies of the real clip, and the IMU guard.
+dlvins_test(data_fault_test
+  SOURCES integration/data_fault_test.cpp unit/pipeline/data_faults_test.cpp
+  DEPS dlvins::pipeline dlvins::io dlvins::eval nlohmann_json::nlohmann_json)
+dlvins_use_jemalloc(data_fault_test)
+add_dependencies(data_fault_test dlvins)
+target_compile_definitions(data_fault_test PRIVATE DLVINS_BINARY_PATH="$<TARGET_FILE:dlvins>")
 
 dlvins_test(pipeline_parts_test
   SOURCES integration/pipeline_parts_test.cpp

@@ -16,6 +16,7 @@
 #include "dlvins/io/bag/bag_source.h"
 #include "dlvins/io/trajectory_io.h"
 #include "dlvins/pipeline/estimator_stage.h"
+#include "dlvins/pipeline/frame_log_writer.h"
 #include "dlvins/pipeline/stages.h"
 
 namespace dlvins::pipeline {
@@ -31,6 +32,13 @@ void decodeQuietly(const LazyImage& image) {
 }
 
 }  // namespace
+
+RunOptions::RunOptions() = default;
+RunOptions::RunOptions(const RunOptions&) = default;
+RunOptions::RunOptions(RunOptions&&) noexcept = default;
+RunOptions& RunOptions::operator=(const RunOptions&) = default;
+RunOptions& RunOptions::operator=(RunOptions&&) noexcept = default;
+RunOptions::~RunOptions() = default;
 
 void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("source", o.source, "input (registry name, see --list-parts), or auto: detected from the dataset path");
@@ -56,6 +64,7 @@ void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("max_bad_frames", o.max_bad_frames,
         "undecodable frames skipped in a row (each counted in summary.json) before the run stops, 0 = stop at the first")
       .atLeast(0);
+  s.nested("faults", o.faults);
 }
 
 namespace {
@@ -93,18 +102,22 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
   RunResult r;
   r.odometry.source = "dlvins";
   TimingRecorder timing;
-  EstimatorStage estimation(rig, cameras, noise, estimator_options, closer != nullptr, timing, r);
+  std::atomic<bool> fault_stop{false};  // a data fault's policy stopped the run
+  EstimatorStage estimation(rig, cameras, noise, estimator_options, o.faults, closer != nullptr, timing, r, fault_stop);
   if (hooks.on_pose) estimation.setPoseSink(hooks.on_pose);
+  if (hooks.on_progress) estimation.setProgressSink(source.frameCount(), hooks.on_progress);
+  if (hooks.on_frame) estimation.setFrameSink(hooks.on_frame);
 
   std::size_t tracked = 0;  // frames the front-end tracked (declared before the group: its stages use it)
   int bad_in_a_row = 0;     // undecodable frames since the last good one (the front-end's thread)
   StageGroup group(o.sequential ? Schedule::Sequential : Schedule::Threaded);
   std::atomic<bool> interrupted{false};
-  Pull<io::Measurement> measurements = [&source, &hooks, &interrupted]() -> std::optional<io::Measurement> {
+  Pull<io::Measurement> measurements = [&source, &hooks, &interrupted, &fault_stop]() -> std::optional<io::Measurement> {
     if (hooks.stop && hooks.stop->load()) {
       interrupted = true;
       return std::nullopt;
     }
+    if (fault_stop.load()) return std::nullopt;
     return source.next();
   };
   // Decode-ahead: a frame's images are decoded on a thread of their own, then queued with the IMU
@@ -124,23 +137,37 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
       "frontend", measurements,
       [&](io::Measurement& m, const Emit<FrontendEvent>& emit) {
         if (const auto* imu = std::get_if<ImuSample>(&m)) {
-          emit(FrontendEvent{*imu, {}, {}, 0.0});
+          FrontendEvent e;
+          e.imu = *imu;
+          emit(std::move(e));
           return;
         }
         const auto& frame = std::get<ImageFrame>(m);
         ScopedTimer ft(timing, "frontend");
         FrontendEvent e;
+        e.features.t_ns = frame.t_ns;
+        e.features.seq = frame.seq;
+        // A frame the front-end does not track: logged by the estimator's stage, in order.
+        const auto untracked = [&](FaultKind kind, FaultAction action, std::string detail) {
+          e.fault = DataFault{frame.t_ns, kind, action, std::move(detail)};
+          emit(std::move(e));
+        };
+        std::size_t usable = std::min(n_cameras, frame.images.size());
+        if (usable < n_cameras) {
+          // A stereo frame without its cam1 image (the source found no partner within its sync tolerance).
+          const std::string detail = "no cam1 image within the sync tolerance";
+          if (o.faults.stereo_partner == "skip") return untracked(FaultKind::StereoPartnerMissing, FaultAction::Skipped, detail);
+          if (o.faults.stereo_partner == "stop") return untracked(FaultKind::StereoPartnerMissing, FaultAction::Stopped, detail);
+          e.fault = DataFault{frame.t_ns, FaultKind::StereoPartnerMissing, FaultAction::Mono, detail};
+        }
         std::vector<const Image8U*> images;
         try {
-          for (std::size_t c = 0; c < n_cameras && c < frame.images.size(); ++c)
-            images.push_back(&frame.images[c].get());
+          for (std::size_t c = 0; c < usable; ++c) images.push_back(&frame.images[c].get());
         } catch (const InputError& error) {
           // A broken image is a counted skip (the IMU goes on), up to max_bad_frames in a row.
           if (++bad_in_a_row > o.max_bad_frames) throw;
-          r.bad_frames.push_back(fmt::format("{}: {}", formatSeconds(frame.t_ns), error.what()));
-          spdlog::warn("skipping frame {} ({} in a row, at most {}): {}", formatSeconds(frame.t_ns), bad_in_a_row,
-                       o.max_bad_frames, error.what());
-          return;
+          return untracked(FaultKind::BadFrame, FaultAction::Skipped,
+                           fmt::format("{} (skipped: {} in a row, at most {})", error.what(), bad_in_a_row, o.max_bad_frames));
         }
         bad_in_a_row = 0;
         e.features = tracker->track(frame.t_ns, frame.seq, images);
@@ -171,9 +198,12 @@ RunResult run(io::SensorSource& source, const RunOptions& o, const RunHooks& hoo
           }
         },
         64));
-  // Estimator, on the caller's thread.
+  // Estimator, on the caller's thread (and, sequential, every stage with it).
+  const double caller_cpu0 = threadCpuSeconds();
   drain<FrontendEvent>(
       group, events, [&](FrontendEvent& e) { estimation.consume(e); }, [&] { estimation.finish(); });
+  r.cpu_s = group.cpuSeconds();
+  r.cpu_s[group.schedule() == Schedule::Sequential ? "all_stages" : "estimator"] = threadCpuSeconds() - caller_cpu0;
   if (closer) {
     if (loop_stopped.empty()) {
       try {
@@ -269,7 +299,16 @@ std::string describeParts() {
   return out;
 }
 
-void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
+std::vector<std::pair<std::string, std::string>> composedOptionValues(RunOptions options) {
+  config::OptionRegistry registry;
+  registerRunOptions(options, registry);
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& key : registry.keys()) out.emplace_back(key, registry.value(key));
+  return out;
+}
+
+void writeRunOutputs(const RunResult& r, const std::filesystem::path& out, const RunProvenance* provenance,
+                     bool write_frame_logs) {
   if (!r.odometry.empty()) io::writeTrajectory(r.odometry, out / "odometry.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_closed.empty()) io::writeTrajectory(r.loop_closed, out / "loop.tum", io::TrajectoryFormat::Tum);
   if (!r.loop_final.empty()) io::writeTrajectory(r.loop_final, out / "loop_final.tum", io::TrajectoryFormat::Tum);
@@ -294,36 +333,11 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
     }
     writeFileAtomically(out / "loops.csv", std::string_view(loops.data(), loops.size()));
   }
-  fmt::memory_buffer csv;
-  fmt::format_to(std::back_inserter(csv),
-                 "t_ns,features_cam0,features_cam1,frontend_ms,estimator_ms,initialized,detected,temporal_matches,"
-                 "temporal_rejected,new_tracks,stereo_matches,stereo_no_disparity,stereo_depth,stereo_reprojection,"
-                 "stereo_epipolar,failure\n");
-  for (const auto& f : r.frames) {
-    const auto& s = f.stats;
-    fmt::format_to(std::back_inserter(csv), "{},{},{},{:.3f},{:.3f},{},{},{},{},{},{},{},{},{},{},{}\n", f.t_ns,
-                   f.features_cam0, f.features_cam1, f.frontend_ms, f.estimator_ms, f.initialized ? 1 : 0, s.detected,
-                   s.temporal_matches, s.temporal_rejected, s.new_tracks, s.stereo_matches, s.stereo_no_disparity,
-                   s.stereo_depth, s.stereo_reprojection, s.stereo_epipolar, f.failure);
+  if (write_frame_logs) {
+    FrameLogWriter logs(out);
+    for (const auto& f : r.frames) logs.append(f);
+    logs.finish();
   }
-  writeFileAtomically(out / "feature_tracker.csv", std::string_view(csv.data(), csv.size()));
-  fmt::memory_buffer m;
-  fmt::format_to(
-      std::back_inserter(m),
-      "t_ns,initialized,keyframe,window_frames,landmarks,tracked_landmarks,residual_blocks,iterations,"
-      "initial_cost,final_cost,solve_ms,marginalization_ms,parallax_px,speed_mps,ba_x,ba_y,ba_z,bg_x,bg_y,bg_z,"
-      "td_s\n");
-  for (const auto& f : r.frames) {
-    if (!f.estimated) continue;
-    const auto& e = f.metrics;
-    fmt::format_to(std::back_inserter(m),
-                   "{},{},{},{},{},{},{},{},{:.6g},{:.6g},{:.3f},{:.3f},{:.2f},{:.4f},{:.5f},{:.5f},{:.5f},{:.6f},{:."
-                   "6f},{:.6f},{:.6f}\n",
-                   e.t_ns, e.initialized ? 1 : 0, e.keyframe ? 1 : 0, e.window_frames, e.landmarks, e.tracked_landmarks,
-                   e.residual_blocks, e.iterations, e.initial_cost, e.final_cost, e.solve_ms, e.marginalization_ms,
-                   e.parallax_px, e.speed_mps, e.ba.x(), e.ba.y(), e.ba.z(), e.bg.x(), e.bg.y(), e.bg.z(), e.td_s);
-  }
-  writeFileAtomically(out / "estimator_metrics.csv", std::string_view(m.data(), m.size()));
   nlohmann::json j;
   j["frames_in"] = r.frames_in;
   j["frames_processed"] = r.odometry.size();
@@ -335,9 +349,19 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   j["time_offset_s"] = r.time_offset_s;
   j["loop_keyframes"] = r.loop_keyframes;
   j["interrupted"] = r.interrupted;
+  // CPU time per stage thread and its share of the wall time (1 = a core kept busy throughout).
+  for (const auto& [stage, cpu] : r.cpu_s)
+    j["cpu"][stage] = {{"cpu_s", cpu}, {"utilization", r.wall_s > 0.0 ? cpu / r.wall_s : 0.0}};
   j["bad_frames"] = r.bad_frames.size();
   j["bad_frame_list"] = r.bad_frames;
   j["source"] = {{"name", r.source_name}, {"counters", r.source_counters}};
+  // Faults in the data: counted per kind, listed with their time (the first kListedFaults of a kind).
+  nlohmann::json faults = nlohmann::json::array();
+  for (const auto& f : r.faults)
+    faults.push_back({{"t_ns", f.t_ns}, {"kind", name(f.kind)}, {"action", name(f.action)}, {"detail", f.detail}});
+  int total = 0;
+  for (const auto& [kind, n] : r.fault_counts) total += n;
+  j["faults"] = {{"count", total}, {"by_kind", r.fault_counts}, {"list", faults}, {"stopped_by", r.stopped_by_fault}};
   if (!r.loop_closer.empty()) {
     const auto& l = r.loop;
     j["loop"] = {{"closer", r.loop_closer},          {"database_keyframes", l.keyframes},
@@ -350,6 +374,14 @@ void writeRunOutputs(const RunResult& r, const std::filesystem::path& out) {
   }
   for (const auto& [stage, s] : r.timing)
     j["timing_ms"][stage] = {{"mean", s.mean_ms}, {"p95", s.p95_ms}, {"max", s.max_ms}, {"count", s.count}};
+  if (provenance) {
+    nlohmann::ordered_json options = nlohmann::ordered_json::object();
+    for (const auto& [key, value] : provenance->options) options[key] = value;
+    j["provenance"] = {{"version", provenance->version},
+                       {"dataset", provenance->dataset},
+                       {"command_line", provenance->command_line},
+                       {"options", nlohmann::json::parse(options.dump())}};
+  }
   writeFileAtomically(out / "summary.json", j.dump(2) + "\n");
 }
 

@@ -20,10 +20,20 @@
 #include "dlvins/io/source.h"
 #include "dlvins/io/trajectory.h"
 #include "dlvins/loop/loop_closer.h"
+#include "dlvins/pipeline/data_faults.h"
 
 namespace dlvins::pipeline {
 
 struct RunOptions {
+  // Out of line: GCC 12 at -O3 reports copies of this large struct, inlined, as reading
+  // uninitialized std::string members (-Wmaybe-uninitialized, a known false positive).
+  RunOptions();
+  RunOptions(const RunOptions&);
+  RunOptions(RunOptions&&) noexcept;
+  RunOptions& operator=(const RunOptions&);
+  RunOptions& operator=(RunOptions&&) noexcept;
+  ~RunOptions();
+
   std::string source = "auto";       ///< source name (euroc, ...), or auto: detected from the path
   std::string frontend = "gftt_lk";  ///< "<extractor>_<tracker>" (--frontend; --extractor / --tracker name one part)
   std::string mode = "stereo";       ///< stereo (cam0 + cam1) or mono (cam0)
@@ -50,6 +60,7 @@ struct RunOptions {
   /// Undecodable frames (a broken image file) skipped in a row, each counted and logged, before
   /// the run stops with that frame's error; 0 = stop at the first.
   int max_bad_frames = 3;
+  FaultOptions faults;  ///< faults.*: what is done about faults in the data (data_faults.h)
 };
 void describeOptions(config::OptionScope& scope, RunOptions& options);
 
@@ -61,6 +72,7 @@ struct FrameLog {
   bool initialized = false;
   bool estimated = true;  ///< given to the estimator (see RunOptions::estimate_every)
   std::string failure;
+  std::string fault;  ///< the data fault at this frame (name(FaultKind)), "" = none
   estimator::EstimatorMetrics metrics;
 };
 
@@ -73,7 +85,7 @@ struct RunResult {
   std::size_t loop_keyframes = 0;  ///< keyframe events handed to the loop closer
   std::string loop_closer;         ///< its name ("" = none)
   loop::LoopReport loop;           ///< what the loop closer did (loops.csv, summary.json)
-  std::vector<FrameLog> frames;
+  std::vector<FrameLog> frames;  ///< one per frame (empty when RunHooks::on_frame took them)
   std::size_t frames_in = 0;
   double wall_s = 0.0;
   double init_time_s = -1.0;                  ///< from the first frame to the first estimate [s]
@@ -82,10 +94,18 @@ struct RunResult {
   std::vector<SE3> extrinsics;                ///< final T_B_C per camera (estimated when enabled)
   double time_offset_s = 0.0;                 ///< final camera-IMU time offset [s]
   std::map<std::string, TimingStats> timing;  ///< per stage
+  /// CPU time per stage thread [s]: decode, frontend, estimator (the caller's thread), loop;
+  /// sequential runs: all_stages (one thread).
+  std::map<std::string, double> cpu_s;
   std::string source_name;                    ///< the source that read the data
   bool interrupted = false;                   ///< stopped through RunHooks::stop before the data ended
   std::vector<std::string> bad_frames;        ///< "<stamp>: <error>" per skipped undecodable frame
   std::map<std::string, double> source_counters;  ///< what it counted (SensorSource::counters)
+  /// Faults in the data, in time order (at most kListedFaults of each kind; counts are complete).
+  std::vector<DataFault> faults;
+  std::map<std::string, int> fault_counts;  ///< per kind (name(FaultKind)), every one counted
+  std::string stopped_by_fault;             ///< the fault whose policy stopped the run ("" = none)
+  static constexpr int kListedFaults = 100;
 };
 
 /// Binds every option of a run to a dotted key (tracker.max_features, estimator.window_size, ...),
@@ -100,6 +120,27 @@ void registerRunOptions(RunOptions& options, config::OptionRegistry& registry);
 void composeRunOptions(RunOptions& options, const std::filesystem::path& configs_dir, const std::string& dataset,
                        const std::vector<std::string>& extra_files, const std::vector<std::string>& assignments);
 
+/// Where a run stands, for a progress line (RunHooks::on_progress).
+struct RunProgress {
+  std::size_t frames = 0;  ///< frames handled so far (tracked, skipped, estimated)
+  std::size_t total = 0;   ///< frames the source will emit (0 = unknown)
+  std::size_t poses = 0;   ///< poses estimated so far
+  int resets = 0;          ///< estimator resets
+  int faults = 0;          ///< faults in the data
+  bool initialized = false;
+};
+
+/// Where a run came from, written into summary.json ("provenance").
+struct RunProvenance {
+  std::string version;       ///< the software's version (git describe of its source tree where known)
+  std::string dataset;       ///< the dataset path as given
+  std::string command_line;  ///< the command that ran it
+  std::vector<std::pair<std::string, std::string>> options;  ///< every option as composed (key, value)
+};
+
+/// Every option of `options` as (key, value) strings, in registration order (provenance, sweeps).
+std::vector<std::pair<std::string, std::string>> composedOptionValues(RunOptions options);
+
 /// Ways to watch and stop a run from outside (`dlvins run`: Ctrl-C, the streamed odometry).
 struct RunHooks {
   /// Once set (e.g. by a signal handler) the source is read no further: the frames already read
@@ -107,6 +148,11 @@ struct RunHooks {
   const std::atomic<bool>* stop = nullptr;
   /// Called on the estimator's thread with every pose as it is estimated (body frame, T_W_B).
   std::function<void(Timestamp, const SE3&)> on_pose;
+  /// Called on the estimator's thread after every frame.
+  std::function<void(const RunProgress&)> on_progress;
+  /// Called with every frame's log row, in time order (on the estimator's thread). When set, the
+  /// rows are not kept in RunResult::frames: a long run's memory does not grow with them.
+  std::function<void(const FrameLog&)> on_frame;
 };
 
 /// Opens the dataset with the source `options.source` and runs it. InputError for an unknown part
@@ -118,8 +164,11 @@ RunResult runPipeline(io::SensorSource& source, const RunOptions& options, const
 /// The registered parts, one line each (`dlvins run --list-parts`).
 std::string describeParts();
 
-/// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv,
-/// estimator_metrics.csv and summary.json into `out`.
-void writeRunOutputs(const RunResult& result, const std::filesystem::path& out);
+/// Writes odometry.tum (and loop.tum and loops.csv with a loop closer), feature_tracker.csv and
+/// estimator_metrics.csv (from RunResult::frames, unless `write_frame_logs` is false: a run that
+/// streamed them through RunHooks::on_frame and a FrameLogWriter) and summary.json (with
+/// `provenance` when given) into `out`.
+void writeRunOutputs(const RunResult& result, const std::filesystem::path& out,
+                     const RunProvenance* provenance = nullptr, bool write_frame_logs = true);
 
 }  // namespace dlvins::pipeline
