@@ -67,6 +67,13 @@ void addRows(float* y, int64_t T, int64_t n, const float* bias) {
 
 }  // namespace
 
+Dinov2Options::Dinov2Options() = default;
+Dinov2Options::Dinov2Options(const Dinov2Options&) = default;
+Dinov2Options::Dinov2Options(Dinov2Options&&) noexcept = default;
+Dinov2Options& Dinov2Options::operator=(const Dinov2Options&) = default;
+Dinov2Options& Dinov2Options::operator=(Dinov2Options&&) noexcept = default;
+Dinov2Options::~Dinov2Options() = default;
+
 void describeOptions(config::OptionScope& s, Dinov2Options& o) {
   s.add("input_width", o.input_width,
         "network input width [px], a multiple of 14; height by aspect ratio, centre-cropped to a multiple of 14; "

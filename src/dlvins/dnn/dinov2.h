@@ -33,6 +33,15 @@ class OptionScope;
 namespace dlvins::dnn {
 
 struct Dinov2Options {
+  // Out of line: GCC 12 at -O3 reports copies of RunOptions (which holds this), inlined, as
+  // reading `facet` uninitialized (-Wmaybe-uninitialized, a known false positive).
+  Dinov2Options();
+  Dinov2Options(const Dinov2Options&);
+  Dinov2Options(Dinov2Options&&) noexcept;
+  Dinov2Options& operator=(const Dinov2Options&);
+  Dinov2Options& operator=(Dinov2Options&&) noexcept;
+  ~Dinov2Options();
+
   /// Network input width [px], a multiple of 14; the height follows the image's aspect ratio
   /// (floor), centre-cropped to a multiple of 14. 0 = the image's own size, both sides cropped.
   /// 224 on a 752 x 480 EuRoC image: 16 x 10 patches, 35 ms for ViT-S/14 on one core here

@@ -33,13 +33,6 @@ void decodeQuietly(const LazyImage& image) {
 
 }  // namespace
 
-RunOptions::RunOptions() = default;
-RunOptions::RunOptions(const RunOptions&) = default;
-RunOptions::RunOptions(RunOptions&&) noexcept = default;
-RunOptions& RunOptions::operator=(const RunOptions&) = default;
-RunOptions& RunOptions::operator=(RunOptions&&) noexcept = default;
-RunOptions::~RunOptions() = default;
-
 void describeOptions(config::OptionScope& s, RunOptions& o) {
   s.add("source", o.source, "input (registry name, see --list-parts), or auto: detected from the dataset path");
   s.add("frontend", o.frontend,

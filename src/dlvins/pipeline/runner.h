@@ -25,15 +25,6 @@
 namespace dlvins::pipeline {
 
 struct RunOptions {
-  // Out of line: GCC 12 at -O3 reports copies of this large struct, inlined, as reading
-  // uninitialized std::string members (-Wmaybe-uninitialized, a known false positive).
-  RunOptions();
-  RunOptions(const RunOptions&);
-  RunOptions(RunOptions&&) noexcept;
-  RunOptions& operator=(const RunOptions&);
-  RunOptions& operator=(RunOptions&&) noexcept;
-  ~RunOptions();
-
   std::string source = "auto";       ///< source name (euroc, ...), or auto: detected from the path
   std::string frontend = "gftt_lk";  ///< "<extractor>_<tracker>" (--frontend; --extractor / --tracker name one part)
   std::string mode = "stereo";       ///< stereo (cam0 + cam1) or mono (cam0)

@@ -173,6 +173,7 @@ TEST(OptionDescriptions, EveryFieldOfEveryStructIsDescribed) {
   EXPECT_EQ(describedFieldCount<ImuNoise>(), aggregateFieldCount<ImuNoise>());
   EXPECT_EQ(describedFieldCount<loop::LoopOptions>(), aggregateFieldCount<loop::LoopOptions>());
   EXPECT_EQ(describedFieldCount<frontend::MatcherOptions>(), aggregateFieldCount<frontend::MatcherOptions>());
+  EXPECT_EQ(describedFieldCount<pipeline::FaultOptions>(), aggregateFieldCount<pipeline::FaultOptions>());
   // The counter itself, on structs counted by hand.
   EXPECT_EQ(aggregateFieldCount<io::SourceOptions>(), 11u);
   EXPECT_EQ(aggregateFieldCount<imu::PreintegrationOptions>(), 3u);
