@@ -2,6 +2,7 @@
 // from facebookresearch/dinov2 with a small configuration: interpolated positional embedding, the
 // facets AnyLoc reads, the final norm), the official ViT-S/14 layout at full size, and the errors
 // of misshapen or incomplete checkpoints.
+#include <cstddef>
 #include <cmath>
 #include <random>
 
@@ -302,7 +303,21 @@ TEST(Dinov2, OptionsThatDoNotFitTheFileNameTheOption) {
 TEST(Dinov2, OptionsAreDescribedAndValidated) {
   using dlvins::config::aggregateFieldCount;
   using dlvins::config::describedFieldCount;
-  EXPECT_EQ(describedFieldCount<Dinov2Options>(), aggregateFieldCount<Dinov2Options>());
+  // Dinov2Options is not an aggregate (out-of-line special members, against a GCC 12 false
+  // positive): its fields are counted on a mirror of its layout, which must stay its size and
+  // member for member its order (a field added there and not here changes the size).
+  struct Mirror {
+    int input_width;
+    int layer;
+    std::string facet;
+    int heads;
+    int threads;
+    bool normalize;
+  };
+  static_assert(sizeof(Mirror) == sizeof(Dinov2Options), "Dinov2Options changed: update the mirror and describe it");
+  static_assert(offsetof(Mirror, normalize) == offsetof(Dinov2Options, normalize));
+  static_assert(offsetof(Mirror, facet) == offsetof(Dinov2Options, facet));
+  EXPECT_EQ(describedFieldCount<Dinov2Options>(), aggregateFieldCount<Mirror>());
   EXPECT_NO_THROW(dlvins::config::validateOptions("loop.dinov2", Dinov2Options{}));
   Dinov2Options o;
   o.input_width = 230;
